@@ -1,0 +1,26 @@
+# The two commands of the README; each does all set-up on a fresh machine.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test fmus clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+fmus: $(STAMP)
+	$(BIN)/cvfmu build
+
+demo: fmus
+	$(BIN)/cvfmu run scenarios/paper/*.toml --results results
+	$(BIN)/cvfmu report --results results
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+clean:
+	rm -rf $(VENV) results fmus/*.fmu

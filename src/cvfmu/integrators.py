@@ -1,0 +1,117 @@
+"""Integrators: the paper's Kutta-Merson pair and scipy's solvers, with a post-step hook.
+
+Every solver here is a scipy ``OdeSolver`` whose ``_step_impl`` calls ``post_step(t, y)``
+after each accepted step. When the hook moves the state (a velocity jump), the solver's
+cached data that depend on y are refreshed, so the next step starts from the new state:
+
+* Runge-Kutta (Kutta-Merson, RK45, DOP853) and Radau reuse f(t, y) as the first stage
+  (or for their Jacobian): f is re-evaluated at the new y.
+* BDF keeps backward differences D with D[0] = y: D[0] is moved, which shifts the whole
+  interpolating polynomial by the jump.
+* LSODA keeps a Nordsieck array whose first column is y: that column is moved.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
+from scipy.integrate._ivp.rk import RungeKutta  # private: the base of RK23/RK45, see tests
+
+
+class KuttaMerson(RungeKutta):
+    """Kutta-Merson's five-stage RK4(3) pair, the paper's "Cutta-Merson" integrator.
+
+    Coefficients from Hairer, Norsett & Wanner, *Solving ODEs I*, Sec. II.4, Table 4.1
+    (Merson 1957). The 4th-order solution is propagated (local extrapolation); the error
+    estimate is Merson's (h/30)(2k1 - 9k3 + 8k4 - k5), E = B_hat - B in scipy's sign.
+    The dense output is the cubic Hermite interpolant on y, f at both ends.
+    """
+
+    order = 4
+    error_estimator_order = 3
+    n_stages = 5
+    C = np.array([0.0, 1 / 3, 1 / 3, 1 / 2, 1.0])
+    A = np.array([
+        [0.0, 0.0, 0.0, 0.0, 0.0],
+        [1 / 3, 0.0, 0.0, 0.0, 0.0],
+        [1 / 6, 1 / 6, 0.0, 0.0, 0.0],
+        [1 / 8, 0.0, 3 / 8, 0.0, 0.0],
+        [1 / 2, 0.0, -3 / 2, 2.0, 0.0],
+    ])
+    B = np.array([1 / 6, 0.0, 0.0, 2 / 3, 1 / 6])
+    B_hat = np.array([1 / 10, 0.0, 3 / 10, 2 / 5, 1 / 5])  # the 3rd-order companion
+    E = np.append(B_hat - B, 0.0)
+    # Cubic Hermite: y(t0 + x h) = y0 + h K^T P [x, x^2, x^3], K = [k1..k5, f_new].
+    P = np.zeros((6, 3))
+    P[0] = [1.0, -2.0, 1.0]
+    P[5] = [0.0, -1.0, 1.0]
+    P[:5, 1] += 3 * B
+    P[:5, 2] -= 2 * B
+
+
+class _PostStep:
+    """Mixin: call ``post_step`` after every accepted step and refresh cached data."""
+
+    post_step = None
+
+    def _step_impl(self):
+        success, message = super()._step_impl()
+        if success and self.post_step is not None:
+            y_new = self.post_step(self.t, self.y)
+            if y_new is not None:
+                self._move_state(np.asarray(y_new, dtype=float))
+        return success, message
+
+    def _move_state(self, y):
+        self.y = y
+        self.f = self.fun(self.t, y)
+
+    @property
+    def step_size(self) -> float:
+        return float(self.h_abs)
+
+
+class _HookedBDF(_PostStep, BDF):
+    def _move_state(self, y):
+        self.D[0] = y
+        self.y = y
+
+
+class _HookedLSODA(_PostStep, LSODA):
+    def _move_state(self, y):
+        integrator = self._lsoda_solver._integrator
+        integrator.rwork[20:20 + self.n] = y  # first Nordsieck column is y
+        self._lsoda_solver._y = y.copy()
+        self.y = y
+
+    @property
+    def step_size(self) -> float:
+        return float(self._lsoda_solver._integrator.rwork[11])  # step to be tried next
+
+
+INTEGRATORS = {
+    "kutta_merson": type("HookedKuttaMerson", (_PostStep, KuttaMerson), {}),
+    "RK45": type("HookedRK45", (_PostStep, RK45), {}),
+    "DOP853": type("HookedDOP853", (_PostStep, DOP853), {}),
+    "Radau": type("HookedRadau", (_PostStep, Radau), {}),
+    "BDF": _HookedBDF,
+    "LSODA": _HookedLSODA,
+}
+
+
+def make_solver(name: str, fun, t0: float, y0: np.ndarray, t_bound: float, *, rtol: float,
+                atol: float, first_step: float | None = None, post_step=None):
+    """A hooked solver of the named family, ready to ``step()`` from t0 towards t_bound."""
+    options = {"rtol": rtol, "atol": atol}
+    if first_step is not None and first_step > 0:
+        options["first_step"] = min(first_step, t_bound - t0)
+    solver = INTEGRATORS[name](fun, t0, y0, t_bound, **options)
+    solver.post_step = post_step
+    return solver
+
+
+def retarget(solver, t_bound: float) -> None:
+    """Let a solver that reached its bound continue to a later one, keeping its history."""
+    solver.t_bound = t_bound
+    solver.status = "running"
+    if isinstance(solver, LSODA):
+        solver._lsoda_solver._integrator.rwork[0] = t_bound  # LSODA's tcrit

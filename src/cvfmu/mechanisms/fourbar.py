@@ -1,0 +1,120 @@
+"""The planar four-bar linkage of the paper (Fig. 5, Eqs. 26-30).
+
+Uniform links A, B, C of lengths lA, lB, lC and mass per unit length rho; D (length lD)
+is the frame. q1, q2, q3 are the angles of A, B, C from n1, and u_r = q_r'. With the
+end point C^ of C freed, the three links form an open chain pinned at the origin, and
+its kinetic energy is T = 1/2 sum_ij c_ij cos(q_i - q_j) u_i u_j with
+
+    c_ii = m_i l_i^2 / 3 + l_i^2 sum_{k>i} m_k,
+    c_ij = l_i l_j (m_j / 2 + sum_{k>j} m_k)      (i < j),   m_k = rho l_k,
+
+so Lagrange's equations give M_ij = c_ij cos(q_i - q_j) and
+f_i = Q_i - sum_j c_ij sin(q_i - q_j) u_j^2 (Eq. 26 for the paper's lengths).
+
+The loop closes through the holonomic constraints (C^ at the far pin of D)
+
+    Phi = [lA cos q1 + lB cos q2 + lC cos q3 - lD,  lA sin q1 + lB sin q2 + lC sin q3],
+
+so G = Phi_q, g = 0 and gamma = -G' u. The paper's form u_k = C_k1 u1 (Eqs. 27-28)
+divides by sin(q2 - q3), which vanishes at the toggle positions; G does not.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from scipy.optimize import root
+
+from ..errors import ParameterError
+from ..model import Mechanism, Signal, parameter
+
+
+@dataclasses.dataclass
+class FourBarParameters:
+    """The paper's data: l = 0.2 m, lA = l, lB = 2l, lC = l, lD = 3l, rho = 5 kg/m."""
+
+    lA: float = parameter(0.2, "m", "length of the crank A", positive=True)
+    lB: float = parameter(0.4, "m", "length of the coupler B", positive=True)
+    lC: float = parameter(0.2, "m", "length of the rocker C", positive=True)
+    lD: float = parameter(0.6, "m", "length of the frame D", positive=True)
+    rho: float = parameter(5.0, "kg/m", "mass per unit length of the links", positive=True)
+
+
+class FourBar(Mechanism):
+    name = "fourbar"
+    Parameters = FourBarParameters
+    inputs = (Signal("torque", "N.m", "torque on the crank A about n3"),)
+    consistent_start_default = True  # the paper gives q1, q2, q3 and u1 only
+
+    coordinates = (Signal("q1", "rad", "angle of the crank A", math.radians(60)),
+                   Signal("q2", "rad", "angle of the coupler B", 0.0),
+                   Signal("q3", "rad", "angle of the rocker C", math.radians(-60)))
+    speeds = (Signal("u1", "rad/s", "angular speed of A", -0.1),
+              Signal("u2", "rad/s", "angular speed of B", 0.05),
+              Signal("u3", "rad/s", "angular speed of C", -0.1))
+    violations = (Signal("V2", "rad/s", "u2 - C21 u1, Eq. (13)"),
+                  Signal("V3", "rad/s", "u3 - C31 u1, Eq. (13)"))
+    dependent = (1, 2)
+    extra_outputs = (Signal("f1", "m", "lA cos q1 + lB cos q2 + lC cos q3 (equals lD)"),
+                     Signal("KE", "N.m", "kinetic energy"))
+
+    def __init__(self, params=None):
+        super().__init__(params)
+        p = self.params
+        self.lengths = np.array([p.lA, p.lB, p.lC])
+        masses = p.rho * self.lengths
+        c = np.empty((3, 3))
+        for i in range(3):
+            for j in range(i, 3):
+                outboard = masses[j + 1:].sum()
+                if i == j:
+                    c[i, i] = self.lengths[i] ** 2 * (masses[i] / 3 + outboard)
+                else:
+                    c[i, j] = c[j, i] = self.lengths[i] * self.lengths[j] * (masses[j] / 2
+                                                                           + outboard)
+        self.c = c
+
+    def mass_matrix(self, t, q):
+        return self.c * np.cos(q[:, None] - q[None, :])
+
+    def forces(self, t, q, u):
+        f = -(self.c * np.sin(q[:, None] - q[None, :])) @ (u * u)
+        f[0] += self.input_values["torque"]
+        return f
+
+    def qdot(self, t, q, u):
+        return u
+
+    def constraints(self, t, q):
+        G = np.vstack([-self.lengths * np.sin(q), self.lengths * np.cos(q)])
+        return G, np.zeros(2)
+
+    def gamma(self, t, q, u):
+        u2 = u * u
+        return np.array([self.lengths @ (np.cos(q) * u2), self.lengths @ (np.sin(q) * u2)])
+
+    def holonomic(self, t, q):
+        Phi = np.array([self.lengths @ np.cos(q) - self.params.lD, self.lengths @ np.sin(q)])
+        return Phi, self.constraints(t, q)[0]
+
+    def outputs(self, t, q, u):
+        return {"f1": float(self.lengths @ np.cos(q)),
+                "KE": float(0.5 * u @ self.mass_matrix(t, q) @ u)}
+
+    def consistent_start(self, q, u):
+        """Close the loop from q1 (q2, q3 as the initial guess), then u2, u3 from u1."""
+        q1 = q[0]
+
+        def closure(q23):
+            return self.holonomic(0.0, np.array([q1, *q23]))[0]
+
+        sol = root(closure, q[1:], tol=1e-14)
+        if np.max(np.abs(closure(sol.x))) > 1e-12:
+            raise ParameterError(f"the four-bar cannot close with q1_0 = {q1!r} rad and lengths "
+                                 f"{dataclasses.asdict(self.params)}: {sol.message}")
+        q = np.array([q1, *sol.x])
+        G, g = self.constraints(0.0, q)
+        u = u.copy()
+        u[1:] = np.linalg.solve(G[:, 1:], g - G[:, 0] * u[0])
+        return q, u

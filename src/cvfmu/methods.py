@@ -1,0 +1,288 @@
+"""Constraint-violation methods in matrix form: none, baumgarte, reimpose, eliminate.
+
+All four share the *second approach* of the paper (except ``eliminate``, the first):
+the speeds are integrated with accelerations from
+
+    [M  G^T] [ u'] = [f    ]
+    [G   0 ] [-l ]   [gamma]
+
+written here without the saddle-point matrix as u' = a0 + M^-1 G^T (G M^-1 G^T)^+ (gamma - G a0),
+a0 = M^-1 f. The same kinetic-energy-metric correction is the paper's removal-imposition
+(Eqs. 23-24): u+ = u - M^-1 G^T (G M^-1 G^T)^+ (G u - g). With G = [-C I] it is Eq. (30);
+the G form needs no C, so it survives the four-bar's toggle positions, and the
+pseudo-inverse (a rank-revealing least-squares solve) keeps it defined where G itself
+loses rank.
+
+A method object owns the layout of the integrated state y = [q, speeds, extra] and gives
+the integrator its right-hand side ``rhs(t, y)`` and its ``post_step(t, y)`` hook.
+"""
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+
+from .errors import ParameterError, StepFailure
+from .model import Mechanism
+
+METHODS = ("none", "baumgarte", "reimpose", "eliminate")
+
+
+def mass_metric_correction(L: np.ndarray, G: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """dx = M^-1 G^T (G M^-1 G^T)^+ r, given the Cholesky factor L of M (M = L L^T).
+
+    With B = L^-1 G^T, (G M^-1 G^T)^+ = (B^T B)^+, and B (B^T B)^+ r is the minimum-norm
+    solution z of B^T z = r, found by an SVD-based least-squares solve that stays
+    defined (and finite) when G loses rank. Then dx = L^-T z.
+    """
+    B = np.linalg.solve(L, G.T)
+    z = np.linalg.lstsq(B.T, r, rcond=None)[0]
+    return np.linalg.solve(L.T, z)
+
+
+def cholesky(M: np.ndarray) -> np.ndarray:
+    try:
+        return np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        raise StepFailure("mass matrix M is not positive definite") from None
+
+
+def constrained_accelerations(M: np.ndarray, f: np.ndarray, G: np.ndarray,
+                              gamma: np.ndarray) -> np.ndarray:
+    """u' solving M u' = f + G^T l, G u' = gamma (Kane's Eqs. 8 + 12).
+
+    The constraint forces can cancel most of M^-1 f (the tricycle's gyroscopic terms grow
+    like u^2), which leaves a rounding error of eps |M^-1 f| in G u' - gamma. One step of
+    iterative refinement on that residual brings it down to eps |u'|, so that the
+    violation of the second approach stays constant, as Eq. (12) says it must.
+    """
+    L = cholesky(M)
+    a0 = np.linalg.solve(L.T, np.linalg.solve(L, f))
+    udot = a0 + mass_metric_correction(L, G, gamma - G @ a0)
+    return udot + mass_metric_correction(L, G, gamma - G @ udot)
+
+
+def impose(M: np.ndarray, G: np.ndarray, g: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Remove the old constraints, impose G u = g impulsively: Eqs. (23)-(24) in G form."""
+    return u - mass_metric_correction(cholesky(M), G, G @ u - g)
+
+
+class Method:
+    """A way to integrate one mechanism; subclasses differ in state, rhs and hook.
+
+    State layout: y = [q (nq), speeds (n_speeds), extra (n_extra)].
+    """
+
+    name = ""
+
+    def __init__(self, mechanism: Mechanism):
+        self.mech = mechanism
+        self.nq = len(mechanism.coordinates)
+        self.n = len(mechanism.speeds)
+        self.m = len(mechanism.violations)
+
+    # layout --------------------------------------------------------------------------------
+    @property
+    def n_speeds(self) -> int:
+        return self.n
+
+    @property
+    def n_extra(self) -> int:
+        return 0
+
+    @property
+    def size(self) -> int:
+        return self.nq + self.n_speeds + self.n_extra
+
+    def initial_state(self, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return np.concatenate([q, u, np.zeros(self.n_extra)])
+
+    def split(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q, u) with all n speeds, from the integrated state."""
+        return y[:self.nq], y[self.nq:self.nq + self.n]
+
+    # integration ---------------------------------------------------------------------------
+    def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        q, u = self.split(t, y)
+        mech = self.mech
+        G, _ = mech.constraints(t, q)
+        udot = constrained_accelerations(mech.mass_matrix(t, q), mech.forces(t, q, u), G,
+                                         self.acceleration_target(t, q, u, y))
+        return np.concatenate([mech.qdot(t, q, u), udot, self.extra_rate(t, q, u)])
+
+    def acceleration_target(self, t, q, u, y) -> np.ndarray:
+        return self.mech.gamma(t, q, u)
+
+    def extra_rate(self, t, q, u) -> np.ndarray:
+        return np.zeros(0)
+
+    post_step: Callable[[float, np.ndarray], np.ndarray | None] | None = None
+
+
+class NoSuppression(Method):
+    """The second approach as it stands: Eqs. (8), (10), (12), violations left to drift."""
+
+    name = "none"
+
+
+class Baumgarte(Method):
+    """Eq. (25): G u' = gamma - 2 alpha V - beta^2 int V dt, per constraint row.
+
+    V is the G-form residual G u - g (for the tricycle the same as Eq. 13). The integrals
+    of V are extra states, present only where some beta is nonzero.
+    """
+
+    name = "baumgarte"
+
+    def __init__(self, mechanism: Mechanism, alpha, beta):
+        super().__init__(mechanism)
+        self.alpha = _gains("alpha", alpha, self.m)
+        self.beta = _gains("beta", beta, self.m)
+        self._integral = bool(np.any(self.beta != 0.0))
+
+    @property
+    def n_extra(self) -> int:
+        return self.m if self._integral else 0
+
+    def acceleration_target(self, t, q, u, y):
+        G, g = self.mech.constraints(t, q)
+        target = self.mech.gamma(t, q, u) - 2.0 * self.alpha * (G @ u - g)
+        if self._integral:
+            target = target - self.beta ** 2 * y[self.nq + self.n:]
+        return target
+
+    def extra_rate(self, t, q, u):
+        if not self._integral:
+            return np.zeros(0)
+        G, g = self.mech.constraints(t, q)
+        return G @ u - g
+
+
+class Reimpose(Method):
+    """The paper's new method: after every accepted step, u jumps onto G u = g (Eqs. 23-24).
+
+    With ``project_positions`` the coordinates are first projected onto Phi(q) = 0 in the
+    mass metric (Newton's method), then the speeds onto the constraints at the new q.
+    """
+
+    name = "reimpose"
+
+    def __init__(self, mechanism: Mechanism, project_positions: bool = False,
+                 position_tol: float = 1e-14, max_newton: int = 20):
+        super().__init__(mechanism)
+        if project_positions and mechanism.holonomic(0.0, np.zeros(self.nq)) is None:
+            raise ParameterError(f"`project_positions` needs holonomic constraints; "
+                                 f"mechanism {mechanism.name!r} has none")
+        self.project_positions = project_positions
+        self.position_tol = position_tol
+        self.max_newton = max_newton
+
+    def post_step(self, t: float, y: np.ndarray) -> np.ndarray:
+        mech = self.mech
+        q, u = self.split(t, y)
+        if self.project_positions:
+            q = self.project_coordinates(t, q)
+        G, g = mech.constraints(t, q)
+        u = impose(mech.mass_matrix(t, q), G, g, u)
+        return np.concatenate([q, u, y[self.nq + self.n:]])
+
+    def project_coordinates(self, t: float, q: np.ndarray) -> np.ndarray:
+        """q+ = q - M^-1 Phi_q^T (Phi_q M^-1 Phi_q^T)^+ Phi, iterated to |Phi| <= tol."""
+        mech = self.mech
+        L = cholesky(mech.mass_matrix(t, q))  # metric frozen at the step's end
+        for _ in range(self.max_newton):
+            Phi, Phi_q = mech.holonomic(t, q)
+            if np.max(np.abs(Phi)) <= self.position_tol:
+                return q
+            q = q - mass_metric_correction(L, Phi_q, Phi)
+        Phi, _ = mech.holonomic(t, q)
+        if np.max(np.abs(Phi)) <= 100 * self.position_tol:
+            return q
+        raise StepFailure(f"position projection did not converge: max|Phi| = "
+                          f"{np.max(np.abs(Phi)):.3e} after {self.max_newton} Newton steps")
+
+
+class Eliminate(Method):
+    """The paper's first approach: only the independent speeds u_I are integrated.
+
+    u_D = G_D^-1 (g - G_I u_I) (Eq. 11 with C = -G_D^-1 G_I, D = G_D^-1 g), and Kane's
+    constrained equations (8): (T^T M T) u_I' = T^T (f - M w), where T = du/du_I and
+    w = [0; G_D^-1 gamma] collects the terms of u' that do not depend on u_I'.
+    Undefined where G_D is singular (the four-bar's toggle positions): there the step
+    fails with a message saying so.
+    """
+
+    name = "eliminate"
+    singular_condition = 1e10
+
+    def __init__(self, mechanism: Mechanism):
+        super().__init__(mechanism)
+        self.ind = list(mechanism.independent)
+        self.dep = list(mechanism.dependent)
+
+    @property
+    def n_speeds(self) -> int:
+        return self.n - self.m
+
+    def initial_state(self, q, u):
+        return np.concatenate([q, u[self.ind]])
+
+    def _dependent_block(self, t, q):
+        G, g = self.mech.constraints(t, q)
+        G_D = G[:, self.dep]
+        if not np.linalg.cond(G_D) < self.singular_condition:
+            raise StepFailure(f"eliminate: the dependent-speed block G_D is singular at "
+                              f"t = {t:.6g} s (cond = {np.linalg.cond(G_D):.3g}); the first "
+                              f"approach is undefined here, use method 'reimpose'")
+        return G, g, G_D
+
+    def split(self, t, y):
+        q = y[:self.nq]
+        G, g, G_D = self._dependent_block(t, q)
+        u = np.empty(self.n)
+        u[self.ind] = y[self.nq:]
+        u[self.dep] = np.linalg.solve(G_D, g - G[:, self.ind] @ u[self.ind])
+        return q, u
+
+    def rhs(self, t, y):
+        mech = self.mech
+        q, u = self.split(t, y)
+        G, _, G_D = self._dependent_block(t, q)
+        T = np.zeros((self.n, len(self.ind)))
+        T[self.ind, range(len(self.ind))] = 1.0
+        T[self.dep] = -np.linalg.solve(G_D, G[:, self.ind])
+        w = np.zeros(self.n)
+        w[self.dep] = np.linalg.solve(G_D, mech.gamma(t, q, u))
+        M = mech.mass_matrix(t, q)
+        uidot = np.linalg.solve(T.T @ M @ T, T.T @ (mech.forces(t, q, u) - M @ w))
+        return np.concatenate([mech.qdot(t, q, u), uidot])
+
+
+def _gains(name: str, values, m: int) -> np.ndarray:
+    arr = np.atleast_1d(np.asarray(values, dtype=float))
+    if arr.size == 1:
+        arr = np.full(m, float(arr[0]))
+    if arr.shape != (m,):
+        raise ParameterError(f"`{name}` must have one gain per constraint ({m}), got {values!r}")
+    for a in arr:
+        if not math.isfinite(a):
+            raise ParameterError(f"`{name}` must be finite, got {values!r}")
+    return arr
+
+
+def make_method(name: str, mechanism: Mechanism, *, project_positions: bool = False,
+                alpha=0.0, beta=0.0) -> Method:
+    """The method object for ``name`` (one of :data:`METHODS`)."""
+    if name not in METHODS:
+        raise ParameterError(f"`method` must be one of {', '.join(METHODS)}, got {name!r}")
+    if project_positions and name != "reimpose":
+        raise ParameterError(f"`project_positions` works with method 'reimpose' only, "
+                             f"got method {name!r}")
+    if name == "none":
+        return NoSuppression(mechanism)
+    if name == "baumgarte":
+        return Baumgarte(mechanism, alpha, beta)
+    if name == "reimpose":
+        return Reimpose(mechanism, project_positions)
+    return Eliminate(mechanism)

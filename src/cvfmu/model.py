@@ -1,0 +1,205 @@
+"""The mechanism interface: an unconstrained system plus its constraints.
+
+Every mechanism is written in the paper's terms, in matrix form:
+
+========================  ====================================  ==========
+object                    formula                               paper
+========================  ====================================  ==========
+coordinates, speeds       q (nq,), u (n,)
+kinematics                q' = A(q, t) u + b(q, t)              Eq. (10)
+unconstrained dynamics    M(q, t) u' = f(q, u, t)               Eqs. (1, 7)
+velocity constraints      G(q, t) u = g(q, t)   (m rows)        Eqs. (2, 15)
+violation measure         V = G u - g                           Eq. (13)
+acceleration constraints  G u' = gamma = g' - G' u              Eq. (12)
+holonomic constraints     Phi(q, t) = 0, Phi_q A = G (if any)
+========================  ====================================  ==========
+
+A mechanism knows physics only; the methods in :mod:`cvfmu.methods` know
+this matrix form only.
+"""
+from __future__ import annotations
+
+import abc
+import dataclasses
+import math
+from typing import Any, ClassVar
+
+import numpy as np
+
+from .errors import ParameterError
+
+
+def parameter(default: float, unit: str, description: str, *, positive: bool = False,
+              minimum: float | None = None, maximum: float | None = None) -> Any:
+    """A dataclass field for a physical datum: its SI unit, meaning and allowed range."""
+    return dataclasses.field(default=default, metadata={
+        "unit": unit, "description": description, "positive": positive,
+        "minimum": minimum, "maximum": maximum})
+
+
+def switch(default: bool, description: str) -> Any:
+    """A dataclass field for a Boolean option of a mechanism."""
+    return dataclasses.field(default=default, metadata={"unit": "", "description": description,
+                                                        "boolean": True})
+
+
+def validate_parameters(params: Any) -> None:
+    """Check every field of a parameter dataclass against its metadata.
+
+    Raises :class:`ParameterError` naming the parameter, the value and what is allowed.
+    """
+    owner = type(params).__name__
+    for field in dataclasses.fields(params):
+        value = getattr(params, field.name)
+        meta = field.metadata
+        if meta.get("boolean"):
+            if not isinstance(value, (bool, np.bool_)):
+                raise ParameterError(f"`{field.name}` of {owner} must be a Boolean, got {value!r}")
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+            raise ParameterError(f"`{field.name}` of {owner} must be a number "
+                                 f"[{meta.get('unit', '')}], got {value!r}")
+        if not math.isfinite(value):
+            raise ParameterError(f"`{field.name}` of {owner} must be finite, got {value!r}")
+        if meta.get("positive") and not value > 0:
+            raise ParameterError(f"`{field.name}` of {owner} must be positive "
+                                 f"[{meta['unit']}], got {value!r}")
+        if meta.get("minimum") is not None and value < meta["minimum"]:
+            raise ParameterError(f"`{field.name}` of {owner} must be >= {meta['minimum']} "
+                                 f"[{meta['unit']}], got {value!r}")
+        if meta.get("maximum") is not None and value > meta["maximum"]:
+            raise ParameterError(f"`{field.name}` of {owner} must be <= {meta['maximum']} "
+                                 f"[{meta['unit']}], got {value!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Signal:
+    """A named quantity of a mechanism (coordinate, speed, input or output) with its unit."""
+
+    name: str
+    unit: str
+    description: str
+    start: float = 0.0
+
+
+class Mechanism(abc.ABC):
+    """An unconstrained system M u' = f plus velocity constraints G u = g.
+
+    Subclasses set the class attributes and implement the abstract methods;
+    shapes below use nq coordinates, n speeds and m constraints.
+
+    Attributes
+    ----------
+    name : str
+        Registry name (``fourbar``, ``tricycle``).
+    Parameters : type
+        The parameter dataclass (fields made with :func:`parameter`).
+    inputs : tuple of Signal
+        Inputs a host may change between steps (held constant over a step).
+    """
+
+    name: ClassVar[str]
+    Parameters: ClassVar[type]
+    inputs: ClassVar[tuple[Signal, ...]] = ()
+    consistent_start_default: ClassVar[bool] = False
+
+    def __init__(self, params: Any = None):
+        params = self.Parameters() if params is None else params
+        validate_parameters(params)
+        self.params = params
+        self.input_values = {s.name: 0.0 for s in self.inputs}
+
+    # -- layout -------------------------------------------------------------------------------
+    @property
+    @abc.abstractmethod
+    def coordinates(self) -> tuple[Signal, ...]:
+        """The generalized coordinates q, in order (nq,)."""
+
+    @property
+    @abc.abstractmethod
+    def speeds(self) -> tuple[Signal, ...]:
+        """The generalized speeds u, in order (n,)."""
+
+    @property
+    @abc.abstractmethod
+    def violations(self) -> tuple[Signal, ...]:
+        """One violation measure number V_k per constraint row (m,), Eq. (13)."""
+
+    @property
+    @abc.abstractmethod
+    def dependent(self) -> tuple[int, ...]:
+        """Indices of the dependent speeds u_k (k = p+1..n in the paper), one per constraint."""
+
+    @property
+    def independent(self) -> tuple[int, ...]:
+        """Indices of the independent speeds u_r (r = 1..p)."""
+        dep = set(self.dependent)
+        return tuple(i for i in range(len(self.speeds)) if i not in dep)
+
+    @property
+    def extra_outputs(self) -> tuple[Signal, ...]:
+        """Mechanism-specific outputs beyond q, u and V (invariants, positions...)."""
+        return ()
+
+    # -- physics --------------------------------------------------------------------------------
+    @abc.abstractmethod
+    def mass_matrix(self, t: float, q: np.ndarray) -> np.ndarray:
+        """M : (n, n), symmetric positive definite, Eq. (7)."""
+
+    @abc.abstractmethod
+    def forces(self, t: float, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """f : (n,), so that M u' = f is Fr + Fr* = 0 of the unconstrained system, Eq. (1)."""
+
+    @abc.abstractmethod
+    def qdot(self, t: float, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """q' = A u + b : (nq,), Eq. (10)."""
+
+    @abc.abstractmethod
+    def constraints(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(G, g) : ((m, n), (m,)), velocity constraints G u = g, Eq. (2)."""
+
+    @abc.abstractmethod
+    def gamma(self, t: float, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """gamma = g' - G' u : (m,), right side of the acceleration constraints, Eq. (12)."""
+
+    def holonomic(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """(Phi, Phi_q) for holonomic constraints Phi(q, t) = 0, or None if there are none.
+
+        Where present, q' = u (A = I) and Phi_q = G, so the kinetic-energy metric M
+        also serves as the metric for the position projection.
+        """
+        return None
+
+    def outputs(self, t: float, q: np.ndarray, u: np.ndarray) -> dict[str, float]:
+        """Values of :attr:`extra_outputs` at (t, q, u)."""
+        return {}
+
+    def consistent_start(self, q: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Complete the dependent q and u from the independent ones (default: as given)."""
+        return q, u
+
+    def check_inputs(self) -> None:
+        """Raise :class:`ParameterError` if the current input values are out of range."""
+        for name, value in self.input_values.items():
+            if not math.isfinite(value):
+                raise ParameterError(f"input `{name}` must be finite, got {value!r}")
+
+    # -- the paper's measure ----------------------------------------------------------------
+    def violation(self, t: float, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """V_k = u_k - sum_r C_kr u_r - D_k : (m,), Eq. (13).
+
+        Computed from the G form as V = G_D^-1 (G u - g), with G_D the dependent columns:
+        identical to Eq. (13) wherever C exists. Where G_D is singular (the four-bar's
+        toggle positions) the least-squares value is returned, so V stays finite.
+        """
+        G, g = self.constraints(t, q)
+        residual = G @ u - g
+        G_D = G[:, self.dependent]
+        try:
+            return np.linalg.solve(G_D, residual)
+        except np.linalg.LinAlgError:
+            return np.linalg.lstsq(G_D, residual, rcond=None)[0]
+
+
+def names(signals: tuple[Signal, ...]) -> list[str]:
+    return [s.name for s in signals]

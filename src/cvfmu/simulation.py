@@ -1,0 +1,274 @@
+"""One simulated mechanism: state, stepping to a target time, outputs, saved states.
+
+:class:`Simulation` is what the FMU slave and :func:`simulate` both drive: it advances the
+chosen method with the chosen integrator to a target time, applying the method's hook
+after every accepted internal step, and on failure puts everything back as it was.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from .errors import CvfmuError, ParameterError, StepFailure
+from .integrators import INTEGRATORS, make_solver, retarget
+from .methods import make_method
+from .mechanisms import mechanism_class
+from .model import Mechanism, names
+
+COUNTERS = ("n_steps", "n_rhs", "max_abs_V")
+
+
+def make_parameters(cls: type, values: Mapping[str, Any] | None):
+    """The parameter dataclass ``cls`` with ``values`` applied (validated on use)."""
+    values = dict(values or {})
+    known = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise ParameterError(f"unknown parameter {unknown[0]!r} for {cls.__name__}; "
+                             f"allowed: {', '.join(sorted(known))}")
+    return cls(**values)
+
+
+def _positive(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) \
+            or not math.isfinite(value) or not value > 0:
+        raise ParameterError(f"`{name}` must be a positive finite number, got {value!r}")
+    return float(value)
+
+
+class Simulation:
+    """A mechanism integrated with one method and one integrator.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+    method : {'none', 'baumgarte', 'reimpose', 'eliminate'}
+    integrator : one of :data:`cvfmu.integrators.INTEGRATORS`
+    rtol, atol : float
+        Tolerances handed to the integrator.
+    start : mapping of coordinate/speed name to value, optional
+        Start values; unnamed ones take the mechanism's defaults (the paper's).
+    consistent_start : bool, optional
+        Complete the dependent q and u from the independent ones
+        (default: the mechanism's own choice, as the paper starts it).
+    project_positions, alpha, beta :
+        Options of the methods (see :mod:`cvfmu.methods`).
+    """
+
+    def __init__(self, mechanism: Mechanism, *, method: str = "reimpose",
+                 integrator: str = "kutta_merson", rtol: float = 1e-8, atol: float = 1e-10,
+                 start: Mapping[str, float] | None = None, consistent_start: bool | None = None,
+                 project_positions: bool = False, alpha=0.0, beta=0.0, t0: float = 0.0):
+        if integrator not in INTEGRATORS:
+            raise ParameterError(f"`integrator` must be one of {', '.join(INTEGRATORS)}, "
+                                 f"got {integrator!r}")
+        self.mech = mechanism
+        self.integrator = integrator
+        self.rtol = _positive("rtol", rtol)
+        self.atol = _positive("atol", atol)
+        self.method = make_method(method, mechanism, project_positions=project_positions,
+                                  alpha=alpha, beta=beta)
+        q, u = self._start_values(start, consistent_start)
+        self.t = float(t0)
+        self.y = self.method.initial_state(q, u)
+        self.h = 0.0  # the integrator's next step size; 0 lets it choose
+        self.n_steps = 0
+        self.n_rhs = 0
+        self.max_abs_V = float(np.max(np.abs(mechanism.violation(t0, q, u)), initial=0.0))
+        self.cpu_time = 0.0
+        self.solver = None
+        self._inputs_changed = False
+        self.output_names = (["time"] + names(mechanism.coordinates) + names(mechanism.speeds)
+                             + names(mechanism.violations) + names(mechanism.extra_outputs)
+                             + list(COUNTERS))
+
+    def _start_values(self, start, consistent_start):
+        mech = self.mech
+        q = np.array([s.start for s in mech.coordinates], dtype=float)
+        u = np.array([s.start for s in mech.speeds], dtype=float)
+        index = {s.name: (q, i) for i, s in enumerate(mech.coordinates)}
+        index.update({s.name: (u, i) for i, s in enumerate(mech.speeds)})
+        for key, value in (start or {}).items():
+            if key not in index:
+                raise ParameterError(f"unknown start value {key!r} for {mech.name}; "
+                                     f"allowed: {', '.join(index)}")
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) \
+                    or not math.isfinite(value):
+                raise ParameterError(f"start value `{key}` must be a finite number, "
+                                     f"got {value!r}")
+            arr, i = index[key]
+            arr[i] = value
+        if consistent_start is None:
+            consistent_start = mech.consistent_start_default
+        if consistent_start:
+            q, u = mech.consistent_start(q, u)
+        return q, u
+
+    # -- inputs ------------------------------------------------------------------------------
+    def set_input(self, name: str, value: float) -> None:
+        if name not in self.mech.input_values:
+            raise ParameterError(f"unknown input {name!r} for {self.mech.name}; "
+                                 f"allowed: {', '.join(self.mech.input_values)}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ParameterError(f"input `{name}` must be finite, got {value!r}")
+        if value != self.mech.input_values[name]:
+            self.mech.input_values[name] = value
+            self._inputs_changed = True
+
+    # -- stepping ----------------------------------------------------------------------------
+    def _rhs(self, t, y):
+        self.n_rhs += 1
+        return self.method.rhs(t, y)
+
+    def _post_step(self, t, y):
+        y_new = y if self.method.post_step is None else self.method.post_step(t, y)
+        q, u = self.method.split(t, y_new)
+        self.max_abs_V = max(self.max_abs_V, float(np.max(np.abs(
+            self.mech.violation(t, q, u)), initial=0.0)))
+        return None if y_new is y else y_new
+
+    def advance_to(self, t_target: float,
+                   on_step: Callable[["Simulation"], None] | None = None) -> None:
+        """Integrate from the current time to ``t_target`` exactly.
+
+        ``on_step(self)`` is called after every accepted internal step. On any failure
+        the state (time, q, u, step size, counters) is restored and :class:`StepFailure`
+        is raised with the reason.
+        """
+        if not t_target > self.t:
+            if t_target == self.t:
+                return
+            raise ParameterError(f"target time {t_target!r} lies before the current time "
+                                 f"{self.t!r}")
+        saved = self.get_state()
+        started = time.process_time()
+        try:
+            self.mech.check_inputs()
+            solver = self._solver_towards(t_target)
+            while solver.status == "running":
+                message = solver.step()
+                if solver.status == "failed":
+                    raise StepFailure(f"{self.integrator} failed at t = {solver.t:.9g} s: "
+                                      f"{message}")
+                if not np.all(np.isfinite(solver.y)):
+                    raise StepFailure(f"non-finite state at t = {solver.t:.9g} s")
+                self.n_steps += 1
+                self.t, self.y = solver.t, solver.y
+                if on_step is not None:
+                    on_step(self)
+            self.t, self.y, self.h = float(solver.t), solver.y.copy(), solver.step_size
+        except (CvfmuError, np.linalg.LinAlgError, ArithmeticError) as exc:
+            self.set_state(saved)
+            if isinstance(exc, StepFailure):
+                raise
+            raise StepFailure(f"step to t = {t_target!r} s failed: {exc}") from exc
+        finally:
+            self.cpu_time += time.process_time() - started
+
+    def _solver_towards(self, t_target):
+        if self.solver is None:
+            self.solver = make_solver(self.integrator, self._rhs, self.t, self.y, t_target,
+                                      rtol=self.rtol, atol=self.atol, first_step=self.h or None,
+                                      post_step=self._post_step)
+        else:
+            retarget(self.solver, t_target)
+            if self._inputs_changed:
+                self.solver._move_state(self.solver.y)  # cached f(t, y) used the old inputs
+        self._inputs_changed = False
+        return self.solver
+
+    # -- outputs -------------------------------------------------------------------------------
+    def outputs(self) -> dict[str, float]:
+        """Every output at the current time, by name (see :attr:`output_names`)."""
+        mech = self.mech
+        q, u = self.method.split(self.t, self.y)
+        values = {"time": self.t}
+        values.update(zip(names(mech.coordinates), q.tolist()))
+        values.update(zip(names(mech.speeds), u.tolist()))
+        values.update(zip(names(mech.violations), mech.violation(self.t, q, u).tolist()))
+        values.update(mech.outputs(self.t, q, u))
+        values.update(n_steps=self.n_steps, n_rhs=self.n_rhs, max_abs_V=self.max_abs_V)
+        return values
+
+    # -- saved states --------------------------------------------------------------------------
+    def get_state(self) -> dict[str, Any]:
+        """The whole numeric state as plain numbers (JSON-serializable, no pickle)."""
+        return {"t": self.t, "y": [float(v) for v in self.y], "h": self.h,
+                "n_steps": self.n_steps, "n_rhs": self.n_rhs, "max_abs_V": self.max_abs_V,
+                "inputs": dict(self.mech.input_values)}
+
+    def set_state(self, state: Mapping[str, Any]) -> None:
+        """Restore a state from :meth:`get_state`; the integrator restarts from it.
+
+        Runge-Kutta integrators continue exactly as they would have (their state is t, y
+        and the step size); BDF, Radau and LSODA restart their history at order one.
+        """
+        y = np.array(state["y"], dtype=float)
+        if y.shape != self.y.shape:
+            raise ParameterError(f"saved state has {y.size} states, expected {self.y.size}")
+        self.t, self.y, self.h = float(state["t"]), y, float(state["h"])
+        self.n_steps, self.n_rhs = int(state["n_steps"]), int(state["n_rhs"])
+        self.max_abs_V = float(state["max_abs_V"])
+        self.mech.input_values.update(state["inputs"])
+        self.solver = None
+        self._inputs_changed = False
+
+
+class SimulationResult(np.ndarray):
+    """A structured array (``time`` first, then the outputs) with run facts in ``info``:
+    n_steps, n_rhs, max_abs_V, cpu_time, status ('ok' or 'failed') and message."""
+
+    def __array_finalize__(self, obj):
+        self.info = getattr(obj, "info", {})
+
+
+def simulate(mechanism: str, t_end: float, *, method: str = "reimpose",
+             integrator: str = "kutta_merson", rtol: float = 1e-8, atol: float = 1e-10,
+             output_interval: float | None = None, parameters: Mapping[str, Any] | None = None,
+             start: Mapping[str, float] | None = None, inputs: Mapping[str, float] | None = None,
+             consistent_start: bool | None = None, project_positions: bool = False,
+             alpha=0.0, beta=0.0) -> SimulationResult:
+    """Simulate a mechanism of the paper from 0 to ``t_end``.
+
+    ``output_interval=None`` records after every accepted integration step; otherwise
+    outputs are recorded on the grid k * output_interval, each reached exactly.
+    A failed step ends the run early: the rows up to the last good time are returned
+    with ``info['status'] == 'failed'`` and the reason in ``info['message']``.
+    """
+    cls = mechanism_class(mechanism)
+    t_end = float(t_end)
+    if not (math.isfinite(t_end) and t_end > 0):
+        raise ParameterError(f"`t_end` must be a positive finite time in s, got {t_end!r}")
+    mech = cls(make_parameters(cls.Parameters, parameters))
+    sim = Simulation(mech, method=method, integrator=integrator, rtol=rtol, atol=atol,
+                     start=start, consistent_start=consistent_start,
+                     project_positions=project_positions, alpha=alpha, beta=beta)
+    for name, value in (inputs or {}).items():
+        sim.set_input(name, value)
+    rows = [sim.outputs()]
+    status, message = "ok", ""
+    try:
+        if output_interval is None:
+            sim.advance_to(t_end, on_step=lambda s: rows.append(s.outputs()))
+        else:
+            interval = _positive("output_interval", output_interval)
+            n_out = int(round(t_end / interval))
+            grid = [k * interval for k in range(1, n_out + 1)]
+            if not math.isclose(grid[-1], t_end, rel_tol=1e-12):
+                grid.append(t_end)
+            for t in grid:
+                sim.advance_to(t)
+                rows.append(sim.outputs())
+    except StepFailure as exc:
+        status, message = "failed", str(exc)
+    dtype = [(n, np.float64) for n in sim.output_names]
+    result = np.array([tuple(r[n] for n in sim.output_names) for r in rows],
+                      dtype=dtype).view(SimulationResult)
+    result.info = {"n_steps": sim.n_steps, "n_rhs": sim.n_rhs, "max_abs_V": sim.max_abs_V,
+                   "cpu_time": sim.cpu_time, "status": status, "message": message}
+    return result

@@ -1,0 +1,24 @@
+"""Shared fixtures: runs that several tests read are made once per session."""
+import numpy as np
+import pytest
+
+import cvfmu
+
+EPS = np.finfo(float).eps
+
+
+_RUNS = {}
+
+
+def run(mechanism, t_end, **options):
+    """A :func:`cvfmu.simulate` call made once per session for the same arguments."""
+    key = repr((mechanism, t_end, sorted(options.items())))
+    if key not in _RUNS:
+        _RUNS[key] = cvfmu.simulate(mechanism, t_end, **options)
+    return _RUNS[key]
+
+
+@pytest.fixture(scope="session")
+def fourbar_reimpose_1000():
+    """The paper's four-bar, 1000 s, reimpose, Kutta-Merson, rtol 1e-8, every step."""
+    return run("fourbar", 1000.0, method="reimpose", integrator="kutta_merson", rtol=1e-8)

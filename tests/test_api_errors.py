@@ -1,0 +1,44 @@
+"""The Python API: result shape, and clear errors for bad input."""
+import math
+
+import numpy as np
+import pytest
+
+import cvfmu
+
+
+def test_result_is_a_structured_array_with_time_first():
+    r = cvfmu.simulate("fourbar", 2.0, output_interval=0.5)
+    assert r.dtype.names[0] == "time"
+    np.testing.assert_allclose(r["time"], [0, 0.5, 1.0, 1.5, 2.0], atol=0)
+    for key in ("n_steps", "n_rhs", "max_abs_V", "cpu_time", "status"):
+        assert key in r.info
+    assert r.info["n_steps"] == r["n_steps"][-1] > 0
+    assert r.info["cpu_time"] > 0
+
+
+@pytest.mark.parametrize("kwargs, words", [
+    (dict(mechanism="fourbar", parameters={"lA": -0.2}), ["lA", "-0.2", "positive"]),
+    (dict(mechanism="tricycle", parameters={"mA": 0.0}), ["mA", "0.0", "positive"]),
+    (dict(mechanism="fourbar", start={"u1": math.nan}), ["u1", "nan", "finite"]),
+    (dict(mechanism="fourbar", start={"u7": 1.0}), ["u7", "u1"]),
+    (dict(mechanism="fourbar", method="magic"), ["method", "magic", "reimpose"]),
+    (dict(mechanism="fourbar", integrator="Euler"), ["integrator", "Euler", "kutta_merson"]),
+    (dict(mechanism="bicycle"), ["mechanism", "bicycle", "fourbar"]),
+    (dict(mechanism="fourbar", parameters={"mass": 1.0}), ["mass", "rho"]),
+    (dict(mechanism="fourbar", rtol=-1e-6), ["rtol", "-1e-06", "positive"]),
+    (dict(mechanism="tricycle", project_positions=True), ["project_positions"]),
+    (dict(mechanism="tricycle", method="baumgarte", alpha=[1, 2, 3]), ["alpha", "2"]),
+])
+def test_bad_input_raises_value_error_naming_it(kwargs, words):
+    mechanism = kwargs.pop("mechanism")
+    with pytest.raises(ValueError) as info:
+        cvfmu.simulate(mechanism, 1.0, **kwargs)
+    for word in words:
+        assert word in str(info.value)
+
+
+def test_a_failed_step_ends_the_run_with_a_reason_not_a_crash():
+    r = cvfmu.simulate("tricycle", 1.0, inputs={"q4": 1.55}, output_interval=0.5)
+    assert r.info["status"] == "failed"
+    assert "q4" in r.info["message"] and len(r) == 1

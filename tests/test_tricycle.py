@@ -1,0 +1,94 @@
+"""The tricycle against hand derivations: Eq. (33) geometry, Eq. (34) corrected, Kane's Eq. (8)."""
+import math
+
+import numpy as np
+import pytest
+
+from cvfmu.mechanisms import Tricycle
+from cvfmu.methods import impose
+from conftest import EPS, run
+
+PAPER = {"paper_c31": True}
+U0 = np.array([59.70, 6.1, 6.1])
+Q4 = 0.1984
+TOL = dict(rtol=1e-10, atol=1e-10)
+
+
+def test_geometric_coefficients_follow_from_the_wheel_positions():
+    """No side slip at A-bar (x = -L/2) and at the steered A-hat (x = +L/2), solved by hand."""
+    tri = Tricycle(Tricycle.Parameters(L=2.0))
+    G, _ = tri.constraints(0.0, np.zeros(0))
+    u1 = 3.0
+    u = np.array([u1, 0.5 * math.tan(Q4) * u1, math.tan(Q4) / 2.0 * u1])
+    v_rear_a2 = u[1] - 1.0 * u[2]
+    v_front_d2 = -u[0] * math.sin(Q4) + (u[1] + 1.0 * u[2]) * math.cos(Q4)
+    assert abs(v_rear_a2) < 1e-15 and abs(v_front_d2) < 1e-14
+    assert np.max(np.abs(G @ u)) < 1e-15
+
+
+def test_printed_form_gives_the_paper_initial_violation():
+    r = run("tricycle", 1.0, method="none", parameters=PAPER, output_interval=1.0)
+    expected = 6.1 - 0.5 * math.tan(Q4) * 59.70  # Eq. (13) with the printed C21 = C31
+    assert expected == pytest.approx(0.0988119, abs=1e-7)
+    assert r["V2"][0] == pytest.approx(expected, abs=1e-15)
+    assert r["V3"][0] == pytest.approx(expected, abs=1e-15)
+
+
+def test_none_keeps_the_violation_constant():
+    """With G constant, Eq. (12) makes V' = 0: the second approach carries V unchanged."""
+    r = run("tricycle", 120.0, method="none", parameters=PAPER, **TOL)
+    assert r.info["status"] == "ok"
+    for name in ("V2", "V3"):
+        assert np.max(np.abs(r[name] / r[name][0] - 1)) < 1e-9
+
+
+def test_corrected_eq34_is_the_imposition():
+    tri = Tricycle(Tricycle.Parameters(paper_c31=True))
+    p = tri.params
+    c21, c31 = tri.coefficients()
+    u1 = (p.mA * U0[0] + c21 * p.mA * U0[1] + c31 * p.IA * U0[2]) / (
+        p.mA * (1 + c21 ** 2) + c31 ** 2 * p.IA)
+    G, g = tri.constraints(0.0, np.zeros(0))
+    u = impose(tri.mass_matrix(0.0, np.zeros(0)), G, g, U0)
+    np.testing.assert_allclose(u, [u1, c21 * u1, c31 * u1], rtol=1e-14)
+
+
+def test_reimpose_holds_the_constraints_and_the_exact_straight_line():
+    r = run("tricycle", 120.0, method="reimpose", parameters=PAPER, **TOL)
+    assert r.info["status"] == "ok"
+    u = np.column_stack([r["u1"], r["u2"], r["u3"]])
+    V = np.column_stack([r["V2"], r["V3"]])
+    bound = 4 * EPS * np.max(np.abs(u), axis=1)
+    assert np.all(np.max(np.abs(V[1:]), axis=1) <= bound[1:])
+    # Kane's Eq. (8) with u2 = C21 u1, u3 = C31 u1: (mA (1 + C21^2) + IA C31^2) u1' = F
+    tri = Tricycle(Tricycle.Parameters(paper_c31=True))
+    c21, c31 = tri.coefficients()
+    slope = 10.0 / (0.01 * (1 + c21 ** 2) + 0.25 * c31 ** 2)
+    t, u1 = r["time"][1:], r["u1"][1:]
+    # rounding: the gyroscopic forces mA u2 u3 (~1e6 N at the end) cancel to leave F = 10 N
+    np.testing.assert_allclose(u1, u1[0] + slope * (t - t[0]), rtol=1e-10)
+    assert len(t) >= 3
+
+
+def test_baumgarte_needs_many_more_steps_and_leaves_a_violation():
+    base = run("tricycle", 120.0, method="reimpose", parameters=PAPER, **TOL)
+    baum = run("tricycle", 120.0, method="baumgarte", alpha=(500.0, 5.0), parameters=PAPER,
+               output_interval=120.0, **TOL)
+    assert baum.info["status"] == "ok"
+    assert 1e-7 < abs(baum["V2"][-1]) < 1e-5
+    assert baum.info["n_steps"] >= 100 * base.info["n_steps"]
+
+
+def test_position_is_integrated_only_when_asked_and_runs_on_the_steering_circle():
+    plain = run("tricycle", 1.0, output_interval=1.0)
+    assert "x" not in plain.dtype.names
+    r = run("tricycle", 1.0, parameters={"track_position": True}, output_interval=0.01, **TOL)
+    # With no side slip and q4 fixed, A turns about a fixed centre on the rear axle line,
+    # at (-L/2, L/tan q4) in the a1, a2 axes of A: that centre must not move.
+    L = 1.0
+    rel = np.array([-L / 2, L / math.tan(Q4)])
+    c, s = np.cos(r["heading"]), np.sin(r["heading"])
+    centre = np.column_stack([r["x"] + c * rel[0] - s * rel[1], r["y"] + s * rel[0] + c * rel[1]])
+    spread = np.max(np.abs(centre[2:] - centre[2]), axis=0)
+    assert np.all(spread < 1e-7 * np.hypot(*rel)), spread
+    assert r["heading"][-1] > 2 * math.pi  # at least one full turn, so the test has teeth
