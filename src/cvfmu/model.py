@@ -178,6 +178,10 @@ class Mechanism(abc.ABC):
         """Complete the dependent q and u from the independent ones (default: as given)."""
         return q, u
 
+    def active_inputs(self) -> tuple[Signal, ...]:
+        """Inputs a host may change during the run (the others keep their start value)."""
+        return self.inputs
+
     def check_inputs(self) -> None:
         """Raise :class:`ParameterError` if the current input values are out of range."""
         for name, value in self.input_values.items():

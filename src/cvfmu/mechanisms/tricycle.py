@@ -39,6 +39,8 @@ class TricycleParameters:
                                 "blows up at pi/2)", positive=True, maximum=1.56)
     paper_c31: bool = switch(False, "use the printed C31 = 0.5 tan(q4)/L instead of tan(q4)/L")
     track_position: bool = switch(False, "also integrate the position and heading of A in N")
+    steer_input: bool = switch(False, "let the host change q4 during the run (else q4 keeps "
+                               "its start value)")
 
 
 class Tricycle(Mechanism):
@@ -93,6 +95,9 @@ class Tricycle(Mechanism):
 
     def gamma(self, t, q, u):
         return self.zeros
+
+    def active_inputs(self):
+        return self.inputs if self.params.steer_input else self.inputs[:1]
 
     def check_inputs(self):
         super().check_inputs()

@@ -1,0 +1,181 @@
+"""One generic pythonfmu co-simulation slave that serves any mechanism.
+
+An entry script in ``fmus/`` subclasses :class:`MechanismSlave` and names the mechanism;
+everything else (variables, units, stepping, saved states) is derived from the mechanism
+and its parameter dataclass. This module knows FMI only: physics lives in
+:mod:`cvfmu.mechanisms`, the constraint methods in :mod:`cvfmu.methods`.
+
+Variables (FMI names are part of the interface):
+
+* parameters: every field of the mechanism's parameter dataclass (with its unit),
+  ``method``, ``project_positions``, ``integrator``, ``rtol``, ``atol``, the Baumgarte gains
+  ``alpha<k>``/``beta<k>`` per constraint V_k, start values ``<q>_0``/``<u>_0`` and
+  ``consistent_start``;
+* inputs: the mechanism's inputs (held constant over each communication step);
+* outputs: q, u, V, the mechanism's extra outputs, ``n_steps``, ``n_rhs``, ``max_abs_V``.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
+from pythonfmu.enums import Fmi2Status
+from pythonfmu.variables import Boolean, Integer, Real, String
+
+from .errors import CvfmuError
+from .integrators import INTEGRATORS
+from .mechanisms import mechanism_class
+from .methods import METHODS
+from .model import names
+from .simulation import Simulation, make_parameters
+
+PARAMETER = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
+OPTIONS = (
+    ("method", String, "reimpose", "constraint method: " + ", ".join(METHODS)),
+    ("project_positions", Boolean, False, "also project q onto Phi(q) = 0 (holonomic only)"),
+    ("integrator", String, "kutta_merson", "integrator: " + ", ".join(INTEGRATORS)),
+    ("rtol", Real, 1e-8, "relative tolerance of the integrator"),
+    ("atol", Real, 1e-10, "absolute tolerance of the integrator"),
+)
+
+
+class MechanismSlave(Fmi2Slave):
+    """FMI 2.0 co-simulation slave for the mechanism named by :attr:`mechanism`."""
+
+    mechanism = ""
+    author = "cvfmu"
+    license = "MIT"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        cls = mechanism_class(self.mechanism)
+        self.description = (cls.__doc__ or cls.name).strip().splitlines()[0]
+        self.mech_class = cls
+        self.values: dict[str, object] = {}
+        self.units: dict[str, str] = {}
+        self.sim: Simulation | None = None
+        self.failed = False
+        probe = cls()  # the default mechanism, for names and defaults only
+        self.output_names: list[str] = []
+        for field in dataclasses.fields(cls.Parameters):
+            meta = field.metadata
+            kind = Boolean if meta.get("boolean") else Real
+            self._add(field.name, kind, field.default,
+                      f"{meta['description']} [{meta['unit']}]", meta["unit"], **PARAMETER)
+        for name, kind, default, text in OPTIONS:
+            self._add(name, kind, default, text, "1" if name.endswith("tol") else "",
+                      **PARAMETER)
+        for k, v in enumerate(probe.violations):
+            index = v.name[1:]
+            self._add(f"alpha{index}", Real, 0.0, f"Baumgarte gain alpha for {v.name} [1/s]",
+                      "1/s", **PARAMETER)
+            self._add(f"beta{index}", Real, 0.0, f"Baumgarte gain beta for {v.name} [1/s]",
+                      "1/s", **PARAMETER)
+        for s in probe.coordinates + probe.speeds:
+            self._add(f"{s.name}_0", Real, s.start, f"start value of {s.name}: {s.description}",
+                      s.unit, **PARAMETER)
+        self._add("consistent_start", Boolean, cls.consistent_start_default,
+                  "complete the dependent q and u from the independent ones", "", **PARAMETER)
+        for s in cls.inputs:
+            self._add(s.name, Real, s.start, f"{s.description} [{s.unit}]", s.unit,
+                      causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+                      validate=True)
+        for s in probe.coordinates + probe.speeds + probe.violations + probe.extra_outputs:
+            self._output(s.name, Real, s.start, f"{s.description} [{s.unit}]", s.unit)
+        self._output("n_steps", Integer, 0, "accepted integration steps so far", "")
+        self._output("n_rhs", Integer, 0, "right-hand-side evaluations so far", "")
+        self._output("max_abs_V", Real, 0.0, "largest |V_k| after any step so far", "")
+
+    # -- variables -----------------------------------------------------------------------------
+    def _add(self, name, kind, default, description, unit, *, causality, variability,
+             validate=False):
+        self.values[name] = default
+        self.units[name] = unit
+        setter = self._checked_setter(name) if validate else (
+            lambda value, name=name: self.values.__setitem__(name, value))
+        self.register_variable(kind(name, causality=causality, variability=variability,
+                                    description=description, setter=setter,
+                                    getter=lambda name=name: self.values[name]))
+
+    def _output(self, name, kind, default, description, unit):
+        variability = (Fmi2Variability.discrete if kind is Integer
+                       else Fmi2Variability.continuous)
+        self.output_names.append(name)
+        self.values[name] = default
+        self.units[name] = unit
+        self.register_variable(kind(name, causality=Fmi2Causality.output,
+                                    variability=variability, description=description,
+                                    getter=lambda name=name: self.values[name]))
+
+    def _checked_setter(self, name):
+        def set_input(value):
+            if not math.isfinite(value):
+                message = f"input `{name}` must be finite, got {value!r}; value not applied"
+                self.log(message, Fmi2Status.error)
+                raise ValueError(message)
+            self.values[name] = value
+        return set_input
+
+    # -- life cycle ----------------------------------------------------------------------------
+    def exit_initialization_mode(self):
+        try:
+            self.sim = self._make_simulation()
+            self._apply_inputs(self.sim.mech.inputs)
+            self._publish()
+        except CvfmuError as exc:
+            self.log(f"{self.modelName}: {exc}", Fmi2Status.error)
+            raise
+
+    def _make_simulation(self) -> Simulation:
+        cls = self.mech_class
+        fields = [f.name for f in dataclasses.fields(cls.Parameters)]
+        mech = cls(make_parameters(cls.Parameters, {k: self.values[k] for k in fields}))
+        indices = [v.name[1:] for v in mech.violations]
+        start = {s.name: self.values[f"{s.name}_0"] for s in mech.coordinates + mech.speeds}
+        return Simulation(
+            mech, method=self.values["method"], integrator=self.values["integrator"],
+            rtol=self.values["rtol"], atol=self.values["atol"], start=start,
+            consistent_start=bool(self.values["consistent_start"]),
+            project_positions=bool(self.values["project_positions"]),
+            alpha=[self.values[f"alpha{k}"] for k in indices],
+            beta=[self.values[f"beta{k}"] for k in indices])
+
+    def _apply_inputs(self, signals):
+        """Hand input values to the simulation; at start all, later the active ones only."""
+        for s in signals:
+            self.sim.set_input(s.name, self.values[s.name])
+
+    def _publish(self):
+        outputs = self.sim.outputs()
+        for name in self.output_names:
+            value = outputs[name]
+            self.values[name] = int(value) if name in ("n_steps", "n_rhs") else float(value)
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        sim = self.sim
+        if not math.isclose(current_time, sim.t, rel_tol=1e-12, abs_tol=1e-12):
+            self.log(f"do_step from t = {current_time!r} s, but the FMU is at t = {sim.t!r} s",
+                     Fmi2Status.error)
+            return False
+        try:
+            self._apply_inputs(sim.mech.active_inputs())
+            sim.advance_to(current_time + step_size)
+        except CvfmuError as exc:
+            self.log(f"{self.modelName} step [{current_time!r}, {current_time + step_size!r}] "
+                     f"failed; state kept at t = {sim.t!r} s: {exc}", Fmi2Status.warning)
+            return False
+        self._publish()
+        return True
+
+    # -- saved states: plain numbers, serialized as JSON by pythonfmu --------------------------
+    def _get_fmu_state(self):
+        return {"values": dict(self.values),
+                "simulation": None if self.sim is None else self.sim.get_state()}
+
+    def _set_fmu_state(self, state):
+        self.values.update(state["values"])
+        if state["simulation"] is not None:
+            if self.sim is None:
+                self.sim = self._make_simulation()
+            self.sim.set_state(state["simulation"])
