@@ -16,8 +16,10 @@ Variables (FMI names are part of the interface):
 """
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import math
+import sys
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
 from pythonfmu.enums import Fmi2Status
@@ -46,6 +48,10 @@ class MechanismSlave(Fmi2Slave):
     mechanism = ""
     author = "cvfmu"
     license = "MIT"
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        _balance_entry_module_refcount(cls)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -179,3 +185,20 @@ class MechanismSlave(Fmi2Slave):
             if self.sim is None:
                 self.sim = self._make_simulation()
             self.sim.set_state(state["simulation"])
+
+
+def _balance_entry_module_refcount(cls: type) -> None:
+    """Undo pythonfmu's extra Py_DECREF of the entry module's namespace.
+
+    pythonfmu 0.7.0's C++ findClass, run by every fmi2Instantiate, imports the entry
+    script, executes its source once more in the module's namespace and then releases that
+    *borrowed* dict. Without help the dict is freed at the first instantiation while the
+    module still uses it, and the host crashes (at once or in a later fmi2Instantiate,
+    depending on what reuses the memory). The entry class is created once at import and
+    once per findClass, so taking one reference here, per class creation, keeps one spare
+    reference that absorbs each release. Where the C++ did not run (builder, in-process
+    tests) the dict merely lives on, which is harmless.
+    """
+    module = sys.modules.get(cls.__module__)
+    if module is not None:
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(vars(module)))

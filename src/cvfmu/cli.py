@@ -1,0 +1,96 @@
+"""The command line: cvfmu build | run | validate | report."""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .errors import ScenarioError
+
+
+def _build(args) -> int:
+    from .build import build_all
+
+    for fmu in build_all(Path(args.source), Path(args.dest) if args.dest else None):
+        print(f"built {fmu}")
+    return 0
+
+
+def _load_all(paths, fmu_dir):
+    from . import scenario
+
+    loaded, problems = [], []
+    for path in paths:
+        try:
+            loaded.append(scenario.load(path, fmu_dir))
+        except ScenarioError as exc:
+            problems += exc.problems
+    return loaded, problems
+
+
+def _validate(args) -> int:
+    loaded, problems = _load_all(args.scenarios, args.fmus)
+    for line in problems:
+        print(line, file=sys.stderr)
+    for s in loaded:
+        print(f"{s.path}: ok ({len(s.variants)} variants)")
+    return len(problems)
+
+
+def _run(args) -> int:
+    from . import scenario
+
+    failures = 0
+    for path in args.scenarios:
+        loaded, problems = _load_all([path], args.fmus)
+        if problems:
+            for line in problems:
+                print(line, file=sys.stderr)
+            return 2
+        summary = scenario.run(loaded[0], args.results, progress=not args.quiet)
+        for v in summary["variants"]:
+            checks = v.get("checks", [])
+            bad = [c["check"] for c in checks if not c["passed"]]
+            failures += bool(bad) or v["status"] != "ok"
+            state = v["status"] if not bad else "check failed: " + "; ".join(bad)
+            print(f"{loaded[0].name}/{v['variant']}: {state} (CPU {v['cpu_time']:.2f} s)")
+    return 1 if failures and args.strict else 0
+
+
+def _report(args) -> int:
+    from .report import write_report
+
+    print(f"wrote {write_report(args.results)}")
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="cvfmu", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("build", help="build the FMUs from the entry scripts in fmus/")
+    p.add_argument("--source", default="fmus", help="folder of entry scripts (default fmus)")
+    p.add_argument("--dest", default=None, help="where the .fmu files go (default: --source)")
+    p.set_defaults(func=_build)
+    for name, func, text in (("run", _run, "run scenario files through fmpy"),
+                             ("validate", _validate, "check scenario files; exit code = "
+                                                     "number of problems")):
+        p = sub.add_parser(name, help=text)
+        p.add_argument("scenarios", nargs="+", help="TOML scenario files")
+        p.add_argument("--fmus", default="fmus", help="folder of built FMUs (default fmus)")
+        p.add_argument("--results", default="results", help="output folder (default results)")
+        p.add_argument("--quiet", action="store_true", help="no progress bar")
+        p.add_argument("--strict", action="store_true", help="exit 1 if a check fails")
+        p.set_defaults(func=func)
+    p = sub.add_parser("report", help="write results/report.md from the run summaries")
+    p.add_argument("--results", default="results")
+    p.set_defaults(func=_report)
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"cvfmu {args.command}: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,62 @@
+"""matplotlib figures written as PNG (no display needed)."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+FLOOR = 1e-20  # |V| of exactly 0 drawn at this level on the log axis
+
+
+def violation_columns(result) -> list[str]:
+    return [n for n in result.dtype.names if re.fullmatch(r"V\d+", n)]
+
+
+def violation_plot(runs: dict, path: Path, title: str = "") -> None:
+    """max_k |V_k| against time, one line per variant, log scale."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for name, r in runs.items():
+        cols = violation_columns(r)
+        if not cols:
+            continue
+        v = np.max(np.abs(np.column_stack([r[c] for c in cols])), axis=1)
+        ax.semilogy(r["time"], np.maximum(v, FLOOR), label=name)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("max |V_k|")
+    ax.set_title(f"{title}: constraint violation measure numbers")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def invariant_error(result, name: str, target) -> tuple[np.ndarray, str]:
+    x = result[name]
+    if target == "initial":
+        return x / x[0] - 1.0, f"{name}/{name}(0) - 1"
+    return x - float(target), f"{name} - {target:g}"
+
+
+def invariant_plot(runs: dict, invariants: dict, path: Path, title: str = "") -> None:
+    """|invariant error| against time, one panel per invariant, log scale."""
+    fig, axes = plt.subplots(len(invariants), 1, figsize=(7, 2.8 * len(invariants)),
+                             squeeze=False, sharex=True)
+    for ax, (name, target) in zip(axes[:, 0], invariants.items()):
+        label = name
+        for variant, r in runs.items():
+            err, label = invariant_error(r, name, target)
+            ax.semilogy(r["time"], np.maximum(np.abs(err), FLOOR), label=variant)
+        ax.set_ylabel(f"|{label}|")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0, 0].set_title(f"{title}: invariant errors")
+    axes[0, 0].legend(fontsize=8)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

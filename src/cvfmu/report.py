@@ -1,0 +1,58 @@
+"""results/report.md: each scenario's table beside the paper's printed values, and its plots."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+
+def _fmt(x) -> str:
+    if isinstance(x, float):
+        return f"{x:.7g}" if abs(x) >= 1e-3 or x == 0 else f"{x:.3e}"
+    return str(x)
+
+
+def scenario_section(summary: dict, folder: Path) -> list[str]:
+    paper = summary.get("paper", {})
+    invariants = summary.get("invariants", {})
+    quantities = list(dict.fromkeys([*invariants, *(k for v in paper.values() for k in v)]))
+    lines = [f"## {folder.name}", "", summary.get("description", ""), "",
+             f"FMU `{summary['fmu']}`, stop time {summary['stop_time']:g} s, communication "
+             f"step {summary['step']:g} s.", ""]
+    head = ["variant", "status", *quantities, "max abs V", "steps", "RHS", "CPU [s]", "checks"]
+    if paper:
+        head.insert(2 + len(quantities), "paper")
+    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for v in summary["variants"]:
+        final = v.get("final", {})
+        checks = v.get("checks", [])
+        passed = sum(c["passed"] for c in checks)
+        row = [v["variant"], v["status"] if v["status"] == "ok" else
+               f"failed: {v['message'][:80]}"]
+        row += [_fmt(final[q]) if q in final else "" for q in quantities]
+        if paper:
+            row.append(", ".join(f"{k} = {_fmt(x)}" for k, x in paper.get(v["variant"], {}).items()))
+        row += [_fmt(v.get("max_abs_V", "")), _fmt(v.get("n_steps", "")),
+                _fmt(v.get("n_rhs", "")), f"{v['cpu_time']:.2f}",
+                f"{passed}/{len(checks)}" + ("" if passed == len(checks) else " FAILED")]
+        lines.append("| " + " | ".join(row) + " |")
+    lines.append("")
+    failed = [(v["variant"], c) for v in summary["variants"] for c in v.get("checks", [])
+              if not c["passed"]]
+    for variant, c in failed:
+        lines.append(f"- check failed in `{variant}`: {c['check']} (worst {c['worst']:.3g})")
+    for png in ("violation.png", "invariants.png"):
+        if (folder / png).exists():
+            lines += ["", f"![{folder.name} {png[:-4]}]({folder.name}/{png})"]
+    return lines + [""]
+
+
+def write_report(results: Path | str = "results") -> Path:
+    results = Path(results)
+    lines = ["# cvfmu: the paper's scenarios", "",
+             "Written by `cvfmu report` from `results/*/summary.json` (made by `cvfmu run`). "
+             "Every run is an FMU driven by fmpy.", ""]
+    for summary_file in sorted(results.glob("*/summary.json")):
+        lines += scenario_section(json.loads(summary_file.read_text()), summary_file.parent)
+    path = results / "report.md"
+    path.write_text("\n".join(lines))
+    return path

@@ -1,0 +1,428 @@
+"""Scenario files: load and validate a TOML scene, run it through fmpy, write the results.
+
+A scenario names an FMU, a stop time, a communication step, parameters, inputs, the
+outputs to record, variants (one run each) and checks (bounds the runner evaluates)::
+
+    fmu = "FourBar"              # fmus/FourBar.fmu, or a path to a .fmu from this file
+    stop_time = 1000.0           # s
+    step = 1.0                   # communication step, s
+    outputs = ["f1", "KE", "V2", "V3"]
+    [parameters]                 # FMU parameters for every variant
+    rtol = 1e-8
+    [inputs]                     # constant, {time = [...], values = [...]}, or "file.csv"
+    torque = 0.0
+    [sweep]                      # optional: one variant per combination
+    method = ["none", "reimpose"]
+    [[variants]]                 # optional: named variants with their own parameters
+    name = "baumgarte"
+    parameters = {method = "baumgarte", alpha2 = 0.2}
+    checks = [{output = "max_abs_V", max = 1e-5}]
+    [[checks]]                   # for every variant
+    output = "f1"                # over = "all" (default) or "final"
+    target = 0.6                 # |x - target| <= tolerance; target = "initial": x(0)
+    tolerance = 1e-6             # relative = true: |x / target - 1| <= tolerance
+    [invariants]                 # plotted as error against time
+    f1 = 0.6
+    KE = "initial"
+    [paper]                      # the paper's printed values per variant, for the report
+    none = {f1 = 0.5827}
+
+Every problem in a file is collected before anything runs; :class:`ScenarioError` lists
+them, one line each, naming the file, the key, the value and what is expected.
+"""
+from __future__ import annotations
+
+import csv
+import dataclasses
+import itertools
+import json
+import math
+import time
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ScenarioError
+
+COUNTERS = ["n_steps", "n_rhs", "max_abs_V"]
+TOP_KEYS = {"description": str, "fmu": str, "stop_time": (int, float), "step": (int, float),
+            "outputs": list, "parameters": dict, "inputs": dict, "sweep": dict,
+            "variants": list, "checks": list, "invariants": dict, "paper": dict}
+REQUIRED = ("fmu", "stop_time", "step", "outputs")
+VARIANT_KEYS = {"name": str, "parameters": dict, "checks": list}
+CHECK_KEYS = {"output": str, "over": str, "min": (int, float), "max": (int, float),
+              "target": (int, float, str), "tolerance": (int, float), "relative": bool}
+
+
+@dataclasses.dataclass
+class Check:
+    output: str
+    over: str = "all"
+    min: float | None = None
+    max: float | None = None
+    target: float | str | None = None
+    tolerance: float | None = None
+    relative: bool = False
+
+    def describe(self) -> str:
+        where = "final " if self.over == "final" else ""
+        if self.target is not None:
+            form = f"|{self.output}/{self.target} - 1|" if self.relative else \
+                f"|{self.output} - {self.target}|"
+            return f"{where}{form} <= {self.tolerance:g}"
+        bounds = [f"{self.min:g} <=" if self.min is not None else "", self.output,
+                  f"<= {self.max:g}" if self.max is not None else ""]
+        return where + " ".join(b for b in bounds if b)
+
+    def evaluate(self, result: np.ndarray) -> tuple[bool, float]:
+        """(passed, worst value of the checked quantity)."""
+        x = result[self.output]
+        x = x[-1:] if self.over == "final" else x
+        if self.target is not None:
+            target = result[self.output][0] if self.target == "initial" else float(self.target)
+            err = np.abs(x / target - 1) if self.relative else np.abs(x - target)
+            worst = float(np.max(err))
+            return bool(np.all(np.isfinite(err)) and worst <= self.tolerance), worst
+        ok = np.all(np.isfinite(x))
+        if self.min is not None:
+            ok &= np.all(x >= self.min)
+        if self.max is not None:
+            ok &= np.all(x <= self.max)
+        worst = float(np.max(x) if self.max is not None else np.min(x))
+        return bool(ok), worst
+
+
+@dataclasses.dataclass
+class Variant:
+    name: str
+    parameters: dict[str, Any]
+    checks: list[Check]
+
+
+@dataclasses.dataclass
+class Scenario:
+    path: Path
+    name: str
+    description: str
+    fmu: Path
+    stop_time: float
+    step: float
+    outputs: list[str]
+    parameters: dict[str, Any]
+    inputs: dict[str, Any]
+    variants: list[Variant]
+    invariants: dict[str, float | str]
+    paper: dict[str, dict[str, float]]
+
+
+def _type_problem(where: str, key: str, value, expected) -> str | None:
+    types = expected if isinstance(expected, tuple) else (expected,)
+    if isinstance(value, bool) and bool not in types:
+        return f"{where}: key `{key}` = {value!r} must be {_type_names(types)}"
+    if not isinstance(value, types):
+        return f"{where}: key `{key}` = {value!r} must be {_type_names(types)}"
+    return None
+
+
+def _type_names(types) -> str:
+    words = {str: "a string", int: "a number", float: "a number", list: "a list",
+             dict: "a table", bool: "true or false"}
+    return " or ".join(dict.fromkeys(words[t] for t in types))
+
+
+def _check_keys(where: str, table: dict, allowed: dict) -> list[str]:
+    problems = []
+    for key, value in table.items():
+        if key not in allowed:
+            problems.append(f"{where}: unknown key `{key}`; expected one of "
+                            f"{', '.join(allowed)}")
+        else:
+            problem = _type_problem(where, key, value, allowed[key])
+            if problem:
+                problems.append(problem)
+    return problems
+
+
+def _parse_checks(where: str, raw: list, problems: list[str]) -> list[Check]:
+    checks = []
+    for i, entry in enumerate(raw):
+        here = f"{where}[{i}]"
+        if not isinstance(entry, dict):
+            problems.append(f"{here}: {entry!r} must be a table like "
+                            f"{{output = \"f1\", max = 1.0}}")
+            continue
+        found = _check_keys(here, entry, CHECK_KEYS)
+        problems.extend(found)
+        if found:
+            continue
+        if "output" not in entry:
+            problems.append(f"{here}: key `output` is missing")
+            continue
+        check = Check(**entry)
+        if check.over not in ("all", "final"):
+            problems.append(f"{here}: key `over` = {check.over!r} must be 'all' or 'final'")
+        if check.target is None and check.min is None and check.max is None:
+            problems.append(f"{here}: needs `min`, `max` or `target` with `tolerance`")
+        if check.target is not None and check.tolerance is None:
+            problems.append(f"{here}: key `tolerance` is missing (needed with `target`)")
+        if isinstance(check.target, str) and check.target != "initial":
+            problems.append(f"{here}: key `target` = {check.target!r} must be a number "
+                            f"or 'initial'")
+        checks.append(check)
+    return checks
+
+
+def load(path: Path | str, fmu_dir: Path | str = "fmus") -> Scenario:
+    """Read and validate a scenario file; raise :class:`ScenarioError` with every problem."""
+    path = Path(path)
+    where = str(path)
+    if not path.is_file():
+        raise ScenarioError([f"{where}: no such scenario file"])
+    try:
+        raw = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError([f"{where}: not valid TOML: {exc}"]) from None
+    problems = _check_keys(where, raw, TOP_KEYS)
+    problems += [f"{where}: key `{k}` is missing" for k in REQUIRED if k not in raw]
+    if problems:
+        raise ScenarioError(problems)
+
+    fmu = Path(raw["fmu"])
+    if fmu.suffix != ".fmu":
+        fmu = Path(fmu_dir) / f"{raw['fmu']}.fmu"
+    elif not fmu.is_absolute():
+        fmu = path.parent / fmu
+    if not fmu.is_file():
+        problems.append(f"{where}: key `fmu` = {raw['fmu']!r}: no FMU at {fmu} "
+                        f"(run `cvfmu build` first)")
+    stop_time, step = float(raw["stop_time"]), float(raw["step"])
+    if not (math.isfinite(stop_time) and stop_time > 0):
+        problems.append(f"{where}: key `stop_time` = {raw['stop_time']!r} must be a positive "
+                        f"time in s")
+    if not (math.isfinite(step) and step > 0):
+        problems.append(f"{where}: key `step` = {raw['step']!r} must be a positive time in s")
+    elif stop_time > 0 and step > stop_time:
+        problems.append(f"{where}: key `step` = {step!r} must not exceed stop_time = "
+                        f"{stop_time!r}")
+
+    variants = []
+    for i, entry in enumerate(raw.get("variants", [])):
+        here = f"{where}: variants[{i}]"
+        if not isinstance(entry, dict):
+            problems.append(f"{here}: {entry!r} must be a table with `name` and `parameters`")
+            continue
+        found = _check_keys(here, entry, VARIANT_KEYS)
+        problems.extend(found)
+        if not found:
+            name = entry.get("name", f"variant{i}")
+            variants.append(Variant(name, dict(entry.get("parameters", {})),
+                                    _parse_checks(f"{here}.checks", entry.get("checks", []),
+                                                  problems)))
+    sweep = raw.get("sweep", {})
+    for key, values in sweep.items():
+        if not isinstance(values, list) or not values:
+            problems.append(f"{where}: sweep.{key} = {values!r} must be a non-empty list")
+    if not problems and sweep:
+        keys = list(sweep)
+        base = variants or [Variant("", {}, [])]
+        variants = [Variant("-".join(filter(None, [v.name] + [str(x) for x in combo])),
+                            {**v.parameters, **dict(zip(keys, combo))}, v.checks)
+                    for v in base for combo in itertools.product(*sweep.values())]
+    if not variants:
+        variants = [Variant("default", {}, [])]
+    names = [v.name for v in variants]
+    for name in {n for n in names if names.count(n) > 1}:
+        problems.append(f"{where}: variant name {name!r} is used more than once")
+    common = _parse_checks(f"{where}: checks", raw.get("checks", []), problems)
+    for v in variants:
+        v.checks = common + v.checks
+
+    scenario = Scenario(path=path, name=path.stem, description=raw.get("description", ""),
+                        fmu=fmu, stop_time=stop_time, step=step, outputs=list(raw["outputs"]),
+                        parameters=dict(raw.get("parameters", {})),
+                        inputs=dict(raw.get("inputs", {})), variants=variants,
+                        invariants=dict(raw.get("invariants", {})),
+                        paper=dict(raw.get("paper", {})))
+    if fmu.is_file():
+        problems += _check_against_fmu(scenario)
+    if problems:
+        raise ScenarioError(problems)
+    return scenario
+
+
+def _check_against_fmu(s: Scenario) -> list[str]:
+    """Names and types of parameters, inputs and outputs against the model description."""
+    from fmpy import read_model_description
+
+    where = str(s.path)
+    variables = {v.name: v for v in read_model_description(str(s.fmu)).modelVariables}
+    by_causality = lambda c: sorted(n for n, v in variables.items() if v.causality == c)
+    problems = []
+    for name in s.outputs:
+        if name not in variables or variables[name].causality != "output":
+            problems.append(f"{where}: outputs: {name!r} is not an output of {s.fmu.name}; "
+                            f"outputs are {', '.join(by_causality('output'))}")
+    checked = set(s.outputs) | set(COUNTERS)
+    for v in s.variants:
+        for c in v.checks:
+            if c.output not in checked:
+                problems.append(f"{where}: check on {c.output!r} needs it among `outputs`")
+    for key in s.invariants:
+        if key not in checked:
+            problems.append(f"{where}: invariants: {key!r} needs it among `outputs`")
+    tables = [("parameters", s.parameters)] + [(f"variants '{v.name}' parameters",
+                                                v.parameters) for v in s.variants]
+    for label, table in tables:
+        for name, value in table.items():
+            var = variables.get(name)
+            if var is None or var.causality != "parameter":
+                problems.append(f"{where}: {label}: {name!r} is not a parameter of "
+                                f"{s.fmu.name}; parameters are "
+                                f"{', '.join(by_causality('parameter'))}")
+                continue
+            expected = {"Real": (int, float), "Integer": int, "Boolean": bool,
+                        "String": str}[var.type]
+            problem = _type_problem(f"{where}: {label}", name, value, expected)
+            if problem:
+                problems.append(f"{problem} ({var.type} parameter)")
+    for name, spec in s.inputs.items():
+        var = variables.get(name)
+        if var is None or var.causality != "input":
+            problems.append(f"{where}: inputs: {name!r} is not an input of {s.fmu.name}; "
+                            f"inputs are {', '.join(by_causality('input')) or 'none'}")
+            continue
+        try:
+            _input_table(s, name, spec)
+        except ValueError as exc:
+            problems.append(f"{where}: inputs: {name!r}: {exc}")
+    return problems
+
+
+def _input_table(s: Scenario, name: str, spec) -> tuple[np.ndarray, np.ndarray]:
+    """(time, values) of one input from a constant, an inline table or a CSV file."""
+    if isinstance(spec, (int, float)) and not isinstance(spec, bool):
+        return np.array([0.0, s.stop_time]), np.array([float(spec)] * 2)
+    if isinstance(spec, dict) and set(spec) == {"time", "values"}:
+        t, x = np.asarray(spec["time"], float), np.asarray(spec["values"], float)
+    elif isinstance(spec, str):
+        csv_path = s.path.parent / spec
+        if not csv_path.is_file():
+            raise ValueError(f"no CSV file {csv_path}")
+        data = np.genfromtxt(csv_path, delimiter=",", names=True)
+        if "time" not in data.dtype.names or name not in data.dtype.names:
+            raise ValueError(f"{csv_path} needs columns 'time' and {name!r}")
+        t, x = data["time"], data[name]
+    else:
+        raise ValueError(f"{spec!r} must be a number, {{time = [...], values = [...]}} or a "
+                         f"CSV file name")
+    if t.shape != x.shape or t.ndim != 1 or t.size < 1:
+        raise ValueError("time and values must be lists of the same length")
+    if np.any(np.diff(t) < 0) or not np.all(np.isfinite(t)):
+        raise ValueError("time must be finite and non-decreasing")
+    return t, x
+
+
+def _input_signal(s: Scenario) -> np.ndarray | None:
+    """The inputs as fmpy wants them: one structured array, time first; inputs the
+    scenario leaves out hold their start values from the model description."""
+    if not s.inputs:
+        return None
+    from fmpy import read_model_description
+
+    tables = {n: _input_table(s, n, spec) for n, spec in s.inputs.items()}
+    for v in read_model_description(str(s.fmu)).modelVariables:
+        if v.causality == "input" and v.name not in tables:
+            tables[v.name] = _input_table(s, v.name, float(v.start))
+    times = np.unique(np.concatenate([t for t, _ in tables.values()]))
+    signal = np.zeros(times.size, dtype=[("time", float)] + [(n, float) for n in tables])
+    signal["time"] = times
+    for n, (t, x) in tables.items():
+        signal[n] = np.interp(times, t, x)
+    return signal
+
+
+def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[np.ndarray, dict]:
+    """Simulate one variant through fmpy; returns (result, summary)."""
+    import fmpy
+    from fmpy.fmi1 import FMICallException
+    from tqdm import tqdm
+
+    start_values = {**s.parameters, **variant.parameters}
+    bar = tqdm(total=s.stop_time, desc=f"{s.name}/{variant.name}", unit="s",
+               disable=None if progress else True, leave=False)
+
+    def step_finished(t, recorder):
+        bar.update(t - bar.n)
+        return True
+
+    messages = []
+
+    def logger(component, instance, status, category, message):
+        messages.append(message.decode(errors="replace") if isinstance(message, bytes)
+                        else str(message))
+
+    started = time.process_time()
+    status, reason = "ok", ""
+    try:
+        result = fmpy.simulate_fmu(str(s.fmu), stop_time=s.stop_time, output_interval=s.step,
+                                   start_values=start_values, input=_input_signal(s),
+                                   output=list(dict.fromkeys(s.outputs + COUNTERS)),
+                                   step_finished=step_finished, logger=logger)
+    except FMICallException as exc:
+        result, status, reason = None, "failed", f"{exc}; FMU log: {' | '.join(messages)}"
+    finally:
+        bar.close()
+    cpu = time.process_time() - started
+    if result is not None and result["time"][-1] < s.stop_time * (1 - 1e-12):
+        status = "failed"
+        reason = f"stopped at t = {result['time'][-1]:.9g} s: {' | '.join(messages)}"
+    summary = {"variant": variant.name, "parameters": start_values, "status": status,
+               "message": reason, "cpu_time": cpu}
+    if result is not None:
+        final = {n: _plain(result[n][-1]) for n in result.dtype.names}
+        summary.update(final=final, max_abs_V=final["max_abs_V"], n_steps=final["n_steps"],
+                       n_rhs=final["n_rhs"])
+        summary["checks"] = []
+        for check in variant.checks:
+            passed, worst = check.evaluate(result)
+            summary["checks"].append({"check": check.describe(), "passed": passed,
+                                      "worst": worst})
+    return result, summary
+
+
+def _plain(x):
+    x = x.item() if hasattr(x, "item") else x
+    return x if not isinstance(x, float) or math.isfinite(x) else str(x)
+
+
+def write_csv(result: np.ndarray, path: Path) -> None:
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(result.dtype.names)
+        writer.writerows(result.tolist())
+
+
+def run(s: Scenario, results: Path | str = "results", progress: bool = True) -> dict:
+    """Run every variant of a scenario; write CSVs, ``summary.json`` and plots as it goes."""
+    from . import plots
+
+    out = Path(results) / s.name
+    out.mkdir(parents=True, exist_ok=True)
+    summary = {"scenario": str(s.path), "description": s.description, "fmu": s.fmu.name,
+               "stop_time": s.stop_time, "step": s.step, "paper": s.paper,
+               "invariants": s.invariants, "variants": []}
+    runs = {}
+    for variant in s.variants:
+        result, entry = run_variant(s, variant, progress)
+        if result is not None:
+            write_csv(result, out / f"{variant.name}.csv")
+            runs[variant.name] = result
+        summary["variants"].append(entry)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2))  # kept if later fail
+    if runs:
+        plots.violation_plot(runs, out / "violation.png", title=s.name)
+        if s.invariants:
+            plots.invariant_plot(runs, s.invariants, out / "invariants.png", title=s.name)
+    return summary
