@@ -22,3 +22,15 @@ def run(mechanism, t_end, **options):
 def fourbar_reimpose_1000():
     """The paper's four-bar, 1000 s, reimpose, Kutta-Merson, rtol 1e-8, every step."""
     return run("fourbar", 1000.0, method="reimpose", integrator="kutta_merson", rtol=1e-8)
+
+
+@pytest.fixture(scope="session")
+def fmus(tmp_path_factory):
+    """The FMUs built from fmus/*.py into a fresh folder, by name (FourBar, Tricycle...)."""
+    from pathlib import Path
+
+    from cvfmu.build import build_all
+
+    source = Path(__file__).resolve().parent.parent / "fmus"
+    built = build_all(source, tmp_path_factory.mktemp("fmus"))
+    return {p.stem: p for p in built}

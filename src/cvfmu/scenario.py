@@ -369,7 +369,8 @@ def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[n
         result = fmpy.simulate_fmu(str(s.fmu), stop_time=s.stop_time, output_interval=s.step,
                                    start_values=start_values, input=_input_signal(s),
                                    output=list(dict.fromkeys(s.outputs + COUNTERS)),
-                                   step_finished=step_finished, logger=logger)
+                                   step_finished=step_finished, logger=logger,
+                                   debug_logging=True)
     except FMICallException as exc:
         result, status, reason = None, "failed", f"{exc}; FMU log: {' | '.join(messages)}"
     finally:
