@@ -7,20 +7,31 @@ from pathlib import Path
 
 def _fmt(x) -> str:
     if isinstance(x, float):
-        return f"{x:.7g}" if abs(x) >= 1e-3 or x == 0 else f"{x:.3e}"
+        return f"{x:.10g}" if abs(x) >= 1e-2 or x == 0 else f"{x:.4e}"
     return str(x)
+
+
+def _invariant_error(final: dict, initial_value, name: str, target):
+    if name not in final:
+        return ""
+    if target == "initial":
+        return f"{final[name] / initial_value - 1:.2e}" if initial_value else ""
+    return f"{final[name] - float(target):.2e}"
 
 
 def scenario_section(summary: dict, folder: Path) -> list[str]:
     paper = summary.get("paper", {})
     invariants = summary.get("invariants", {})
     quantities = list(dict.fromkeys([*invariants, *(k for v in paper.values() for k in v)]))
+    errors = [f"{n}/{n}(0) - 1" if t == "initial" else f"{n} - {t:g}"
+              for n, t in invariants.items()]
     lines = [f"## {folder.name}", "", summary.get("description", ""), "",
              f"FMU `{summary['fmu']}`, stop time {summary['stop_time']:g} s, communication "
              f"step {summary['step']:g} s.", ""]
-    head = ["variant", "status", *quantities, "max abs V", "steps", "RHS", "CPU [s]", "checks"]
+    head = ["variant", "status", *quantities, *errors, "max abs V", "steps", "RHS", "CPU [s]",
+            "checks"]
     if paper:
-        head.insert(2 + len(quantities), "paper")
+        head.insert(2 + len(quantities) + len(errors), "paper")
     lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for v in summary["variants"]:
         final = v.get("final", {})
@@ -29,6 +40,8 @@ def scenario_section(summary: dict, folder: Path) -> list[str]:
         row = [v["variant"], v["status"] if v["status"] == "ok" else
                f"failed: {v['message'][:80]}"]
         row += [_fmt(final[q]) if q in final else "" for q in quantities]
+        initial = v.get("initial", {})
+        row += [_invariant_error(final, initial.get(n), n, t) for n, t in invariants.items()]
         if paper:
             row.append(", ".join(f"{k} = {_fmt(x)}" for k, x in paper.get(v["variant"], {}).items()))
         row += [_fmt(v.get("max_abs_V", "")), _fmt(v.get("n_steps", "")),

@@ -383,6 +383,7 @@ def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[n
                "message": reason, "cpu_time": cpu}
     if result is not None:
         final = {n: _plain(result[n][-1]) for n in result.dtype.names}
+        summary["initial"] = {n: _plain(result[n][0]) for n in result.dtype.names}
         summary.update(final=final, max_abs_V=final["max_abs_V"], n_steps=final["n_steps"],
                        n_rhs=final["n_rhs"])
         summary["checks"] = []

@@ -78,7 +78,7 @@ class Simulation:
         self.h = 0.0  # the integrator's next step size; 0 lets it choose
         self.n_steps = 0
         self.n_rhs = 0
-        self.max_abs_V = float(np.max(np.abs(mechanism.violation(t0, q, u)), initial=0.0))
+        self.max_abs_V = 0.0  # largest |V_k| after any accepted step (not the start's)
         self.cpu_time = 0.0
         self.solver = None
         self._inputs_changed = False

@@ -91,7 +91,7 @@ class MechanismSlave(Fmi2Slave):
             self._output(s.name, Real, s.start, f"{s.description} [{s.unit}]", s.unit)
         self._output("n_steps", Integer, 0, "accepted integration steps so far", "")
         self._output("n_rhs", Integer, 0, "right-hand-side evaluations so far", "")
-        self._output("max_abs_V", Real, 0.0, "largest |V_k| after any step so far", "")
+        self._output("max_abs_V", Real, 0.0, "largest |V_k| after any accepted step so far", "")
 
     # -- variables -----------------------------------------------------------------------------
     def _add(self, name, kind, default, description, unit, *, causality, variability,
