@@ -15,7 +15,7 @@ pytestmark = pytest.mark.integration
 PAPER_TRICYCLE = {"paper_c31": True, "rtol": 1e-10, "atol": 1e-10}
 
 
-@pytest.mark.parametrize("name", ["FourBar", "Tricycle"])
+@pytest.mark.parametrize("name", ["FourBar", "Tricycle", "Beam"])
 def test_model_description_is_valid_and_declares_units(fmus, name):
     assert validate_fmu(str(fmus[name])) == []
     md = read_model_description(str(fmus[name]))

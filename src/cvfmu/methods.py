@@ -71,7 +71,8 @@ def impose(M: np.ndarray, G: np.ndarray, g: np.ndarray, u: np.ndarray) -> np.nda
 class Method:
     """A way to integrate one mechanism; subclasses differ in state, rhs and hook.
 
-    State layout: y = [q (nq), speeds (n_speeds), extra (n_extra)].
+    State layout: y = [q (nq), speeds (n_speeds), own states of the method (n_own),
+    the mechanism's quadratures (n_quad)].
     """
 
     name = ""
@@ -81,6 +82,7 @@ class Method:
         self.nq = len(mechanism.coordinates)
         self.n = len(mechanism.speeds)
         self.m = len(mechanism.violations)
+        self.n_quad = len(mechanism.quadratures)
 
     # layout --------------------------------------------------------------------------------
     @property
@@ -88,15 +90,18 @@ class Method:
         return self.n
 
     @property
-    def n_extra(self) -> int:
+    def n_own(self) -> int:
         return 0
 
     @property
     def size(self) -> int:
-        return self.nq + self.n_speeds + self.n_extra
+        return self.nq + self.n_speeds + self.n_own + self.n_quad
 
     def initial_state(self, q: np.ndarray, u: np.ndarray) -> np.ndarray:
-        return np.concatenate([q, u, np.zeros(self.n_extra)])
+        return np.concatenate([q, u, np.zeros(self.n_own + self.n_quad)])
+
+    def quadratures(self, y: np.ndarray) -> np.ndarray:
+        return y[self.size - self.n_quad:]
 
     def split(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(q, u) with all n speeds, from the integrated state."""
@@ -109,13 +114,17 @@ class Method:
         G, _ = mech.constraints(t, q)
         udot = constrained_accelerations(mech.mass_matrix(t, q), mech.forces(t, q, u), G,
                                          self.acceleration_target(t, q, u, y))
-        return np.concatenate([mech.qdot(t, q, u), udot, self.extra_rate(t, q, u)])
+        return np.concatenate([mech.qdot(t, q, u), udot, self.own_rate(t, q, u),
+                               self.quadrature_rates(t, q, u)])
 
     def acceleration_target(self, t, q, u, y) -> np.ndarray:
         return self.mech.gamma(t, q, u)
 
-    def extra_rate(self, t, q, u) -> np.ndarray:
+    def own_rate(self, t, q, u) -> np.ndarray:
         return np.zeros(0)
+
+    def quadrature_rates(self, t, q, u) -> np.ndarray:
+        return self.mech.quadrature_rates(t, q, u) if self.n_quad else np.zeros(0)
 
     post_step: Callable[[float, np.ndarray], np.ndarray | None] | None = None
 
@@ -142,17 +151,17 @@ class Baumgarte(Method):
         self._integral = bool(np.any(self.beta != 0.0))
 
     @property
-    def n_extra(self) -> int:
+    def n_own(self) -> int:
         return self.m if self._integral else 0
 
     def acceleration_target(self, t, q, u, y):
         G, g = self.mech.constraints(t, q)
         target = self.mech.gamma(t, q, u) - 2.0 * self.alpha * (G @ u - g)
         if self._integral:
-            target = target - self.beta ** 2 * y[self.nq + self.n:]
+            target = target - self.beta ** 2 * y[self.nq + self.n:self.nq + self.n + self.m]
         return target
 
-    def extra_rate(self, t, q, u):
+    def own_rate(self, t, q, u):
         if not self._integral:
             return np.zeros(0)
         G, g = self.mech.constraints(t, q)
@@ -177,6 +186,7 @@ class Reimpose(Method):
         self.project_positions = project_positions
         self.position_tol = position_tol
         self.max_newton = max_newton
+        self.energy_change = 0.0  # kinetic energy removed by the last imposition [J]
 
     def post_step(self, t: float, y: np.ndarray) -> np.ndarray:
         mech = self.mech
@@ -184,8 +194,11 @@ class Reimpose(Method):
         if self.project_positions:
             q = self.project_coordinates(t, q)
         G, g = mech.constraints(t, q)
-        u = impose(mech.mass_matrix(t, q), G, g, u)
-        return np.concatenate([q, u, y[self.nq + self.n:]])
+        M = mech.mass_matrix(t, q)
+        u_new = impose(M, G, g, u)
+        # KE(u) - KE(u+) as 1/2 (u - u+)^T M (u + u+): no cancellation of two large terms
+        self.energy_change = 0.5 * (u - u_new) @ M @ (u + u_new)
+        return np.concatenate([q, u_new, y[self.nq + self.n:]])
 
     def project_coordinates(self, t: float, q: np.ndarray) -> np.ndarray:
         """q+ = q - M^-1 Phi_q^T (Phi_q M^-1 Phi_q^T)^+ Phi, iterated to |Phi| <= tol."""
@@ -226,7 +239,7 @@ class Eliminate(Method):
         return self.n - self.m
 
     def initial_state(self, q, u):
-        return np.concatenate([q, u[self.ind]])
+        return np.concatenate([q, u[self.ind], np.zeros(self.n_quad)])
 
     def _dependent_block(self, t, q):
         G, g = self.mech.constraints(t, q)
@@ -241,7 +254,7 @@ class Eliminate(Method):
         q = y[:self.nq]
         G, g, G_D = self._dependent_block(t, q)
         u = np.empty(self.n)
-        u[self.ind] = y[self.nq:]
+        u[self.ind] = y[self.nq:self.nq + self.n_speeds]
         u[self.dep] = np.linalg.solve(G_D, g - G[:, self.ind] @ u[self.ind])
         return q, u
 
@@ -256,7 +269,7 @@ class Eliminate(Method):
         w[self.dep] = np.linalg.solve(G_D, mech.gamma(t, q, u))
         M = mech.mass_matrix(t, q)
         uidot = np.linalg.solve(T.T @ M @ T, T.T @ (mech.forces(t, q, u) - M @ w))
-        return np.concatenate([mech.qdot(t, q, u), uidot])
+        return np.concatenate([mech.qdot(t, q, u), uidot, self.quadrature_rates(t, q, u)])
 
 
 def _gains(name: str, values, m: int) -> np.ndarray:

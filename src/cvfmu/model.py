@@ -30,11 +30,12 @@ from .errors import ParameterError
 
 
 def parameter(default: float, unit: str, description: str, *, positive: bool = False,
-              minimum: float | None = None, maximum: float | None = None) -> Any:
+              minimum: float | None = None, maximum: float | None = None,
+              integer: bool = False) -> Any:
     """A dataclass field for a physical datum: its SI unit, meaning and allowed range."""
     return dataclasses.field(default=default, metadata={
         "unit": unit, "description": description, "positive": positive,
-        "minimum": minimum, "maximum": maximum})
+        "minimum": minimum, "maximum": maximum, "integer": integer})
 
 
 def switch(default: bool, description: str) -> Any:
@@ -61,6 +62,9 @@ def validate_parameters(params: Any) -> None:
                                  f"[{meta.get('unit', '')}], got {value!r}")
         if not math.isfinite(value):
             raise ParameterError(f"`{field.name}` of {owner} must be finite, got {value!r}")
+        if meta.get("integer") and value != int(value):
+            raise ParameterError(f"`{field.name}` of {owner} must be a whole number, "
+                                 f"got {value!r}")
         if meta.get("positive") and not value > 0:
             raise ParameterError(f"`{field.name}` of {owner} must be positive "
                                  f"[{meta['unit']}], got {value!r}")
@@ -109,26 +113,17 @@ class Mechanism(abc.ABC):
         self.params = params
         self.input_values = {s.name: 0.0 for s in self.inputs}
 
-    # -- layout -------------------------------------------------------------------------------
-    @property
-    @abc.abstractmethod
-    def coordinates(self) -> tuple[Signal, ...]:
-        """The generalized coordinates q, in order (nq,)."""
-
-    @property
-    @abc.abstractmethod
-    def speeds(self) -> tuple[Signal, ...]:
-        """The generalized speeds u, in order (n,)."""
-
-    @property
-    @abc.abstractmethod
-    def violations(self) -> tuple[Signal, ...]:
-        """One violation measure number V_k per constraint row (m,), Eq. (13)."""
-
-    @property
-    @abc.abstractmethod
-    def dependent(self) -> tuple[int, ...]:
-        """Indices of the dependent speeds u_k (k = p+1..n in the paper), one per constraint."""
+    # -- layout (class or instance attributes, or properties) ----------------------------------
+    #: the generalized coordinates q, in order (nq,)
+    coordinates: tuple[Signal, ...] = ()
+    #: the generalized speeds u, in order (n,)
+    speeds: tuple[Signal, ...] = ()
+    #: one violation measure number V_k per constraint row (m,), Eq. (13)
+    violations: tuple[Signal, ...] = ()
+    #: indices of the dependent speeds u_k (k = p+1..n in the paper), one per constraint
+    dependent: tuple[int, ...] = ()
+    #: integrals of the motion a mechanism reports (work done, ...), integrated with it
+    quadratures: tuple[Signal, ...] = ()
 
     @property
     def independent(self) -> tuple[int, ...]:
@@ -136,10 +131,8 @@ class Mechanism(abc.ABC):
         dep = set(self.dependent)
         return tuple(i for i in range(len(self.speeds)) if i not in dep)
 
-    @property
-    def extra_outputs(self) -> tuple[Signal, ...]:
-        """Mechanism-specific outputs beyond q, u and V (invariants, positions...)."""
-        return ()
+    #: mechanism-specific outputs beyond q, u and V (invariants, positions...)
+    extra_outputs: tuple[Signal, ...] = ()
 
     # -- physics --------------------------------------------------------------------------------
     @abc.abstractmethod
@@ -173,6 +166,14 @@ class Mechanism(abc.ABC):
     def outputs(self, t: float, q: np.ndarray, u: np.ndarray) -> dict[str, float]:
         """Values of :attr:`extra_outputs` at (t, q, u)."""
         return {}
+
+    def quadrature_rates(self, t: float, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Time derivatives of the :attr:`quadratures` (len(quadratures),)."""
+        return np.zeros(0)
+
+    def terminal_event(self, t: float, q: np.ndarray, u: np.ndarray) -> float | None:
+        """A function whose crossing from positive to zero ends the motion, or None."""
+        return None
 
     def consistent_start(self, q: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Complete the dependent q and u from the independent ones (default: as given)."""

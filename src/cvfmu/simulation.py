@@ -12,6 +12,7 @@ import time
 from typing import Any, Callable, Mapping
 
 import numpy as np
+from scipy.optimize import brentq
 
 from .errors import CvfmuError, ParameterError, StepFailure
 from .integrators import INTEGRATORS, make_solver, retarget
@@ -19,7 +20,7 @@ from .methods import make_method
 from .mechanisms import mechanism_class
 from .model import Mechanism, names
 
-COUNTERS = ("n_steps", "n_rhs", "max_abs_V")
+COUNTERS = ("n_steps", "n_rhs", "max_abs_V", "projection_energy")
 
 
 def make_parameters(cls: type, values: Mapping[str, Any] | None):
@@ -79,12 +80,17 @@ class Simulation:
         self.n_steps = 0
         self.n_rhs = 0
         self.max_abs_V = 0.0  # largest |V_k| after any accepted step (not the start's)
+        self.projection_energy = 0.0  # kinetic energy removed by all impositions [J]
         self.cpu_time = 0.0
         self.solver = None
         self._inputs_changed = False
+        self.has_event = mechanism.terminal_event(t0, q, u) is not None
+        self.stopped = False
+        self.t_event = math.nan
         self.output_names = (["time"] + names(mechanism.coordinates) + names(mechanism.speeds)
                              + names(mechanism.violations) + names(mechanism.extra_outputs)
-                             + list(COUNTERS))
+                             + names(mechanism.quadratures) + list(COUNTERS)
+                             + (["stopped", "t_event"] if self.has_event else []))
 
     def _start_values(self, start, consistent_start):
         mech = self.mech
@@ -127,6 +133,7 @@ class Simulation:
 
     def _post_step(self, t, y):
         y_new = y if self.method.post_step is None else self.method.post_step(t, y)
+        self.projection_energy += getattr(self.method, "energy_change", 0.0)
         q, u = self.method.split(t, y_new)
         self.max_abs_V = max(self.max_abs_V, float(np.max(np.abs(
             self.mech.violation(t, q, u)), initial=0.0)))
@@ -140,6 +147,8 @@ class Simulation:
         the state (time, q, u, step size, counters) is restored and :class:`StepFailure`
         is raised with the reason.
         """
+        if self.stopped:
+            return
         if not t_target > self.t:
             if t_target == self.t:
                 return
@@ -151,13 +160,14 @@ class Simulation:
             self.mech.check_inputs()
             solver = self._solver_towards(t_target)
             while solver.status == "running":
-                message = solver.step()
-                if solver.status == "failed":
-                    raise StepFailure(f"{self.integrator} failed at t = {solver.t:.9g} s: "
-                                      f"{message}")
-                if not np.all(np.isfinite(solver.y)):
-                    raise StepFailure(f"non-finite state at t = {solver.t:.9g} s")
-                self.n_steps += 1
+                t_prev, y_prev = solver.t, solver.y.copy()
+                self._step(solver)
+                if self.has_event and self._event_value(solver.t, solver.y) <= 0.0:
+                    self._land_on_event(solver, t_prev, y_prev)
+                    solver = self.solver
+                    if on_step is not None:
+                        on_step(self)
+                    break
                 self.t, self.y = solver.t, solver.y
                 if on_step is not None:
                     on_step(self)
@@ -169,6 +179,31 @@ class Simulation:
             raise StepFailure(f"step to t = {t_target!r} s failed: {exc}") from exc
         finally:
             self.cpu_time += time.process_time() - started
+
+    def _step(self, solver) -> None:
+        message = solver.step()
+        if solver.status == "failed":
+            raise StepFailure(f"{self.integrator} failed at t = {solver.t:.9g} s: {message}")
+        if not np.all(np.isfinite(solver.y)):
+            raise StepFailure(f"non-finite state at t = {solver.t:.9g} s")
+        self.n_steps += 1
+
+    def _event_value(self, t, y) -> float:
+        q, u = self.method.split(t, y)
+        return float(self.mech.terminal_event(t, q, u))
+
+    def _land_on_event(self, solver, t_prev, y_prev) -> None:
+        """Locate the terminal event in the last step and integrate exactly to it."""
+        dense = solver.dense_output()
+        t_event = brentq(lambda t: self._event_value(t, dense(t)), t_prev, solver.t,
+                         xtol=1e-13, rtol=4 * np.finfo(float).eps)
+        self.solver = make_solver(self.integrator, self._rhs, t_prev, y_prev, t_event,
+                                  rtol=self.rtol, atol=self.atol, first_step=t_event - t_prev,
+                                  post_step=self._post_step)
+        while self.solver.status == "running":
+            self._step(self.solver)
+        self.t, self.y = float(self.solver.t), self.solver.y
+        self.stopped, self.t_event = True, self.t
 
     def _solver_towards(self, t_target):
         if self.solver is None:
@@ -192,7 +227,11 @@ class Simulation:
         values.update(zip(names(mech.speeds), u.tolist()))
         values.update(zip(names(mech.violations), mech.violation(self.t, q, u).tolist()))
         values.update(mech.outputs(self.t, q, u))
-        values.update(n_steps=self.n_steps, n_rhs=self.n_rhs, max_abs_V=self.max_abs_V)
+        values.update(zip(names(mech.quadratures), self.method.quadratures(self.y).tolist()))
+        values.update(n_steps=self.n_steps, n_rhs=self.n_rhs, max_abs_V=self.max_abs_V,
+                      projection_energy=self.projection_energy)
+        if self.has_event:
+            values.update(stopped=float(self.stopped), t_event=self.t_event)
         return values
 
     # -- saved states --------------------------------------------------------------------------
@@ -200,7 +239,8 @@ class Simulation:
         """The whole numeric state as plain numbers (JSON-serializable, no pickle)."""
         return {"t": self.t, "y": [float(v) for v in self.y], "h": self.h,
                 "n_steps": self.n_steps, "n_rhs": self.n_rhs, "max_abs_V": self.max_abs_V,
-                "inputs": dict(self.mech.input_values)}
+                "projection_energy": self.projection_energy, "inputs": dict(self.mech.input_values), "stopped": self.stopped,
+                "t_event": None if math.isnan(self.t_event) else self.t_event}
 
     def set_state(self, state: Mapping[str, Any]) -> None:
         """Restore a state from :meth:`get_state`; the integrator restarts from it.
@@ -214,7 +254,10 @@ class Simulation:
         self.t, self.y, self.h = float(state["t"]), y, float(state["h"])
         self.n_steps, self.n_rhs = int(state["n_steps"]), int(state["n_rhs"])
         self.max_abs_V = float(state["max_abs_V"])
+        self.projection_energy = float(state["projection_energy"])
         self.mech.input_values.update(state["inputs"])
+        self.stopped = bool(state["stopped"])
+        self.t_event = math.nan if state["t_event"] is None else float(state["t_event"])
         self.solver = None
         self._inputs_changed = False
 
@@ -264,11 +307,14 @@ def simulate(mechanism: str, t_end: float, *, method: str = "reimpose",
             for t in grid:
                 sim.advance_to(t)
                 rows.append(sim.outputs())
+                if sim.stopped:
+                    break
     except StepFailure as exc:
         status, message = "failed", str(exc)
     dtype = [(n, np.float64) for n in sim.output_names]
     result = np.array([tuple(r[n] for n in sim.output_names) for r in rows],
                       dtype=dtype).view(SimulationResult)
     result.info = {"n_steps": sim.n_steps, "n_rhs": sim.n_rhs, "max_abs_V": sim.max_abs_V,
+                   "projection_energy": sim.projection_energy, "t_event": sim.t_event,
                    "cpu_time": sim.cpu_time, "status": status, "message": message}
     return result

@@ -21,6 +21,8 @@ import dataclasses
 import math
 import sys
 
+import numpy as np
+
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
 from pythonfmu.enums import Fmi2Status
 from pythonfmu.variables import Boolean, Integer, Real, String
@@ -66,7 +68,7 @@ class MechanismSlave(Fmi2Slave):
         self.output_names: list[str] = []
         for field in dataclasses.fields(cls.Parameters):
             meta = field.metadata
-            kind = Boolean if meta.get("boolean") else Real
+            kind = Boolean if meta.get("boolean") else Integer if meta.get("integer") else Real
             self._add(field.name, kind, field.default,
                       f"{meta['description']} [{meta['unit']}]", meta["unit"], **PARAMETER)
         for name, kind, default, text in OPTIONS:
@@ -87,11 +89,22 @@ class MechanismSlave(Fmi2Slave):
             self._add(s.name, Real, s.start, f"{s.description} [{s.unit}]", s.unit,
                       causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
                       validate=True)
-        for s in probe.coordinates + probe.speeds + probe.violations + probe.extra_outputs:
+        for s in (probe.coordinates + probe.speeds + probe.violations + probe.extra_outputs
+                  + probe.quadratures):
             self._output(s.name, Real, s.start, f"{s.description} [{s.unit}]", s.unit)
         self._output("n_steps", Integer, 0, "accepted integration steps so far", "")
         self._output("n_rhs", Integer, 0, "right-hand-side evaluations so far", "")
         self._output("max_abs_V", Real, 0.0, "largest |V_k| after any accepted step so far", "")
+        self._output("projection_energy", Real, 0.0, "kinetic energy removed by the "
+                     "re-impositions so far [J]", "J")
+        if probe.terminal_event(0.0, *self._probe_state(probe)) is not None:
+            self._output("stopped", Boolean, False, "the motion has reached its end event", "")
+            self._output("t_event", Real, 0.0, "time of the end event [s] (0 before it)", "s")
+
+    @staticmethod
+    def _probe_state(mech):
+        return (np.array([s.start for s in mech.coordinates]),
+                np.array([s.start for s in mech.speeds]))
 
     # -- variables -----------------------------------------------------------------------------
     def _add(self, name, kind, default, description, unit, *, causality, variability,
@@ -105,8 +118,8 @@ class MechanismSlave(Fmi2Slave):
                                     getter=lambda name=name: self.values[name]))
 
     def _output(self, name, kind, default, description, unit):
-        variability = (Fmi2Variability.discrete if kind is Integer
-                       else Fmi2Variability.continuous)
+        variability = (Fmi2Variability.continuous if kind is Real
+                       else Fmi2Variability.discrete)
         self.output_names.append(name)
         self.values[name] = default
         self.units[name] = unit
@@ -138,7 +151,8 @@ class MechanismSlave(Fmi2Slave):
         fields = [f.name for f in dataclasses.fields(cls.Parameters)]
         mech = cls(make_parameters(cls.Parameters, {k: self.values[k] for k in fields}))
         indices = [v.name[1:] for v in mech.violations]
-        start = {s.name: self.values[f"{s.name}_0"] for s in mech.coordinates + mech.speeds}
+        start = {s.name: self.values[f"{s.name}_0"] for s in mech.coordinates + mech.speeds
+                 if f"{s.name}_0" in self.values}
         return Simulation(
             mech, method=self.values["method"], integrator=self.values["integrator"],
             rtol=self.values["rtol"], atol=self.values["atol"], start=start,
@@ -153,13 +167,28 @@ class MechanismSlave(Fmi2Slave):
             self.sim.set_input(s.name, self.values[s.name])
 
     def _publish(self):
+        """Copy the simulation's outputs to the FMU's; outputs this configuration does not
+        have (modes beyond n_modes, say) keep their value 0."""
         outputs = self.sim.outputs()
         for name in self.output_names:
+            if name not in outputs:
+                continue
             value = outputs[name]
-            self.values[name] = int(value) if name in ("n_steps", "n_rhs") else float(value)
+            if name in ("n_steps", "n_rhs"):
+                self.values[name] = int(value)
+            elif name == "stopped":
+                self.values[name] = bool(value)
+            elif name == "t_event":
+                self.values[name] = 0.0 if math.isnan(value) else float(value)
+            else:
+                self.values[name] = float(value)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         sim = self.sim
+        if sim.stopped:
+            self.log(f"{self.modelName}: the motion ended at t = {sim.t_event!r} s "
+                     f"(stopped = true); no further steps", Fmi2Status.warning)
+            return False
         if not math.isclose(current_time, sim.t, rel_tol=1e-12, abs_tol=1e-12):
             self.log(f"do_step from t = {current_time!r} s, but the FMU is at t = {sim.t!r} s",
                      Fmi2Status.error)

@@ -1,9 +1,10 @@
 """The mechanisms of the paper, one module of physics each, by registry name."""
 from ..errors import ParameterError
+from .beam import Beam
 from .fourbar import FourBar
 from .tricycle import Tricycle
 
-MECHANISMS = {cls.name: cls for cls in (FourBar, Tricycle)}
+MECHANISMS = {cls.name: cls for cls in (FourBar, Tricycle, Beam)}
 
 
 def mechanism_class(name: str):
