@@ -175,3 +175,24 @@ def test_two_fmus_side_by_side_in_libcosim_agree_with_fmpy(fmus):
     # V2 is rounding noise in both hosts (their step grids differ in the last bit)
     assert abs(got_tri[2]) < 4 * EPS * got_tri[0] and abs(ref_tri["V2"][-1]) < 4 * EPS * got_tri[0]
     assert got_fb[1] != pytest.approx(-0.1)  # the start value set in libcosim was applied
+
+
+def test_beam_fmu_stops_at_its_event_and_balances_energy(fmus):
+    r = simulate_fmu(str(fmus["Beam"]), stop_time=0.5, output_interval=0.002,
+                     start_values={"n_modes": 3},
+                     output=["x", "energy", "W_F", "projection_energy", "stopped", "t_event",
+                             "max_abs_V", "q1", "q4"])
+    assert r["stopped"][-1] and not r["stopped"][0]
+    assert 0.05 < r["t_event"][-1] < r["time"][-1] + 1e-12 < 0.5
+    assert abs(r["x"][-1] - 0.2) < 1e-8
+    balance = r["energy"] - r["energy"][0] - r["W_F"] + r["projection_energy"]
+    assert np.max(np.abs(balance)) < 1e-6 * r["W_F"][-1]
+    assert r["max_abs_V"][-1] < 1e-12
+    assert np.all(r["q4"] == 0.0) and np.any(r["q1"] != 0.0)  # modes beyond n_modes stay 0
+
+
+def test_beam_fmu_refuses_parameters_without_static_equilibrium(fmus):
+    host = Host(fmus["Beam"], instance="newtons", start_values=None)
+    with pytest.raises(FMICallException):
+        host.initialize({"EJ": 0.084})
+    assert any("no static equilibrium" in m and "5.69" in m for _, m in host.log)

@@ -60,3 +60,21 @@ def invariant_plot(runs: dict, invariants: dict, path: Path, title: str = "") ->
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def output_plot(runs: dict, outputs: list, path: Path, title: str = "", log: bool = False):
+    """Chosen outputs against time, one panel per output, one line per variant."""
+    fig, axes = plt.subplots(len(outputs), 1, figsize=(7, 2.6 * len(outputs)), squeeze=False,
+                             sharex=True)
+    for ax, name in zip(axes[:, 0], outputs):
+        for variant, r in runs.items():
+            y = np.maximum(np.abs(r[name]), FLOOR) if log else r[name]
+            (ax.semilogy if log else ax.plot)(r["time"], y, label=variant)
+        ax.set_ylabel(f"|{name}|" if log else name)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0, 0].set_title(title)
+    axes[0, 0].legend(fontsize=8)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

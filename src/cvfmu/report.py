@@ -37,7 +37,7 @@ def scenario_section(summary: dict, folder: Path) -> list[str]:
         final = v.get("final", {})
         checks = v.get("checks", [])
         passed = sum(c["passed"] for c in checks)
-        row = [v["variant"], v["status"] if v["status"] == "ok" else
+        row = [v["variant"], (v["message"] or "ok") if v["status"] == "ok" else
                f"failed: {v['message'][:80]}"]
         row += [_fmt(final[q]) if q in final else "" for q in quantities]
         initial = v.get("initial", {})
@@ -53,9 +53,8 @@ def scenario_section(summary: dict, folder: Path) -> list[str]:
               if not c["passed"]]
     for variant, c in failed:
         lines.append(f"- check failed in `{variant}`: {c['check']} (worst {c['worst']:.3g})")
-    for png in ("violation.png", "invariants.png"):
-        if (folder / png).exists():
-            lines += ["", f"![{folder.name} {png[:-4]}]({folder.name}/{png})"]
+    for png in sorted(p.name for p in folder.glob("*.png")):
+        lines += ["", f"![{folder.name} {png[:-4]}]({folder.name}/{png})"]
     return lines + [""]
 
 

@@ -49,7 +49,10 @@ from .errors import ScenarioError
 COUNTERS = ["n_steps", "n_rhs", "max_abs_V"]
 TOP_KEYS = {"description": str, "fmu": str, "stop_time": (int, float), "step": (int, float),
             "outputs": list, "parameters": dict, "inputs": dict, "sweep": dict,
-            "variants": list, "checks": list, "invariants": dict, "paper": dict}
+            "variants": list, "checks": list, "invariants": dict, "paper": dict,
+            "plots": list}
+PLOT_KEYS = {"name": str, "outputs": list, "log": bool, "title": str}
+EVENT_OUTPUTS = ["stopped", "t_event"]  # recorded where an FMU has them
 REQUIRED = ("fmu", "stop_time", "step", "outputs")
 VARIANT_KEYS = {"name": str, "parameters": dict, "checks": list}
 CHECK_KEYS = {"output": str, "over": str, "min": (int, float), "max": (int, float),
@@ -115,6 +118,7 @@ class Scenario:
     variants: list[Variant]
     invariants: dict[str, float | str]
     paper: dict[str, dict[str, float]]
+    plots: list[dict] = dataclasses.field(default_factory=list)
 
 
 def _type_problem(where: str, key: str, value, expected) -> str | None:
@@ -235,6 +239,18 @@ def load(path: Path | str, fmu_dir: Path | str = "fmus") -> Scenario:
     names = [v.name for v in variants]
     for name in {n for n in names if names.count(n) > 1}:
         problems.append(f"{where}: variant name {name!r} is used more than once")
+    plots = []
+    for i, entry in enumerate(raw.get("plots", [])):
+        here = f"{where}: plots[{i}]"
+        if not isinstance(entry, dict):
+            problems.append(f"{here}: {entry!r} must be a table like "
+                            f"{{name = \"ends\", outputs = [\"z0\"]}}")
+            continue
+        found = _check_keys(here, entry, PLOT_KEYS)
+        found += [f"{here}: key `{k}` is missing" for k in ("name", "outputs") if k not in entry]
+        problems.extend(found)
+        if not found:
+            plots.append(entry)
     common = _parse_checks(f"{where}: checks", raw.get("checks", []), problems)
     for v in variants:
         v.checks = common + v.checks
@@ -244,7 +260,7 @@ def load(path: Path | str, fmu_dir: Path | str = "fmus") -> Scenario:
                         parameters=dict(raw.get("parameters", {})),
                         inputs=dict(raw.get("inputs", {})), variants=variants,
                         invariants=dict(raw.get("invariants", {})),
-                        paper=dict(raw.get("paper", {})))
+                        paper=dict(raw.get("paper", {})), plots=plots)
     if fmu.is_file():
         problems += _check_against_fmu(scenario)
     if problems:
@@ -272,6 +288,11 @@ def _check_against_fmu(s: Scenario) -> list[str]:
     for key in s.invariants:
         if key not in checked:
             problems.append(f"{where}: invariants: {key!r} needs it among `outputs`")
+    for plot in s.plots:
+        for key in plot["outputs"]:
+            if key not in checked:
+                problems.append(f"{where}: plots '{plot['name']}': {key!r} needs it among "
+                                f"`outputs`")
     tables = [("parameters", s.parameters)] + [(f"variants '{v.name}' parameters",
                                                 v.parameters) for v in s.variants]
     for label, table in tables:
@@ -363,12 +384,14 @@ def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[n
         messages.append(message.decode(errors="replace") if isinstance(message, bytes)
                         else str(message))
 
+    variables = {v.name for v in fmpy.read_model_description(str(s.fmu)).modelVariables}
+    recorded = s.outputs + COUNTERS + [n for n in EVENT_OUTPUTS if n in variables]
     started = time.process_time()
     status, reason = "ok", ""
     try:
         result = fmpy.simulate_fmu(str(s.fmu), stop_time=s.stop_time, output_interval=s.step,
                                    start_values=start_values, input=_input_signal(s),
-                                   output=list(dict.fromkeys(s.outputs + COUNTERS)),
+                                   output=list(dict.fromkeys(recorded)),
                                    step_finished=step_finished, logger=logger,
                                    debug_logging=True)
     except FMICallException as exc:
@@ -376,7 +399,13 @@ def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[n
     finally:
         bar.close()
     cpu = time.process_time() - started
-    if result is not None and result["time"][-1] < s.stop_time * (1 - 1e-12):
+    if result is not None and len(result) > 1 and result["time"][-1] == result["time"][-2]:
+        result = result[:-1]  # fmpy records the row of a discarded step twice
+    ended_by_event = result is not None and "stopped" in result.dtype.names \
+        and bool(result["stopped"][-1])
+    if ended_by_event:
+        reason = f"ended by the FMU's event at t = {result['t_event'][-1]:.12g} s"
+    elif result is not None and result["time"][-1] < s.stop_time * (1 - 1e-12):
         status = "failed"
         reason = f"stopped at t = {result['time'][-1]:.9g} s: {' | '.join(messages)}"
     summary = {"variant": variant.name, "parameters": start_values, "status": status,
@@ -427,4 +456,8 @@ def run(s: Scenario, results: Path | str = "results", progress: bool = True) -> 
         plots.violation_plot(runs, out / "violation.png", title=s.name)
         if s.invariants:
             plots.invariant_plot(runs, s.invariants, out / "invariants.png", title=s.name)
+        for plot in s.plots:
+            plots.output_plot(runs, plot["outputs"], out / f"{plot['name']}.png",
+                              title=plot.get("title", f"{s.name}: {plot['name']}"),
+                              log=plot.get("log", False))
     return summary
