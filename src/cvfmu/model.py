@@ -31,17 +31,28 @@ from .errors import ParameterError
 
 def parameter(default: float, unit: str, description: str, *, positive: bool = False,
               minimum: float | None = None, maximum: float | None = None,
-              integer: bool = False) -> Any:
-    """A dataclass field for a physical datum: its SI unit, meaning and allowed range."""
+              integer: bool = False, effect: str | None = None) -> Any:
+    """A dataclass field for a physical datum: its SI unit, meaning and allowed range
+    (``effect``: an integer parameter that also sizes a physical effect, 0 for off)."""
     return dataclasses.field(default=default, metadata={
         "unit": unit, "description": description, "positive": positive,
-        "minimum": minimum, "maximum": maximum, "integer": integer})
+        "minimum": minimum, "maximum": maximum, "integer": integer, "effect": effect})
 
 
-def switch(default: bool, description: str) -> Any:
-    """A dataclass field for a Boolean option of a mechanism."""
+def switch(default: bool, description: str, *, effect: str | None = None) -> Any:
+    """A dataclass field for a Boolean option of a mechanism.
+
+    With ``effect``, the option turns a physical effect on or off: a scene names the effects
+    it wants, and an effect that is off costs nothing (its terms are never assembled).
+    """
     return dataclasses.field(default=default, metadata={"unit": "", "description": description,
-                                                        "boolean": True})
+                                                        "boolean": True, "effect": effect})
+
+
+def effects(parameters_class: type) -> dict[str, str]:
+    """The physical effects of a parameter dataclass: effect name -> field name."""
+    return {f.metadata["effect"]: f.name for f in dataclasses.fields(parameters_class)
+            if f.metadata.get("effect")}
 
 
 def validate_parameters(params: Any) -> None:
@@ -163,8 +174,9 @@ class Mechanism(abc.ABC):
         """
         return None
 
-    def outputs(self, t: float, q: np.ndarray, u: np.ndarray) -> dict[str, float]:
-        """Values of :attr:`extra_outputs` at (t, q, u)."""
+    def outputs(self, t: float, q: np.ndarray, u: np.ndarray,
+                wanted: set[str] | None = None) -> dict[str, float]:
+        """Values of :attr:`extra_outputs` at (t, q, u): those in ``wanted``, or all (None)."""
         return {}
 
     def quadrature_rates(self, t: float, q: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -197,13 +209,17 @@ class Mechanism(abc.ABC):
         identical to Eq. (13) wherever C exists. Where G_D is singular (the four-bar's
         toggle positions) the least-squares value is returned, so V stays finite.
         """
+        return self.violation_and_residual(t, q, u)[0]
+
+    def violation_and_residual(self, t, q, u) -> tuple[np.ndarray, np.ndarray]:
+        """(V of Eq. 13, G u - g in the constraints' own units): see :meth:`violation`."""
         G, g = self.constraints(t, q)
         residual = G @ u - g
         G_D = G[:, self.dependent]
         try:
-            return np.linalg.solve(G_D, residual)
+            return np.linalg.solve(G_D, residual), residual
         except np.linalg.LinAlgError:
-            return np.linalg.lstsq(G_D, residual, rcond=None)[0]
+            return np.linalg.lstsq(G_D, residual, rcond=None)[0], residual
 
 
 def names(signals: tuple[Signal, ...]) -> list[str]:

@@ -46,15 +46,15 @@ import numpy as np
 
 from .errors import ScenarioError
 
-COUNTERS = ["n_steps", "n_rhs", "max_abs_V"]
+COUNTERS = ["n_steps", "n_rhs", "max_abs_V", "max_residual"]
 TOP_KEYS = {"description": str, "fmu": str, "stop_time": (int, float), "step": (int, float),
             "outputs": list, "parameters": dict, "inputs": dict, "sweep": dict,
             "variants": list, "checks": list, "invariants": dict, "paper": dict,
-            "plots": list}
+            "plots": list, "effects": list}
 PLOT_KEYS = {"name": str, "outputs": list, "log": bool, "title": str}
 EVENT_OUTPUTS = ["stopped", "t_event"]  # recorded where an FMU has them
 REQUIRED = ("fmu", "stop_time", "step", "outputs")
-VARIANT_KEYS = {"name": str, "parameters": dict, "checks": list}
+VARIANT_KEYS = {"name": str, "parameters": dict, "checks": list, "effects": list}
 CHECK_KEYS = {"output": str, "over": str, "min": (int, float), "max": (int, float),
               "target": (int, float, str), "tolerance": (int, float), "relative": bool}
 
@@ -102,6 +102,7 @@ class Variant:
     name: str
     parameters: dict[str, Any]
     checks: list[Check]
+    effects: list[str] | None = None  # None: the scenario's (or the FMU's defaults)
 
 
 @dataclasses.dataclass
@@ -223,7 +224,7 @@ def load(path: Path | str, fmu_dir: Path | str = "fmus") -> Scenario:
             name = entry.get("name", f"variant{i}")
             variants.append(Variant(name, dict(entry.get("parameters", {})),
                                     _parse_checks(f"{here}.checks", entry.get("checks", []),
-                                                  problems)))
+                                                  problems), entry.get("effects")))
     sweep = raw.get("sweep", {})
     for key, values in sweep.items():
         if not isinstance(values, list) or not values:
@@ -232,7 +233,7 @@ def load(path: Path | str, fmu_dir: Path | str = "fmus") -> Scenario:
         keys = list(sweep)
         base = variants or [Variant("", {}, [])]
         variants = [Variant("-".join(filter(None, [v.name] + [str(x) for x in combo])),
-                            {**v.parameters, **dict(zip(keys, combo))}, v.checks)
+                            {**v.parameters, **dict(zip(keys, combo))}, v.checks, v.effects)
                     for v in base for combo in itertools.product(*sweep.values())]
     if not variants:
         variants = [Variant("default", {}, [])]
@@ -254,6 +255,8 @@ def load(path: Path | str, fmu_dir: Path | str = "fmus") -> Scenario:
     common = _parse_checks(f"{where}: checks", raw.get("checks", []), problems)
     for v in variants:
         v.checks = common + v.checks
+        if v.effects is None:
+            v.effects = raw.get("effects")
 
     scenario = Scenario(path=path, name=path.stem, description=raw.get("description", ""),
                         fmu=fmu, stop_time=stop_time, step=step, outputs=list(raw["outputs"]),
@@ -308,6 +311,13 @@ def _check_against_fmu(s: Scenario) -> list[str]:
             problem = _type_problem(f"{where}: {label}", name, value, expected)
             if problem:
                 problems.append(f"{problem} ({var.type} parameter)")
+    available = fmu_effects(variables.values())
+    for v in s.variants:
+        if v.effects is not None:
+            try:
+                effect_values(v.effects, available)
+            except ValueError as exc:
+                problems.append(f"{where}: variant '{v.name}': {exc} ({s.fmu.name})")
     for name, spec in s.inputs.items():
         var = variables.get(name)
         if var is None or var.causality != "input":
@@ -319,6 +329,46 @@ def _check_against_fmu(s: Scenario) -> list[str]:
         except ValueError as exc:
             problems.append(f"{where}: inputs: {name!r}: {exc}")
     return problems
+
+
+def fmu_effects(variables) -> dict[str, Any]:
+    """The physical effects an FMU declares: effect name -> its parameter (the variable
+    whose description starts with "effect <name>:")."""
+    found = {}
+    for v in variables:
+        text = v.description or ""
+        if v.causality == "parameter" and text.startswith("effect ") and ":" in text:
+            found[text[len("effect "):text.index(":")]] = v
+    return found
+
+
+def effect_values(spec: list, available: dict) -> dict[str, Any]:
+    """Start values that switch on the named effects and every other one off.
+
+    ``"gravity"`` turns a Boolean effect on; ``"elasticity:2"`` sets an integer effect to 2
+    (named without a count it keeps its default; unnamed it is 0).
+    """
+    chosen = {}
+    for item in spec:
+        name, _, count = str(item).partition(":") if isinstance(item, str) else (item, "", "")
+        if not isinstance(item, str) or name not in available:
+            raise ValueError(f"effect {item!r} is not an effect of this FMU; effects are "
+                             f"{', '.join(sorted(available)) or 'none'}")
+        var = available[name]
+        if count:
+            if var.type != "Integer" or not count.isdigit():
+                form = f"'{name}:<number>'" if var.type == "Integer" else f"'{name}'"
+                raise ValueError(f"effect {item!r} is malformed; write it as {form}")
+            chosen[name] = int(count)
+        else:
+            chosen[name] = True if var.type == "Boolean" else int(var.start)
+        if name in chosen and list(spec).count(item) > 1:
+            raise ValueError(f"effect {item!r} is named twice")
+    values = {}
+    for name, var in available.items():
+        on = chosen.get(name, False if var.type == "Boolean" else 0)
+        values[var.name] = bool(on) if var.type == "Boolean" else int(on)
+    return values
 
 
 def _input_table(s: Scenario, name: str, spec) -> tuple[np.ndarray, np.ndarray]:
@@ -370,7 +420,14 @@ def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[n
     from fmpy.fmi1 import FMICallException
     from tqdm import tqdm
 
-    start_values = {**s.parameters, **variant.parameters}
+    md = fmpy.read_model_description(str(s.fmu))
+    variables = {v.name for v in md.modelVariables}
+    effects = ({} if variant.effects is None
+               else effect_values(variant.effects, fmu_effects(md.modelVariables)))
+    recorded = s.outputs + COUNTERS + [n for n in EVENT_OUTPUTS if n in variables]
+    # only what is recorded is computed
+    start_values = {**effects, **s.parameters, **variant.parameters,
+                    **({"outputs": " ".join(recorded)} if "outputs" in variables else {})}
     bar = tqdm(total=s.stop_time, desc=f"{s.name}/{variant.name}", unit="s",
                disable=None if progress else True, leave=False)
 
@@ -384,8 +441,6 @@ def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[n
         messages.append(message.decode(errors="replace") if isinstance(message, bytes)
                         else str(message))
 
-    variables = {v.name for v in fmpy.read_model_description(str(s.fmu)).modelVariables}
-    recorded = s.outputs + COUNTERS + [n for n in EVENT_OUTPUTS if n in variables]
     started = time.process_time()
     status, reason = "ok", ""
     try:

@@ -20,7 +20,8 @@ from .methods import make_method
 from .mechanisms import mechanism_class
 from .model import Mechanism, names
 
-COUNTERS = ("n_steps", "n_rhs", "max_abs_V", "projection_energy")
+COUNTERS = ("n_steps", "n_rhs", "max_abs_V", "max_residual", "projection_energy")
+DIAGNOSTICS = ("max_abs_V", "max_residual")  # cost a solve per step: kept only if asked
 
 
 def make_parameters(cls: type, values: Mapping[str, Any] | None):
@@ -58,12 +59,17 @@ class Simulation:
         (default: the mechanism's own choice, as the paper starts it).
     project_positions, alpha, beta :
         Options of the methods (see :mod:`cvfmu.methods`).
+    outputs : iterable of output names, optional
+        Compute only these outputs (``time`` always); the per-step diagnostics
+        ``max_abs_V`` and ``max_residual`` are tracked only if named. None: all.
+        Names this configuration does not have raise, unless ``strict_outputs`` is False.
     """
 
     def __init__(self, mechanism: Mechanism, *, method: str = "reimpose",
                  integrator: str = "kutta_merson", rtol: float = 1e-8, atol: float = 1e-10,
                  start: Mapping[str, float] | None = None, consistent_start: bool | None = None,
-                 project_positions: bool = False, alpha=0.0, beta=0.0, t0: float = 0.0):
+                 project_positions: bool = False, alpha=0.0, beta=0.0, t0: float = 0.0,
+                 outputs=None, strict_outputs: bool = True):
         if integrator not in INTEGRATORS:
             raise ParameterError(f"`integrator` must be one of {', '.join(INTEGRATORS)}, "
                                  f"got {integrator!r}")
@@ -80,6 +86,7 @@ class Simulation:
         self.n_steps = 0
         self.n_rhs = 0
         self.max_abs_V = 0.0  # largest |V_k| after any accepted step (not the start's)
+        self.max_residual = 0.0  # largest |G u - g| after any accepted step
         self.projection_energy = 0.0  # kinetic energy removed by all impositions [J]
         self.cpu_time = 0.0
         self.solver = None
@@ -87,10 +94,21 @@ class Simulation:
         self.has_event = mechanism.terminal_event(t0, q, u) is not None
         self.stopped = False
         self.t_event = math.nan
-        self.output_names = (["time"] + names(mechanism.coordinates) + names(mechanism.speeds)
-                             + names(mechanism.violations) + names(mechanism.extra_outputs)
-                             + names(mechanism.quadratures) + list(COUNTERS)
-                             + (["stopped", "t_event"] if self.has_event else []))
+        every = (["time"] + names(mechanism.coordinates) + names(mechanism.speeds)
+                 + names(mechanism.violations) + names(mechanism.extra_outputs)
+                 + names(mechanism.quadratures) + list(COUNTERS)
+                 + (["stopped", "t_event"] if self.has_event else []))
+        if outputs is None:
+            self.wanted = None
+            self.output_names = every
+        else:
+            self.wanted = set(outputs) | {"time"}
+            unknown = sorted(self.wanted - set(every))
+            if unknown and strict_outputs:
+                raise ParameterError(f"unknown output {unknown[0]!r} for {mechanism.name}; "
+                                     f"outputs are {', '.join(every)}")
+            self.output_names = [n for n in every if n in self.wanted]
+        self.track_violation = self.wanted is None or bool(self.wanted & set(DIAGNOSTICS))
 
     def _start_values(self, start, consistent_start):
         mech = self.mech
@@ -134,9 +152,12 @@ class Simulation:
     def _post_step(self, t, y):
         y_new = y if self.method.post_step is None else self.method.post_step(t, y)
         self.projection_energy += getattr(self.method, "energy_change", 0.0)
-        q, u = self.method.split(t, y_new)
-        self.max_abs_V = max(self.max_abs_V, float(np.max(np.abs(
-            self.mech.violation(t, q, u)), initial=0.0)))
+        if self.track_violation:
+            q, u = self.method.split(t, y_new)
+            V, residual = self.mech.violation_and_residual(t, q, u)
+            self.max_abs_V = max(self.max_abs_V, float(np.max(np.abs(V), initial=0.0)))
+            self.max_residual = max(self.max_residual,
+                                    float(np.max(np.abs(residual), initial=0.0)))
         return None if y_new is y else y_new
 
     def advance_to(self, t_target: float,
@@ -219,27 +240,32 @@ class Simulation:
 
     # -- outputs -------------------------------------------------------------------------------
     def outputs(self) -> dict[str, float]:
-        """Every output at the current time, by name (see :attr:`output_names`)."""
-        mech = self.mech
+        """The outputs at the current time, by name (see :attr:`output_names`); only the
+        wanted ones are computed."""
+        mech, wanted = self.mech, self.wanted
+        want = (lambda signals: True) if wanted is None else (
+            lambda signals: any(s.name in wanted for s in signals))
         q, u = self.method.split(self.t, self.y)
         values = {"time": self.t}
         values.update(zip(names(mech.coordinates), q.tolist()))
         values.update(zip(names(mech.speeds), u.tolist()))
-        values.update(zip(names(mech.violations), mech.violation(self.t, q, u).tolist()))
-        values.update(mech.outputs(self.t, q, u))
+        if want(mech.violations):
+            values.update(zip(names(mech.violations), mech.violation(self.t, q, u).tolist()))
+        if want(mech.extra_outputs):
+            values.update(mech.outputs(self.t, q, u, wanted))
         values.update(zip(names(mech.quadratures), self.method.quadratures(self.y).tolist()))
         values.update(n_steps=self.n_steps, n_rhs=self.n_rhs, max_abs_V=self.max_abs_V,
-                      projection_energy=self.projection_energy)
+                      max_residual=self.max_residual, projection_energy=self.projection_energy)
         if self.has_event:
             values.update(stopped=float(self.stopped), t_event=self.t_event)
-        return values
+        return values if wanted is None else {k: v for k, v in values.items() if k in wanted}
 
     # -- saved states --------------------------------------------------------------------------
     def get_state(self) -> dict[str, Any]:
         """The whole numeric state as plain numbers (JSON-serializable, no pickle)."""
         return {"t": self.t, "y": [float(v) for v in self.y], "h": self.h,
                 "n_steps": self.n_steps, "n_rhs": self.n_rhs, "max_abs_V": self.max_abs_V,
-                "projection_energy": self.projection_energy, "inputs": dict(self.mech.input_values), "stopped": self.stopped,
+                "max_residual": self.max_residual, "projection_energy": self.projection_energy, "inputs": dict(self.mech.input_values), "stopped": self.stopped,
                 "t_event": None if math.isnan(self.t_event) else self.t_event}
 
     def set_state(self, state: Mapping[str, Any]) -> None:
@@ -254,6 +280,7 @@ class Simulation:
         self.t, self.y, self.h = float(state["t"]), y, float(state["h"])
         self.n_steps, self.n_rhs = int(state["n_steps"]), int(state["n_rhs"])
         self.max_abs_V = float(state["max_abs_V"])
+        self.max_residual = float(state["max_residual"])
         self.projection_energy = float(state["projection_energy"])
         self.mech.input_values.update(state["inputs"])
         self.stopped = bool(state["stopped"])
@@ -275,9 +302,10 @@ def simulate(mechanism: str, t_end: float, *, method: str = "reimpose",
              output_interval: float | None = None, parameters: Mapping[str, Any] | None = None,
              start: Mapping[str, float] | None = None, inputs: Mapping[str, float] | None = None,
              consistent_start: bool | None = None, project_positions: bool = False,
-             alpha=0.0, beta=0.0) -> SimulationResult:
+             alpha=0.0, beta=0.0, outputs=None) -> SimulationResult:
     """Simulate a mechanism of the paper from 0 to ``t_end``.
 
+    ``outputs`` names the outputs to compute and record (None: all).
     ``output_interval=None`` records after every accepted integration step; otherwise
     outputs are recorded on the grid k * output_interval, each reached exactly.
     A failed step ends the run early: the rows up to the last good time are returned
@@ -290,7 +318,8 @@ def simulate(mechanism: str, t_end: float, *, method: str = "reimpose",
     mech = cls(make_parameters(cls.Parameters, parameters))
     sim = Simulation(mech, method=method, integrator=integrator, rtol=rtol, atol=atol,
                      start=start, consistent_start=consistent_start,
-                     project_positions=project_positions, alpha=alpha, beta=beta)
+                     project_positions=project_positions, alpha=alpha, beta=beta,
+                     outputs=outputs)
     for name, value in (inputs or {}).items():
         sim.set_input(name, value)
     rows = [sim.outputs()]
@@ -315,6 +344,7 @@ def simulate(mechanism: str, t_end: float, *, method: str = "reimpose",
     result = np.array([tuple(r[n] for n in sim.output_names) for r in rows],
                       dtype=dtype).view(SimulationResult)
     result.info = {"n_steps": sim.n_steps, "n_rhs": sim.n_rhs, "max_abs_V": sim.max_abs_V,
+                   "max_residual": sim.max_residual,
                    "projection_energy": sim.projection_energy, "t_event": sim.t_event,
                    "cpu_time": sim.cpu_time, "status": status, "message": message}
     return result

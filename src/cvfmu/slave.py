@@ -41,6 +41,8 @@ OPTIONS = (
     ("integrator", String, "kutta_merson", "integrator: " + ", ".join(INTEGRATORS)),
     ("rtol", Real, 1e-8, "relative tolerance of the integrator"),
     ("atol", Real, 1e-10, "absolute tolerance of the integrator"),
+    ("outputs", String, "", "outputs to compute, separated by spaces or commas (empty: all); "
+                            "the others are not computed and read 0"),
 )
 
 
@@ -64,13 +66,17 @@ class MechanismSlave(Fmi2Slave):
         self.units: dict[str, str] = {}
         self.sim: Simulation | None = None
         self.failed = False
-        probe = cls()  # the default mechanism, for names and defaults only
+        # the mechanism with every effect on has every variable any configuration can have
+        switches = {f.name: True for f in dataclasses.fields(cls.Parameters)
+                    if f.metadata.get("effect") and f.metadata.get("boolean")}
+        probe = cls(make_parameters(cls.Parameters, switches))
         self.output_names: list[str] = []
         for field in dataclasses.fields(cls.Parameters):
             meta = field.metadata
             kind = Boolean if meta.get("boolean") else Integer if meta.get("integer") else Real
-            self._add(field.name, kind, field.default,
-                      f"{meta['description']} [{meta['unit']}]", meta["unit"], **PARAMETER)
+            unit = f" [{meta['unit']}]" if meta["unit"] else ""
+            self._add(field.name, kind, field.default, meta["description"] + unit,
+                      meta["unit"], **PARAMETER)
         for name, kind, default, text in OPTIONS:
             self._add(name, kind, default, text, "1" if name.endswith("tol") else "",
                       **PARAMETER)
@@ -95,6 +101,8 @@ class MechanismSlave(Fmi2Slave):
         self._output("n_steps", Integer, 0, "accepted integration steps so far", "")
         self._output("n_rhs", Integer, 0, "right-hand-side evaluations so far", "")
         self._output("max_abs_V", Real, 0.0, "largest |V_k| after any accepted step so far", "")
+        self._output("max_residual", Real, 0.0, "largest |G u - g| (the constraints' own "
+                     "units) after any accepted step so far", "")
         self._output("projection_energy", Real, 0.0, "kinetic energy removed by the "
                      "re-impositions so far [J]", "J")
         if probe.terminal_event(0.0, *self._probe_state(probe)) is not None:
@@ -153,8 +161,11 @@ class MechanismSlave(Fmi2Slave):
         indices = [v.name[1:] for v in mech.violations]
         start = {s.name: self.values[f"{s.name}_0"] for s in mech.coordinates + mech.speeds
                  if f"{s.name}_0" in self.values}
+        wanted = [n for n in str(self.values["outputs"]).replace(",", " ").split()]
         return Simulation(
-            mech, method=self.values["method"], integrator=self.values["integrator"],
+            mech, outputs=(wanted + ["n_steps", "n_rhs"]) if wanted else None,
+            strict_outputs=False,
+            method=self.values["method"], integrator=self.values["integrator"],
             rtol=self.values["rtol"], atol=self.values["atol"], start=start,
             consistent_start=bool(self.values["consistent_start"]),
             project_positions=bool(self.values["project_positions"]),

@@ -18,6 +18,11 @@ Printed slips, corrected here: Eq. (48) reads cos q_{v+1}, sin q_{v+1} for q_{v+
 has q_{n+3} for q_{v+3}; M = rho L (printed rho l); in Eq. (54) the gravity term is
 -M g (L/2 cos q_{v+3} - sin q_{v+3} Z3), one bracket.
 
+Effects a scene may switch on (all off cost nothing): ``gravity``, ``elasticity`` (n_modes
+assumed modes; 0, a rigid beam, integrates no modal states), ``drive_force`` (F from t = 0+)
+and ``structural_damping`` (modal viscous forces -2 zeta omega_j M u_j, omega_j the j-th
+natural frequency of the free cantilever, beyond the paper).
+
 State names keep the paper's v = 6 numbering for every number of modes: modal q1..q_v,
 then q7, q8 (B-bar in N), q9 (the angle of a1), x; speeds u1..u_v, u7, u8, u9; V8, V9.
 """
@@ -31,7 +36,7 @@ from scipy.integrate import quad
 from scipy.optimize import brentq, root
 
 from ..errors import ParameterError
-from ..model import Mechanism, Signal, parameter
+from ..model import Mechanism, Signal, parameter, switch
 
 MAX_MODES = 6
 # lambda_j L of the clamped-free beam (roots of cos z cosh z = -1), the paper's table
@@ -100,8 +105,9 @@ class CantileverModes:
 class BeamParameters:
     """The paper's data, its kgf read at g = 9.81 m/s^2: EJ = 0.084 kgf m^2, F = 0.36 kgf."""
 
-    n_modes: int = parameter(6, "", "number of assumed modes v (0: a rigid beam)", minimum=0,
-                             maximum=MAX_MODES, integer=True)
+    n_modes: int = parameter(6, "", "effect elasticity: number of assumed modes v (0: a rigid "
+                             "beam)", minimum=0, maximum=MAX_MODES, integer=True,
+                             effect="elasticity")
     EJ: float = parameter(0.084 * KGF, "N.m2", "bending rigidity", positive=True)
     M: float = parameter(0.036, "kg", "mass of the beam (rho L)", positive=True)
     L: float = parameter(1.0, "m", "length of the beam", positive=True)
@@ -110,6 +116,14 @@ class BeamParameters:
                              maximum=1.5)
     F: float = parameter(0.36 * KGF, "N", "drive force along the tangent at O-hat-S, t > 0")
     g: float = parameter(9.81, "m/s2", "gravitational acceleration along -n2", minimum=0.0)
+    zeta: float = parameter(0.02, "", "modal damping ratio (with structural_damping)",
+                            minimum=0.0)
+    gravity: bool = switch(True, "effect gravity: the weight of the beam along -n2",
+                           effect="gravity")
+    drive_force: bool = switch(True, "effect drive_force: the actuator's force F for t > 0",
+                               effect="drive_force")
+    structural_damping: bool = switch(False, "effect structural_damping: modal viscous "
+                                      "damping zeta", effect="structural_damping")
 
 
 class Beam(Mechanism):
@@ -121,7 +135,8 @@ class Beam(Mechanism):
                      Signal("zL", "m", "distance of B-hat from the supports' line U"),
                      Signal("energy", "J", "kinetic + gravity + strain energy"),
                      Signal("F0", "N", "holding force of the static start"))
-    quadratures = (Signal("W_F", "J", "work done by the drive force since t = 0"),)
+    WORK = Signal("W_F", "J", "work done by the drive force since t = 0")
+    DISSIPATED = Signal("W_damping", "J", "energy dissipated by structural damping since t = 0")
 
     def __init__(self, params=None):
         super().__init__(params)
@@ -132,6 +147,10 @@ class Beam(Mechanism):
         self.v = v = int(p.n_modes)
         self.modes = CantileverModes(v, p.L)
         self.stiffness = p.EJ * p.L * self.modes.lam ** 4  # EJ L lambda_j^4
+        # modal damping 2 zeta omega_j M, omega_j = lambda_j^2 sqrt(EJ / rho)
+        self.damping = 2 * p.zeta * self.modes.lam ** 2 * math.sqrt(p.EJ * p.L / p.M) * p.M
+        self.quadratures = (((self.WORK,) if p.drive_force else ())
+                            + ((self.DISSIPATED,) if p.structural_damping and v else ()))
         self.iX, self.iY, self.ith, self.ix = v, v + 1, v + 2, v + 3
         self.coordinates = tuple(Signal(f"q{j + 1}", "m", f"modal coordinate {j + 1}")
                                  for j in range(v)) + (
@@ -179,16 +198,19 @@ class Beam(Mechanism):
         yx, dyx = Q @ qm, dQ @ qm
         return force * np.concatenate([Q * dyx, [c - dyx * s, s + dyx * c, x * dyx - yx]])
 
-    def static_forces(self, q, force: float) -> np.ndarray:
-        """f at u = 0: gravity, strain and the drive force (Eqs. 51-54)."""
+    def static_forces(self, q, force: float, g: float | None = None) -> np.ndarray:
+        """f at u = 0: gravity, strain and a force along the tangent at P-hat (Eqs. 51-54)."""
         v, p = self.v, self.params
         m, qm = self.modes, q[:v]
-        s, c = math.sin(q[self.ith]), math.cos(q[self.ith])
-        Mg = p.M * p.g
-        f = self.drive_forces(q, force)
-        f[:v] += -self.stiffness * qm - c * m.E * Mg
-        f[v + 1] -= Mg
-        f[v + 2] -= Mg * (p.L / 2 * c - s * (m.E @ qm))
+        f = self.drive_forces(q, force) if force else np.zeros(v + 3)
+        f[:v] -= self.stiffness * qm
+        g = (p.g if p.gravity else 0.0) if g is None else g
+        if g:
+            s, c = math.sin(q[self.ith]), math.cos(q[self.ith])
+            Mg = p.M * g
+            f[:v] -= c * m.E * Mg
+            f[v + 1] -= Mg
+            f[v + 2] -= Mg * (p.L / 2 * c - s * (m.E @ qm))
         return f
 
     def forces(self, t, q, u):
@@ -197,7 +219,9 @@ class Beam(Mechanism):
         s, c = math.sin(q[self.ith]), math.cos(q[self.ith])
         w = u[v + 2]
         Z3, Z4, Z5 = m.E @ qm, m.E @ um, qm @ um
-        f = self.static_forces(q, self.params.F)
+        f = self.static_forces(q, self.params.F if self.params.drive_force else 0.0)
+        if self.params.structural_damping:
+            f[:v] -= self.damping * um
         f[:v] += Mb * w * w * qm
         f[v] += Mb * (L / 2 * w * w * c + 2 * w * c * Z4 - w * w * s * Z3)
         f[v + 1] += Mb * (L / 2 * w * w * s + 2 * w * s * Z4 + w * w * c * Z3)
@@ -254,22 +278,36 @@ class Beam(Mechanism):
         p, qm = self.params, q[:self.v]
         th = q[self.ith]
         gravity = p.M * p.g * (q[self.iY] + p.L / 2 * math.sin(th)
-                               + (self.modes.E @ qm) * math.cos(th))
+                               + (self.modes.E @ qm) * math.cos(th)) if p.gravity else 0.0
         return gravity + 0.5 * self.stiffness @ (qm * qm)
 
     def quadrature_rates(self, t, q, u):
-        return np.array([self.drive_forces(q, self.params.F) @ u])
+        p, um = self.params, u[:self.v]
+        rates = []
+        if p.drive_force:
+            rates.append(self.drive_forces(q, p.F) @ u)
+        if p.structural_damping and self.v:
+            rates.append(self.damping @ (um * um))
+        return np.array(rates)
 
-    def outputs(self, t, q, u):
+    def outputs(self, t, q, u, wanted=None):
         p, qm = self.params, q[:self.v]
         th = q[self.ith]
+        out = {}
         normal = np.array([-math.sin(p.alpha), math.cos(p.alpha)])  # U passes through O
-        tip = np.array([q[self.iX] + p.L * math.cos(th) - (self.modes.phi(p.L) @ qm) * math.sin(th),
-                        q[self.iY] + p.L * math.sin(th) + (self.modes.phi(p.L) @ qm) * math.cos(th)])
-        kinetic = 0.5 * u @ self.mass_matrix(t, q) @ u
-        return {"z0": float(normal @ q[[self.iX, self.iY]]), "zL": float(normal @ tip),
-                "energy": float(kinetic + self.potential_energy(q)),
-                "F0": self.static_start()[1]}
+        if wanted is None or "z0" in wanted:
+            out["z0"] = float(normal @ q[[self.iX, self.iY]])
+        if wanted is None or "zL" in wanted:
+            yL = self.modes.phi(p.L) @ qm
+            tip = np.array([q[self.iX] + p.L * math.cos(th) - yL * math.sin(th),
+                            q[self.iY] + p.L * math.sin(th) + yL * math.cos(th)])
+            out["zL"] = float(normal @ tip)
+        if wanted is None or "energy" in wanted:
+            kinetic = 0.5 * u @ self.mass_matrix(t, q) @ u
+            out["energy"] = float(kinetic + self.potential_energy(q))
+        if wanted is None or "F0" in wanted:
+            out["F0"] = self.static_start()[1]
+        return out
 
     def terminal_event(self, t, q, u) -> float:
         """x - D: zero when B-bar reaches N-bar-S, where the run ends."""
@@ -297,11 +335,7 @@ class Beam(Mechanism):
         q = np.concatenate([z[:v + 3], [x0]])
         y0 = self.modes.phi(x0) @ qm
         ya = self.modes.phi(x0 - p.D) @ qm
-        saved, p.g = p.g, g
-        try:
-            f = self.static_forces(q, F0)
-        finally:
-            p.g = saved
+        f = self.static_forces(q, F0, g if p.gravity else 0.0)
         G, _ = self.constraints(0.0, q)
         ind = list(range(v + 1))
         kane = f[ind] - G[:, ind].T @ f[[v + 1, v + 2]]  # Eq. (8) with C = -G_I

@@ -11,6 +11,11 @@ its kinetic energy is T = 1/2 sum_ij c_ij cos(q_i - q_j) u_i u_j with
 so Lagrange's equations give M_ij = c_ij cos(q_i - q_j) and
 f_i = Q_i - sum_j c_ij sin(q_i - q_j) u_j^2 (Eq. 26 for the paper's lengths).
 
+Effects a scene may switch on (all off cost nothing): ``gravity`` along -n2 with the plane
+vertical (f_i -= g l_i (m_i/2 + sum_{k>i} m_k) cos q_i), ``joint_damping`` (a viscous torque
+c w at each of the four pins, w the pin's relative angular speed), ``crank_torque`` (the
+input torque on A).
+
 The loop closes through the holonomic constraints (C^ at the far pin of D)
 
     Phi = [lA cos q1 + lB cos q2 + lC cos q3 - lD,  lA sin q1 + lB sin q2 + lC sin q3],
@@ -27,7 +32,7 @@ import numpy as np
 from scipy.optimize import root
 
 from ..errors import ParameterError
-from ..model import Mechanism, Signal, parameter
+from ..model import Mechanism, Signal, parameter, switch
 
 
 @dataclasses.dataclass
@@ -39,6 +44,16 @@ class FourBarParameters:
     lC: float = parameter(0.2, "m", "length of the rocker C", positive=True)
     lD: float = parameter(0.6, "m", "length of the frame D", positive=True)
     rho: float = parameter(5.0, "kg/m", "mass per unit length of the links", positive=True)
+    g: float = parameter(9.81, "m/s2", "gravitational acceleration along -n2 (with gravity)",
+                         minimum=0.0)
+    c_joint: float = parameter(1e-3, "N.m.s/rad", "viscous damping at each pin (with "
+                               "joint_damping)", minimum=0.0)
+    gravity: bool = switch(False, "effect gravity: the plane is vertical, g along -n2",
+                           effect="gravity")
+    joint_damping: bool = switch(False, "effect joint_damping: viscous torques at the pins",
+                                 effect="joint_damping")
+    crank_torque: bool = switch(True, "effect crank_torque: the input torque acts on A",
+                                effect="crank_torque")
 
 
 class FourBar(Mechanism):
@@ -57,7 +72,10 @@ class FourBar(Mechanism):
                   Signal("V3", "rad/s", "u3 - C31 u1, Eq. (13)"))
     dependent = (1, 2)
     extra_outputs = (Signal("f1", "m", "lA cos q1 + lB cos q2 + lC cos q3 (equals lD)"),
-                     Signal("KE", "N.m", "kinetic energy"))
+                     Signal("KE", "N.m", "kinetic energy"),
+                     Signal("energy", "J", "kinetic + gravity potential energy"))
+    # relative angular speeds at the pins O, A-B, B-C and C-hat: w = J u
+    PIN_RATES = np.array([[1.0, 0, 0], [-1, 1, 0], [0, -1, 1], [0, 0, 1]])
 
     def __init__(self, params=None):
         super().__init__(params)
@@ -74,14 +92,26 @@ class FourBar(Mechanism):
                     c[i, j] = c[j, i] = self.lengths[i] * self.lengths[j] * (masses[j] / 2
                                                                            + outboard)
         self.c = c
+        outboard = np.array([masses[i + 1:].sum() for i in range(3)])
+        self.gravity_coefficients = p.g * self.lengths * (masses / 2 + outboard)
+        self.damping_matrix = p.c_joint * self.PIN_RATES.T @ self.PIN_RATES
 
     def mass_matrix(self, t, q):
         return self.c * np.cos(q[:, None] - q[None, :])
 
     def forces(self, t, q, u):
+        p = self.params
         f = -(self.c * np.sin(q[:, None] - q[None, :])) @ (u * u)
-        f[0] += self.input_values["torque"]
+        if p.crank_torque:
+            f[0] += self.input_values["torque"]
+        if p.gravity:
+            f -= self.gravity_coefficients * np.cos(q)
+        if p.joint_damping:
+            f -= self.damping_matrix @ u
         return f
+
+    def active_inputs(self):
+        return self.inputs if self.params.crank_torque else ()
 
     def qdot(self, t, q, u):
         return u
@@ -98,9 +128,15 @@ class FourBar(Mechanism):
         Phi = np.array([self.lengths @ np.cos(q) - self.params.lD, self.lengths @ np.sin(q)])
         return Phi, self.constraints(t, q)[0]
 
-    def outputs(self, t, q, u):
-        return {"f1": float(self.lengths @ np.cos(q)),
-                "KE": float(0.5 * u @ self.mass_matrix(t, q) @ u)}
+    def outputs(self, t, q, u, wanted=None):
+        out = {}
+        if wanted is None or "f1" in wanted:
+            out["f1"] = float(self.lengths @ np.cos(q))
+        if wanted is None or {"KE", "energy"} & wanted:
+            out["KE"] = float(0.5 * u @ self.mass_matrix(t, q) @ u)
+            height = self.gravity_coefficients @ np.sin(q) if self.params.gravity else 0.0
+            out["energy"] = out["KE"] + float(height)
+        return out
 
     def consistent_start(self, q, u):
         """Close the loop from q1 (q2, q3 as the initial guess), then u2, u3 from u1."""

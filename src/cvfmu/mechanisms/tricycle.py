@@ -39,8 +39,9 @@ class TricycleParameters:
                                 "blows up at pi/2)", positive=True, maximum=1.56)
     paper_c31: bool = switch(False, "use the printed C31 = 0.5 tan(q4)/L instead of tan(q4)/L")
     track_position: bool = switch(False, "also integrate the position and heading of A in N")
-    steer_input: bool = switch(False, "let the host change q4 during the run (else q4 keeps "
-                               "its start value)")
+    steer_input: bool = switch(False, "effect steer_input: the host steers through q4 during "
+                               "the run (else q4 keeps its start value)", effect="steer_input")
+    drive_force: bool = switch(True, "effect drive_force: the input F drives A", effect="drive_force")
 
 
 class Tricycle(Mechanism):
@@ -81,7 +82,10 @@ class Tricycle(Mechanism):
 
     def forces(self, t, q, u):
         mA = self.params.mA
-        return np.array([mA * u[1] * u[2] + self.input_values["F"], -mA * u[0] * u[2], 0.0])
+        f = np.array([mA * u[1] * u[2], -mA * u[0] * u[2], 0.0])
+        if self.params.drive_force:
+            f[0] += self.input_values["F"]
+        return f
 
     def qdot(self, t, q, u):
         if not self.params.track_position:
@@ -97,7 +101,9 @@ class Tricycle(Mechanism):
         return self.zeros
 
     def active_inputs(self):
-        return self.inputs if self.params.steer_input else self.inputs[:1]
+        drive, steer = self.inputs
+        return ((drive,) if self.params.drive_force else ()) + (
+            (steer,) if self.params.steer_input else ())
 
     def check_inputs(self):
         super().check_inputs()
