@@ -219,5 +219,6 @@ def test_energy_balance_with_reimpose(beam_run):
     balance = r["energy"] - r["energy"][0] - r["W_F"] + r["projection_energy"]
     assert np.max(np.abs(balance)) < 1e-6 * np.max(np.abs(r["W_F"]))
     assert r["W_F"][-1] > 1.0  # the drive did real work (F 3.5 N over 0.8 m)
-    assert 0 <= r["projection_energy"][-1] < 1e-6 * r["W_F"][-1]
+    # the impositions remove kinetic energy only (zero to rounding: -1e-13 of the work)
+    assert -1e-13 * r["W_F"][-1] <= r["projection_energy"][-1] < 1e-6 * r["W_F"][-1]
     assert r.info["max_abs_V"] < 1e-12

@@ -118,22 +118,30 @@ def test_failed_step_is_reported_and_leaves_the_state_as_it_was(fmus):
     ({"integrator": "Euler"}, ["integrator", "Euler"]),
 ])
 def test_invalid_parameter_gives_fmi_error_and_log_not_a_crash(fmus, start_values, words):
-    host = Host(fmus["FourBar"], instance="bad", start_values=None)
-    with pytest.raises(FMICallException):
-        host.initialize(start_values)
-    text = " ".join(message for _, message in host.log)
+    host = Host(fmus["FourBar"], instance="bad", start_values=start_values)
+    errors = [m for status, m in host.log if status == 3]  # logged with fmi2Error
+    with pytest.raises(FMICallException) as info:
+        host.step(0.1)  # every step is refused
+    assert "discard" in str(info.value).lower()
+    text = " ".join(errors)
     for word in words:
         assert word in text
+    host.close()  # the instance is still sound: it frees cleanly
 
 
-def test_non_finite_input_is_refused_naming_it(fmus):
+@pytest.mark.parametrize("value", [math.inf, -math.inf, math.nan])
+def test_non_finite_input_is_refused_naming_it(fmus, value):
     host = Host(fmus["FourBar"])
     host.step(1.0)
-    before = host.get("q1", "u1", "torque")
+    before = host.get("q1", "u1", "torque", "n_steps")
+    host.set("torque", value)
+    assert any(status == 3 and "torque" in m and str(value) in m for status, m in host.log)
     with pytest.raises(FMICallException):
-        host.set("torque", math.inf)
-    assert any("torque" in m and "inf" in m for _, m in host.log)
-    assert host.get("q1", "u1", "torque") == before
+        host.fmu.doStep(currentCommunicationPoint=host.t, communicationStepSize=1.0)
+    assert host.get("q1", "u1", "torque", "n_steps") == before  # nothing moved
+    host.set("torque", 0.0)  # a finite value: the FMU goes on from where it was
+    host.step(1.0)
+    assert host.get("n_steps")[0] > before[3]
     host.close()
 
 
@@ -192,7 +200,9 @@ def test_beam_fmu_stops_at_its_event_and_balances_energy(fmus):
 
 
 def test_beam_fmu_refuses_parameters_without_static_equilibrium(fmus):
-    host = Host(fmus["Beam"], instance="newtons", start_values=None)
+    host = Host(fmus["Beam"], instance="newtons", start_values={"EJ": 0.084})
     with pytest.raises(FMICallException):
-        host.initialize({"EJ": 0.084})
-    assert any("no static equilibrium" in m and "5.69" in m for _, m in host.log)
+        host.step(0.001)
+    assert any(status == 3 and "no static equilibrium" in m and "5.69" in m
+               for status, m in host.log)
+    host.close()

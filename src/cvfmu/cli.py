@@ -52,7 +52,9 @@ def _run(args) -> int:
             checks = v.get("checks", [])
             bad = [c["check"] for c in checks if not c["passed"]]
             failures += bool(bad) or v["status"] != "ok"
-            state = v["status"] if not bad else "check failed: " + "; ".join(bad)
+            state = v["status"] if v["status"] == "ok" else f"failed: {v['message'][:200]}"
+            if bad:
+                state += "; check failed: " + "; ".join(bad)
             print(f"{loaded[0].name}/{v['variant']}: {state} (CPU {v['cpu_time']:.2f} s)")
     return 1 if failures and args.strict else 0
 

@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
-from scipy.integrate._ivp.rk import RungeKutta  # private: the base of RK23/RK45, see tests
+from scipy.integrate._ivp.common import norm
+from scipy.integrate._ivp.rk import MAX_FACTOR, MIN_FACTOR, SAFETY, RungeKutta  # private:
+# the base of scipy's RK23/RK45 and its step-size controller constants, see tests
 
 
 class KuttaMerson(RungeKutta):
@@ -88,8 +90,52 @@ class _HookedLSODA(_PostStep, LSODA):
         return float(self._lsoda_solver._integrator.rwork[11])  # step to be tried next
 
 
+class _ImposeBeforeLastStage(_PostStep):
+    """Runge-Kutta step that applies ``post_step`` before f(t + h, y_new) is evaluated.
+
+    For a pair whose error estimate does not use f(t + h, y_new) (E[-1] = 0, as in
+    Kutta-Merson) that evaluation only seeds the next step, so it is made once, at the
+    imposed state: the method costs no extra right-hand side per step. The adaptive
+    control is scipy's: the same safety factor, bounds and error norm.
+    """
+
+    def _step_impl(self):
+        t, y = self.t, self.y
+        min_step = 10 * np.abs(np.nextafter(t, np.inf) - t)
+        h_abs = min(max(self.h_abs, min_step), self.max_step)
+        K, A, B, C = self.K, self.A, self.B, self.C
+        stages = self.n_stages
+        rejected = False
+        while True:
+            if h_abs < min_step:
+                return False, self.TOO_SMALL_STEP
+            t_new = min(t + h_abs, self.t_bound)
+            h = t_new - t
+            h_abs = abs(h)
+            K[0] = self.f
+            for s in range(1, stages):
+                K[s] = self.fun(t + C[s] * h, y + h * (K[:s].T @ A[s, :s]))
+            y_new = y + h * (K[:stages].T @ B)
+            scale = self.atol + np.maximum(np.abs(y), np.abs(y_new)) * self.rtol
+            error_norm = norm(h * (K[:stages].T @ self.E[:stages]) / scale)
+            if error_norm < 1:
+                factor = MAX_FACTOR if error_norm == 0 else min(
+                    MAX_FACTOR, SAFETY * error_norm ** self.error_exponent)
+                h_abs *= min(1.0, factor) if rejected else factor
+                break
+            h_abs *= max(MIN_FACTOR, SAFETY * error_norm ** self.error_exponent)
+            rejected = True
+        if self.post_step is not None:
+            moved = self.post_step(t_new, y_new)
+            y_new = y_new if moved is None else np.asarray(moved, dtype=float)
+        K[stages] = self.fun(t_new, y_new)
+        self.h_previous, self.y_old = h, y
+        self.t, self.y, self.f, self.h_abs = t_new, y_new, K[stages], h_abs
+        return True, None
+
+
 INTEGRATORS = {
-    "kutta_merson": type("HookedKuttaMerson", (_PostStep, KuttaMerson), {}),
+    "kutta_merson": type("HookedKuttaMerson", (_ImposeBeforeLastStage, KuttaMerson), {}),
     "RK45": type("HookedRK45", (_PostStep, RK45), {}),
     "DOP853": type("HookedDOP853", (_PostStep, DOP853), {}),
     "Radau": type("HookedRadau", (_PostStep, Radau), {}),

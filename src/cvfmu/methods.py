@@ -29,23 +29,50 @@ from .model import Mechanism
 METHODS = ("none", "baumgarte", "reimpose", "eliminate")
 
 
-def mass_metric_correction(L: np.ndarray, G: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """dx = M^-1 G^T (G M^-1 G^T)^+ r, given the Cholesky factor L of M (M = L L^T).
+# Below this reciprocal condition estimate of G M^-1 G^T the SVD path takes over.
+WELL_CONDITIONED = 1e-10
 
-    With B = L^-1 G^T, (G M^-1 G^T)^+ = (B^T B)^+, and B (B^T B)^+ r is the minimum-norm
-    solution z of B^T z = r, found by an SVD-based least-squares solve that stays
-    defined (and finite) when G loses rank. Then dx = L^-T z.
+
+class MassMetric:
+    """The kinetic-energy metric at one configuration: solves with M and the correction
+
+        dx = M^-1 G^T (G M^-1 G^T)^+ r.
+
+    Fast path: W = G M^-1 G^T is factored once (Cholesky, m x m). Where W is singular or
+    badly conditioned (G losing rank: redundant constraints, a bifurcation) the correction
+    is the minimum-norm solution z of B^T z = r, B = L^-1 G^T (M = L L^T), by an SVD-based
+    least-squares solve that stays defined and finite; then dx = L^-T z.
     """
-    B = np.linalg.solve(L, G.T)
-    z = np.linalg.lstsq(B.T, r, rcond=None)[0]
-    return np.linalg.solve(L.T, z)
 
+    def __init__(self, M: np.ndarray, G: np.ndarray):
+        self.M, self.G = M, G
+        try:
+            self.Minv = np.linalg.inv(M)
+        except np.linalg.LinAlgError:
+            raise StepFailure("mass matrix M is singular") from None
+        MinvGt = self.Minv @ G.T
+        W = G @ MinvGt
+        self.gain = None  # M^-1 G^T W^-1 (n, m), where W is well conditioned
+        try:
+            d = np.diag(np.linalg.cholesky(W)) ** 2  # also proves W positive definite
+            if d.size == 0 or d.min() > WELL_CONDITIONED * d.max():
+                self.gain = MinvGt @ np.linalg.inv(W)
+        except np.linalg.LinAlgError:
+            pass
 
-def cholesky(M: np.ndarray) -> np.ndarray:
-    try:
-        return np.linalg.cholesky(M)
-    except np.linalg.LinAlgError:
-        raise StepFailure("mass matrix M is not positive definite") from None
+    def solve(self, f: np.ndarray) -> np.ndarray:
+        return self.Minv @ f
+
+    def correction(self, r: np.ndarray) -> np.ndarray:
+        if self.gain is not None:
+            return self.gain @ r
+        try:
+            L = np.linalg.cholesky(self.M)
+        except np.linalg.LinAlgError:
+            raise StepFailure("mass matrix M is not positive definite") from None
+        B = np.linalg.solve(L, self.G.T)
+        z = np.linalg.lstsq(B.T, r, rcond=None)[0]
+        return np.linalg.solve(L.T, z)
 
 
 def constrained_accelerations(M: np.ndarray, f: np.ndarray, G: np.ndarray,
@@ -57,15 +84,21 @@ def constrained_accelerations(M: np.ndarray, f: np.ndarray, G: np.ndarray,
     iterative refinement on that residual brings it down to eps |u'|, so that the
     violation of the second approach stays constant, as Eq. (12) says it must.
     """
-    L = cholesky(M)
-    a0 = np.linalg.solve(L.T, np.linalg.solve(L, f))
-    udot = a0 + mass_metric_correction(L, G, gamma - G @ a0)
-    return udot + mass_metric_correction(L, G, gamma - G @ udot)
+    metric = MassMetric(M, G)
+    a0 = metric.solve(f)
+    udot = a0 + metric.correction(gamma - G @ a0)
+    return udot + metric.correction(gamma - G @ udot)
 
 
 def impose(M: np.ndarray, G: np.ndarray, g: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Remove the old constraints, impose G u = g impulsively: Eqs. (23)-(24) in G form."""
-    return u - mass_metric_correction(cholesky(M), G, G @ u - g)
+    """Remove the old constraints, impose G u = g impulsively: Eqs. (23)-(24) in G form.
+
+    A second, refining pass takes the residual of the first to the rounding level of
+    G u itself.
+    """
+    metric = MassMetric(M, G)
+    u = u - metric.correction(G @ u - g)
+    return u - metric.correction(G @ u - g)
 
 
 class Method:
@@ -203,12 +236,12 @@ class Reimpose(Method):
     def project_coordinates(self, t: float, q: np.ndarray) -> np.ndarray:
         """q+ = q - M^-1 Phi_q^T (Phi_q M^-1 Phi_q^T)^+ Phi, iterated to |Phi| <= tol."""
         mech = self.mech
-        L = cholesky(mech.mass_matrix(t, q))  # metric frozen at the step's end
+        M = mech.mass_matrix(t, q)  # metric frozen at the step's end
         for _ in range(self.max_newton):
             Phi, Phi_q = mech.holonomic(t, q)
             if np.max(np.abs(Phi)) <= self.position_tol:
                 return q
-            q = q - mass_metric_correction(L, Phi_q, Phi)
+            q = q - MassMetric(M, Phi_q).correction(Phi)
         Phi, _ = mech.holonomic(t, q)
         if np.max(np.abs(Phi)) <= 100 * self.position_tol:
             return q

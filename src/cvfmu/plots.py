@@ -39,7 +39,8 @@ def violation_plot(runs: dict, path: Path, title: str = "") -> None:
 def invariant_error(result, name: str, target) -> tuple[np.ndarray, str]:
     x = result[name]
     if target == "initial":
-        return x / x[0] - 1.0, f"{name}/{name}(0) - 1"
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return x / x[0] - 1.0, f"{name}/{name}(0) - 1"
     return x - float(target), f"{name} - {target:g}"
 
 

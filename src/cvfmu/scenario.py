@@ -85,7 +85,8 @@ class Check:
         x = x[-1:] if self.over == "final" else x
         if self.target is not None:
             target = result[self.output][0] if self.target == "initial" else float(self.target)
-            err = np.abs(x / target - 1) if self.relative else np.abs(x - target)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                err = np.abs(x / target - 1) if self.relative else np.abs(x - target)
             worst = float(np.max(err))
             return bool(np.all(np.isfinite(err)) and worst <= self.tolerance), worst
         ok = np.all(np.isfinite(x))

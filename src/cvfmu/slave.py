@@ -13,6 +13,12 @@ Variables (FMI names are part of the interface):
   ``consistent_start``;
 * inputs: the mechanism's inputs (held constant over each communication step);
 * outputs: q, u, V, the mechanism's extra outputs, ``n_steps``, ``n_rhs``, ``max_abs_V``.
+
+No FMI call raises a Python exception: pythonfmu 0.7.0 turns any exception into fmi2Fatal
+and, in doing so, releases the instance's Python objects without forgetting them, so any
+later call (fmi2FreeInstance included) frees them twice and can crash the host. Bad input
+is therefore logged with status Error where it arrives and refused, and the next
+``do_step`` returns Discard naming it; the state stays as it was.
 """
 from __future__ import annotations
 
@@ -65,7 +71,8 @@ class MechanismSlave(Fmi2Slave):
         self.values: dict[str, object] = {}
         self.units: dict[str, str] = {}
         self.sim: Simulation | None = None
-        self.failed = False
+        self.init_error: str | None = None  # invalid parameters: every step is refused
+        self.input_errors: dict[str, str] = {}  # refused input values, by input
         # the mechanism with every effect on has every variable any configuration can have
         switches = {f.name: True for f in dataclasses.fields(cls.Parameters)
                     if f.metadata.get("effect") and f.metadata.get("boolean")}
@@ -138,9 +145,12 @@ class MechanismSlave(Fmi2Slave):
     def _checked_setter(self, name):
         def set_input(value):
             if not math.isfinite(value):
-                message = f"input `{name}` must be finite, got {value!r}; value not applied"
+                message = (f"input `{name}` must be finite, got {value!r}; value refused, "
+                           f"the next step is refused until `{name}` is finite")
+                self.input_errors[name] = message
                 self.log(message, Fmi2Status.error)
-                raise ValueError(message)
+                return
+            self.input_errors.pop(name, None)
             self.values[name] = value
         return set_input
 
@@ -151,8 +161,8 @@ class MechanismSlave(Fmi2Slave):
             self._apply_inputs(self.sim.mech.inputs)
             self._publish()
         except CvfmuError as exc:
-            self.log(f"{self.modelName}: {exc}", Fmi2Status.error)
-            raise
+            self.init_error = f"{self.modelName}: {exc}"
+            self.log(f"{self.init_error}; every step will be refused", Fmi2Status.error)
 
     def _make_simulation(self) -> Simulation:
         cls = self.mech_class
@@ -196,6 +206,10 @@ class MechanismSlave(Fmi2Slave):
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         sim = self.sim
+        refusal = self.init_error or next(iter(self.input_errors.values()), None)
+        if refusal is not None:
+            self.log(f"step at t = {current_time!r} s refused: {refusal}", Fmi2Status.error)
+            return False
         if sim.stopped:
             self.log(f"{self.modelName}: the motion ended at t = {sim.t_event!r} s "
                      f"(stopped = true); no further steps", Fmi2Status.warning)
@@ -220,11 +234,16 @@ class MechanismSlave(Fmi2Slave):
                 "simulation": None if self.sim is None else self.sim.get_state()}
 
     def _set_fmu_state(self, state):
-        self.values.update(state["values"])
-        if state["simulation"] is not None:
-            if self.sim is None:
-                self.sim = self._make_simulation()
-            self.sim.set_state(state["simulation"])
+        try:
+            simulation = state["simulation"]
+            if simulation is not None:
+                sim = self.sim if self.sim is not None else self._make_simulation()
+                sim.set_state(simulation)
+                self.sim = sim
+            self.values.update(state["values"])
+        except (CvfmuError, KeyError, TypeError, ValueError) as exc:
+            self.log(f"{self.modelName}: saved state not restored ({exc!r}); the state is "
+                     f"what it was", Fmi2Status.error)
 
 
 def _balance_entry_module_refcount(cls: type) -> None:
