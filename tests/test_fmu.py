@@ -206,3 +206,27 @@ def test_beam_fmu_refuses_parameters_without_static_equilibrium(fmus):
     assert any(status == 3 and "no static equilibrium" in m and "5.69" in m
                for status, m in host.log)
     host.close()
+
+
+def test_steps_that_vary_from_call_to_call(fmus):
+    """A master that changes its step at every call, 1e-4 s to 3 s, with a rollback midway."""
+    import cvfmu
+
+    rng = np.random.default_rng(11)
+    steps = 10 ** rng.uniform(-4, 0.5, size=60)
+    host = Host(fmus["FourBar"], start_values={"rtol": 1e-10})
+    for h in steps[:30]:
+        host.step(h)
+    saved, t_saved = host.fmu.getFMUstate(), host.t
+    for h in steps[30:]:
+        host.step(h)
+    first = host.get("q1", "u1")
+    host.fmu.setFMUstate(saved)
+    host.t = t_saved
+    for h in steps[30:]:
+        host.step(h)
+    assert host.get("q1", "u1") == first  # the rollback replays exactly
+    ref = cvfmu.simulate("fourbar", host.t, rtol=1e-10, output_interval=host.t)
+    np.testing.assert_allclose(first, [ref["q1"][-1], ref["u1"][-1]], rtol=0, atol=1e-8)
+    assert host.get("max_residual")[0] < 1e-16
+    host.close()

@@ -161,3 +161,31 @@ def retarget(solver, t_bound: float) -> None:
     solver.status = "running"
     if isinstance(solver, LSODA):
         solver._lsoda_solver._integrator.rwork[0] = t_bound  # LSODA's tcrit
+
+
+EXPLICIT = ("kutta_merson", "RK45", "DOP853")
+
+
+def real_stability_limit(name: str) -> float:
+    """The largest s with |R(-x)| <= 1 on (0, s] for an explicit Runge-Kutta integrator,
+    R(z) = 1 + z b^T (I - z A)^-1 1 its stability function (from its tableau); inf for the
+    implicit ones. A decaying mode exp(-k t) then limits the step to about s / k."""
+    if name not in EXPLICIT:
+        return np.inf
+    cls = INTEGRATORS[name]
+    A = np.zeros((cls.n_stages, cls.n_stages))
+    A[:, :min(cls.n_stages, cls.A.shape[1])] = cls.A[:cls.n_stages, :cls.n_stages]
+    B = cls.B
+    ones = np.ones(cls.n_stages)
+
+    def amplification(x):
+        z = -x
+        return abs(1 + z * B @ np.linalg.solve(np.eye(cls.n_stages) - z * A, ones))
+
+    grid = np.linspace(1e-3, 10.0, 10001)
+    beyond = next(x for x in grid if amplification(x) > 1 + 1e-12)
+    lo, hi = beyond - 1e-3, beyond
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if amplification(mid) <= 1 + 1e-12 else (lo, mid)
+    return lo

@@ -29,8 +29,15 @@ from .model import Mechanism
 METHODS = ("none", "baumgarte", "reimpose", "eliminate")
 
 
-# Below this reciprocal condition estimate of G M^-1 G^T the SVD path takes over.
-WELL_CONDITIONED = 1e-10
+# Rank decisions. W = G M^-1 G^T is factored directly while its reciprocal condition
+# (estimated from its Cholesky pivots) stays above WELL_CONDITIONED = RANK_CUTOFF^2; past that
+# the SVD of B = L^-1 G^T (cond(B)^2 = cond(W)) decides the rank, and directions whose
+# singular value is below RANK_CUTOFF times the largest count as lost. Near a bifurcation
+# (the parallelogram's flat position) this leaves the vanishing constraint direction free
+# instead of enforcing it with a multiplier that grows like 1/sigma and picks a branch at
+# random; it is enforced again as soon as it is well defined.
+RANK_CUTOFF = 1e-4
+WELL_CONDITIONED = RANK_CUTOFF ** 2
 
 
 class MassMetric:
@@ -71,7 +78,7 @@ class MassMetric:
         except np.linalg.LinAlgError:
             raise StepFailure("mass matrix M is not positive definite") from None
         B = np.linalg.solve(L, self.G.T)
-        z = np.linalg.lstsq(B.T, r, rcond=None)[0]
+        z = np.linalg.lstsq(B.T, r, rcond=RANK_CUTOFF)[0]
         return np.linalg.solve(L.T, z)
 
 
@@ -260,7 +267,9 @@ class Eliminate(Method):
     """
 
     name = "eliminate"
-    singular_condition = 1e10
+    # G_D counts as singular when |det G_D| / prod |columns| (1 for orthogonal columns,
+    # 0 for dependent ones: Hadamard's ratio) falls below this
+    singular_ratio = 1e-10
 
     def __init__(self, mechanism: Mechanism):
         super().__init__(mechanism)
@@ -274,32 +283,38 @@ class Eliminate(Method):
     def initial_state(self, q, u):
         return np.concatenate([q, u[self.ind], np.zeros(self.n_quad)])
 
-    def _dependent_block(self, t, q):
+    def _dependent_solve(self, t, q, rhs):
+        """G_D^-1 rhs, or a StepFailure where G_D is singular (C does not exist)."""
         G, g = self.mech.constraints(t, q)
         G_D = G[:, self.dep]
-        if not np.linalg.cond(G_D) < self.singular_condition:
+        ratio = abs(np.linalg.det(G_D)) / np.prod(np.linalg.norm(G_D, axis=0))
+        if not ratio > self.singular_ratio:
             raise StepFailure(f"eliminate: the dependent-speed block G_D is singular at "
-                              f"t = {t:.6g} s (cond = {np.linalg.cond(G_D):.3g}); the first "
+                              f"t = {t:.6g} s (Hadamard ratio {ratio:.3g}); the first "
                               f"approach is undefined here, use method 'reimpose'")
-        return G, g, G_D
+        return G, g, np.linalg.solve(G_D, rhs(G, g))
 
     def split(self, t, y):
         q = y[:self.nq]
-        G, g, G_D = self._dependent_block(t, q)
+        u_I = y[self.nq:self.nq + self.n_speeds]
+        G, g, u_D = self._dependent_solve(t, q, lambda G, g: g - G[:, self.ind] @ u_I)
         u = np.empty(self.n)
-        u[self.ind] = y[self.nq:self.nq + self.n_speeds]
-        u[self.dep] = np.linalg.solve(G_D, g - G[:, self.ind] @ u[self.ind])
+        u[self.ind], u[self.dep] = u_I, u_D
         return q, u
 
     def rhs(self, t, y):
         mech = self.mech
         q, u = self.split(t, y)
-        G, _, G_D = self._dependent_block(t, q)
-        T = np.zeros((self.n, len(self.ind)))
-        T[self.ind, range(len(self.ind))] = 1.0
-        T[self.dep] = -np.linalg.solve(G_D, G[:, self.ind])
+        p = len(self.ind)
+        gamma = mech.gamma(t, q, u)
+        # one solve gives C = -G_D^-1 G_I and the gamma part of u_D'
+        _, _, X = self._dependent_solve(
+            t, q, lambda G, g: np.column_stack([G[:, self.ind], gamma]))
+        T = np.zeros((self.n, p))
+        T[self.ind, range(p)] = 1.0
+        T[self.dep] = -X[:, :p]
         w = np.zeros(self.n)
-        w[self.dep] = np.linalg.solve(G_D, mech.gamma(t, q, u))
+        w[self.dep] = X[:, p]
         M = mech.mass_matrix(t, q)
         uidot = np.linalg.solve(T.T @ M @ T, T.T @ (mech.forces(t, q, u) - M @ w))
         return np.concatenate([mech.qdot(t, q, u), uidot, self.quadrature_rates(t, q, u)])

@@ -30,7 +30,8 @@ def violation_plot(runs: dict, path: Path, title: str = "") -> None:
     ax.set_ylabel("max |V_k|")
     ax.set_title(f"{title}: constraint violation measure numbers")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
+    if ax.lines:
+        ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -53,6 +53,10 @@ def scenario_section(summary: dict, folder: Path) -> list[str]:
               if not c["passed"]]
     for variant, c in failed:
         lines.append(f"- check failed in `{variant}`: {c['check']} (worst {c['worst']:.3g})")
+    for v in summary["variants"]:
+        for message in dict.fromkeys(v.get("log", [])):
+            if "Baumgarte gains" in message or "refused" in message:
+                lines.append(f"- `{v['variant']}` FMU log: {message}")
     for png in sorted(p.name for p in folder.glob("*.png")):
         lines += ["", f"![{folder.name} {png[:-4]}]({folder.name}/{png})"]
     return lines + [""]

@@ -465,7 +465,7 @@ def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[n
         status = "failed"
         reason = f"stopped at t = {result['time'][-1]:.9g} s: {' | '.join(messages)}"
     summary = {"variant": variant.name, "parameters": start_values, "status": status,
-               "message": reason, "cpu_time": cpu}
+               "message": reason, "cpu_time": cpu, "log": messages[:20]}
     if result is not None:
         final = {n: _plain(result[n][-1]) for n in result.dtype.names}
         summary["initial"] = {n: _plain(result[n][0]) for n in result.dtype.names}
@@ -508,7 +508,7 @@ def run(s: Scenario, results: Path | str = "results", progress: bool = True) -> 
             runs[variant.name] = result
         summary["variants"].append(entry)
         (out / "summary.json").write_text(json.dumps(summary, indent=2))  # kept if later fail
-    if runs:
+    if runs and any(plots.violation_columns(r) for r in runs.values()):
         plots.violation_plot(runs, out / "violation.png", title=s.name)
         if s.invariants:
             plots.invariant_plot(runs, s.invariants, out / "invariants.png", title=s.name)

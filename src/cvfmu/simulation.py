@@ -15,7 +15,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .errors import CvfmuError, ParameterError, StepFailure
-from .integrators import INTEGRATORS, make_solver, retarget
+from .integrators import INTEGRATORS, make_solver, real_stability_limit, retarget
 from .methods import make_method
 from .mechanisms import mechanism_class
 from .model import Mechanism, names
@@ -109,6 +109,27 @@ class Simulation:
                                      f"outputs are {', '.join(every)}")
             self.output_names = [n for n in every if n in self.wanted]
         self.track_violation = self.wanted is None or bool(self.wanted & set(DIAGNOSTICS))
+        self.step_limit, self.stiffness_note = self._baumgarte_step_limit()
+
+    def _baumgarte_step_limit(self) -> tuple[float, str | None]:
+        """The step an explicit integrator can take with Baumgarte's terms, and a note.
+
+        V' = -2 alpha V - beta^2 int V decays at the rates of s^2 + 2 alpha s + beta^2 = 0;
+        the fastest, k, limits an explicit step to about (its real stability limit) / k.
+        """
+        method = self.method
+        if method.name != "baumgarte":
+            return math.inf, None
+        a, b = np.abs(method.alpha), np.abs(method.beta)
+        rates = np.where(a * a >= b * b, a + np.sqrt(np.maximum(a * a - b * b, 0.0)), b)
+        k = float(np.max(rates, initial=0.0))
+        limit = real_stability_limit(self.integrator) / k if k > 0 else math.inf
+        if not math.isfinite(limit):
+            return limit, None
+        return limit, (f"Baumgarte gains make the violation decay at {k:.3g} 1/s: the explicit "
+                       f"integrator {self.integrator} is stable only for steps up to about "
+                       f"{limit:.4g} s, so it needs at least {1 / limit:.4g} steps per second "
+                       f"of simulated time (Radau and BDF have no such limit)")
 
     def _start_values(self, start, consistent_start):
         mech = self.mech
@@ -346,5 +367,6 @@ def simulate(mechanism: str, t_end: float, *, method: str = "reimpose",
     result.info = {"n_steps": sim.n_steps, "n_rhs": sim.n_rhs, "max_abs_V": sim.max_abs_V,
                    "max_residual": sim.max_residual,
                    "projection_energy": sim.projection_energy, "t_event": sim.t_event,
+                   "step_limit": sim.step_limit, "note": sim.stiffness_note,
                    "cpu_time": sim.cpu_time, "status": status, "message": message}
     return result

@@ -160,6 +160,8 @@ class MechanismSlave(Fmi2Slave):
             self.sim = self._make_simulation()
             self._apply_inputs(self.sim.mech.inputs)
             self._publish()
+            if self.sim.stiffness_note:
+                self.log(f"{self.modelName}: {self.sim.stiffness_note}", Fmi2Status.warning)
         except CvfmuError as exc:
             self.init_error = f"{self.modelName}: {exc}"
             self.log(f"{self.init_error}; every step will be refused", Fmi2Status.error)

@@ -1,0 +1,101 @@
+"""The hard cases of scenarios/hard/, each run through fmpy against the bound it states."""
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cvfmu import scenario
+from conftest import EPS
+
+pytestmark = pytest.mark.integration
+HARD = Path(__file__).resolve().parent.parent / "scenarios" / "hard"
+
+
+def run_scene(name, fmus, tmp_path):
+    s = scenario.load(HARD / f"{name}.toml", next(iter(fmus.values())).parent)
+    summary = scenario.run(s, tmp_path, progress=False)
+    results = {v.name: np.genfromtxt(tmp_path / s.name / f"{v.name}.csv", delimiter=",",
+                                     names=True) for v in s.variants}
+    return {v["variant"]: v for v in summary["variants"]}, results
+
+
+def assert_checks_pass(summary):
+    for name, v in summary.items():
+        failed = [c for c in v["checks"] if not c["passed"]]
+        assert not failed, (name, failed)
+        assert v["checks"], name  # every variant states its bound
+
+
+def test_toggle_positions_over_10000_s(fmus, tmp_path):
+    summary, results = run_scene("toggle_10000s", fmus, tmp_path)
+    assert_checks_pass(summary)
+    r = results["reimpose"]
+    crossings = np.count_nonzero(np.diff(np.sign(np.sin(r["q2"] - r["q3"]))))
+    assert crossings > 300  # the run really goes through the toggles
+    for v in summary.values():
+        assert v["status"] == "ok" and np.all(np.isfinite(list(v["final"].values())))
+    ke = {k: abs(res["KE"][-1] / res["KE"][0] - 1) for k, res in results.items()}
+    assert ke["eliminate"] > 1e3 * ke["reimpose"]  # bounded, but wrong
+
+
+def test_parallelogram_through_its_flat_positions(fmus, tmp_path):
+    summary, results = run_scene("parallelogram", fmus, tmp_path)
+    assert_checks_pass(summary)
+    r = results["reimpose_projected"]
+    assert r["q1"][-1] - r["q1"][0] == pytest.approx(30.0, rel=1e-9)  # crank turned 4.8 times
+    flat = np.count_nonzero(np.diff(np.floor(r["q1"] / math.pi)))
+    assert flat >= 9
+    assert np.max(np.abs(np.angle(np.exp(1j * (r["q3"] - r["q1"] - math.pi))))) < 1e-9
+
+
+def test_steering_towards_pi_over_2_is_refused_past_its_limit(fmus, tmp_path):
+    summary, results = run_scene("steering", fmus, tmp_path)
+    v, r = summary["default"], results["default"]
+    assert v["status"] == "failed"
+    assert "q4" in v["message"] and "q4_limit = 1.5" in v["message"]
+    assert r["time"][-1] == pytest.approx(15.1, abs=1e-9)  # q4 = 1.51 refused, state kept
+    assert_checks_pass(summary)
+    u = np.max(np.abs(np.column_stack([r["u1"], r["u2"], r["u3"]])), axis=1)
+    V = np.max(np.abs(np.column_stack([r["V2"], r["V3"]])), axis=1)
+    assert np.all(V[1:] <= 4 * EPS * u[1:])
+
+
+def test_far_off_the_manifold_lands_in_one_step(fmus, tmp_path):
+    summary, results = run_scene("far_off", fmus, tmp_path)
+    assert_checks_pass(summary)
+    r = results["default"]
+    assert r["V2"][0] == pytest.approx(1000 * 0.0988119, rel=1e-6)
+    u = max(abs(r["u1"][-1]), abs(r["u2"][-1]), abs(r["u3"][-1]))
+    assert abs(r["V2"][-1]) <= 4 * EPS * u and abs(r["V3"][-1]) <= 4 * EPS * u
+
+
+def test_stiff_baumgarte_is_stable_and_the_explicit_limit_is_reported(fmus, tmp_path):
+    summary, results = run_scene("stiff_baumgarte", fmus, tmp_path)
+    assert_checks_pass(summary)
+    for name, v in summary.items():
+        assert v["status"] == "ok"
+        explicit = name.startswith("kutta_merson")
+        notes = [m for m in v["log"] if "Baumgarte gains" in m]
+        assert bool(notes) == explicit, (name, v["log"])
+        if explicit:
+            alpha = float(name.split("-")[1])
+            limit = float(notes[0].split("steps up to about ")[1].split()[0])
+            assert limit == pytest.approx(3.548 / (2 * alpha), rel=1e-3)
+            assert v["n_steps"] >= 0.95 / limit  # the step count follows the reported limit
+
+
+@pytest.mark.parametrize("name, reference_step", [("comm_step_tiny", None),
+                                                  ("comm_step_huge", 1.0)])
+def test_communication_steps_from_1e_5_to_100_s(fmus, tmp_path, name, reference_step):
+    import cvfmu
+
+    summary, results = run_scene(name, fmus, tmp_path)
+    assert_checks_pass(summary)
+    r = results["default"]
+    s = scenario.load(HARD / f"{name}.toml", next(iter(fmus.values())).parent)
+    ref = cvfmu.simulate("fourbar", s.stop_time, rtol=s.parameters["rtol"],
+                         output_interval=reference_step or s.stop_time)
+    names = ["q1", "q2", "q3", "u1", "u2", "u3"]
+    np.testing.assert_allclose([r[n][-1] for n in names], [ref[n][-1] for n in names],
+                               rtol=0, atol=1e-6 if reference_step else 1e-9)
