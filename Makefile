@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test fmus clean
+.PHONY: demo test fmus study clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -18,6 +18,9 @@ fmus: $(STAMP)
 demo: fmus
 	$(BIN)/cvfmu run scenarios/paper/*.toml --results results
 	$(BIN)/cvfmu report --results results
+
+study: fmus
+	$(BIN)/cvfmu study scenarios/study/*.toml --results results
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -59,6 +59,31 @@ def _run(args) -> int:
     return 1 if failures and args.strict else 0
 
 
+def _study(args) -> int:
+    import json
+
+    from . import study
+
+    if args.regenerate:
+        for path in args.scenarios:
+            row = json.loads(open(path).read())
+            again = study.run_point(row, f"{args.results}/study/references")
+            print(json.dumps({m: again.get(m) for m in study.METRICS + ("status",)}))
+        return 0
+    for path in args.scenarios:
+        try:
+            rows = study.run_study(path, args.results, args.fmus, workers=args.workers,
+                                   scheduler=args.scheduler, progress=not args.quiet)
+        except ScenarioError as exc:
+            for line in exc.problems:
+                print(line, file=sys.stderr)
+            return 2
+        failed = sum(r.get("status") != "ok" for r in rows)
+        print(f"{path}: {len(rows)} points ({failed} failed) -> "
+              f"{args.results}/study/{rows[0]['scene']}/")
+    return 0
+
+
 def _report(args) -> int:
     from .report import write_report
 
@@ -83,6 +108,17 @@ def main(argv=None) -> int:
         p.add_argument("--quiet", action="store_true", help="no progress bar")
         p.add_argument("--strict", action="store_true", help="exit 1 if a check fails")
         p.set_defaults(func=func)
+    p = sub.add_parser("study", help="work-precision study of a scene: methods x integrators x "
+                                     "tolerances, in parallel, resumable")
+    p.add_argument("scenarios", nargs="+", help="TOML scenario files (with a [study] table), "
+                                                "or row files with --regenerate")
+    p.add_argument("--fmus", default="fmus")
+    p.add_argument("--results", default="results")
+    p.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
+    p.add_argument("--scheduler", default=None, help="a Dask scheduler address to run on")
+    p.add_argument("--regenerate", action="store_true", help="run row files again")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_study)
     p = sub.add_parser("report", help="write results/report.md from the run summaries")
     p.add_argument("--results", default="results")
     p.set_defaults(func=_report)

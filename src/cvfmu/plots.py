@@ -80,3 +80,30 @@ def output_plot(runs: dict, outputs: list, path: Path, title: str = "", log: boo
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def work_precision_plot(rows: list[dict], path: Path, title: str = "") -> None:
+    """CPU time against each error measure, one line per method and integrator, log-log."""
+    measures = [m for m in ["max_abs_V", "reference_error"] + sorted(
+        {k for r in rows for k in r if k.startswith("err_")}) if any(
+        np.isfinite(r.get(m, np.nan)) for r in rows)]
+    fig, axes = plt.subplots(1, len(measures), figsize=(4.2 * len(measures), 3.8),
+                             squeeze=False)
+    series = {}
+    for r in rows:
+        if r.get("status") == "ok":
+            series.setdefault((r["method"], r["integrator"]), []).append(r)
+    for ax, measure in zip(axes[0], measures):
+        for (method, integrator), points in sorted(series.items()):
+            points = sorted(points, key=lambda r: -r["rtol"])
+            x = np.maximum([p.get(measure, np.nan) for p in points], FLOOR)
+            ax.loglog(x, [p["cpu_time"] for p in points], marker="o", ms=3,
+                      label=f"{method} / {integrator}")
+        ax.set_xlabel(measure.replace("err_", "error of "))
+        ax.set_ylabel("CPU time [s]")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0, 0].legend(fontsize=6)
+    fig.suptitle(f"{title}: what accuracy costs in time (points: rtol)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -50,7 +50,7 @@ COUNTERS = ["n_steps", "n_rhs", "max_abs_V", "max_residual"]
 TOP_KEYS = {"description": str, "fmu": str, "stop_time": (int, float), "step": (int, float),
             "outputs": list, "parameters": dict, "inputs": dict, "sweep": dict,
             "variants": list, "checks": list, "invariants": dict, "paper": dict,
-            "plots": list, "effects": list}
+            "plots": list, "effects": list, "study": dict}
 PLOT_KEYS = {"name": str, "outputs": list, "log": bool, "title": str}
 EVENT_OUTPUTS = ["stopped", "t_event"]  # recorded where an FMU has them
 REQUIRED = ("fmu", "stop_time", "step", "outputs")
@@ -121,6 +121,7 @@ class Scenario:
     invariants: dict[str, float | str]
     paper: dict[str, dict[str, float]]
     plots: list[dict] = dataclasses.field(default_factory=list)
+    study: dict = dataclasses.field(default_factory=dict)  # see cvfmu.study
 
 
 def _type_problem(where: str, key: str, value, expected) -> str | None:
@@ -264,7 +265,8 @@ def load(path: Path | str, fmu_dir: Path | str = "fmus") -> Scenario:
                         parameters=dict(raw.get("parameters", {})),
                         inputs=dict(raw.get("inputs", {})), variants=variants,
                         invariants=dict(raw.get("invariants", {})),
-                        paper=dict(raw.get("paper", {})), plots=plots)
+                        paper=dict(raw.get("paper", {})), plots=plots,
+                        study=dict(raw.get("study", {})))
     if fmu.is_file():
         problems += _check_against_fmu(scenario)
     if problems:

@@ -1,0 +1,300 @@
+"""What accuracy costs in time: work-precision studies of a scene.
+
+``cvfmu study SCENARIO`` sweeps methods x integrators x tolerances for the scene of a scenario
+file, each point an FMU run through fmpy, in parallel over the machine's cores (or on a Dask
+cluster with ``--scheduler ADDRESS``). Every point is one row: the inputs that define it
+(FMU, stop time, step, every start value) and what it measured (CPU time, steps, RHS
+evaluations, max |V|, max |G u - g|, the invariant errors, the error against a reference
+solution). Finished rows are kept as files, so an interrupted study resumes where it
+stopped, and any row can be run again from itself (:func:`run_point`).
+
+The scenario's ``[study]`` table (all keys optional)::
+
+    [study]
+    methods = ["none", "baumgarte", "reimpose"]
+    integrators = ["kutta_merson", "DOP853", "Radau"]
+    rtols = [1e-5, 1e-7, 1e-9]
+    atol_per_rtol = 1e-2              # atol = rtol * this
+    compare = ["q1", "u1"]            # outputs compared with the reference
+    reference = {integrator = "DOP853", rtol = 1e-12, method = "reimpose"}
+    energy_balance = {energy = "energy", work = ["W_F"]}  # E - E0 - W + removed energy
+
+The reference is computed with its own integrator and tolerance (never the point's), cached
+under a key made of everything it depends on, so it cannot be reused for other parameters.
+"""
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import math
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import scenario as scenarios
+from .errors import ScenarioError
+
+DEFAULTS = {"methods": ["none", "baumgarte", "reimpose"],
+            "integrators": ["kutta_merson", "DOP853", "Radau"],
+            "rtols": [1e-5, 1e-7, 1e-9], "atol_per_rtol": 1e-2, "compare": None,
+            "reference": {"integrator": "DOP853", "rtol": 1e-12, "method": "reimpose"},
+            "energy_balance": None}
+METRICS = ("cpu_time", "n_steps", "n_rhs", "max_abs_V", "max_residual", "reference_error")
+
+
+def study_spec(s: scenarios.Scenario, raw: dict) -> dict:
+    """The [study] table of a scenario with defaults filled in, checked."""
+    where = f"{s.path}: study"
+    spec = {**DEFAULTS, **raw}
+    problems = [f"{where}: unknown key `{k}`; expected one of {', '.join(DEFAULTS)}"
+                for k in raw if k not in DEFAULTS]
+    for key in ("methods", "integrators", "rtols"):
+        if not isinstance(spec[key], list) or not spec[key]:
+            problems.append(f"{where}: key `{key}` = {spec[key]!r} must be a non-empty list")
+    if not problems and not all(isinstance(r, (int, float)) and r > 0 for r in spec["rtols"]):
+        problems.append(f"{where}: key `rtols` = {spec['rtols']!r} must hold positive numbers")
+    if spec["compare"] is None:
+        spec["compare"] = [n for n in s.outputs if n.startswith(("q", "u", "x"))][:3]
+    missing = [n for n in spec["compare"] if n not in s.outputs]
+    if missing:
+        problems.append(f"{where}: key `compare` names {missing}, which are not among the "
+                        f"scenario's `outputs`")
+    if problems:
+        raise ScenarioError(problems)
+    return spec
+
+
+def load(path: Path | str, fmu_dir: Path | str = "fmus") -> tuple[scenarios.Scenario, dict]:
+    s = scenarios.load(path, fmu_dir)
+    return s, study_spec(s, s.study)
+
+
+def points(s: scenarios.Scenario, spec: dict) -> list[dict]:
+    """One row per method x integrator x tolerance, holding what defines the run."""
+    rows = []
+    base = {**s.parameters}
+    for method in spec["methods"]:
+        for integrator in spec["integrators"]:
+            for rtol in spec["rtols"]:
+                start = {**base, "method": method, "integrator": integrator,
+                         "rtol": float(rtol), "atol": float(rtol) * spec["atol_per_rtol"]}
+                start.update(_variant_parameters(s, method))
+                rows.append(_row(s, spec, start))
+    return rows
+
+
+def _variant_parameters(s, method):
+    """Parameters a scenario's variant of the same name adds (Baumgarte gains, say)."""
+    for v in s.variants:
+        if v.name == method:
+            return {k: x for k, x in v.parameters.items() if k != "method"}
+    return {}
+
+
+def _row(s, spec, start):
+    row = {"scene": s.name, "fmu": str(Path(s.fmu).resolve()), "stop_time": s.stop_time,
+           "step": s.step, "outputs": list(dict.fromkeys(s.outputs)),
+           "compare": spec["compare"], "invariants": s.invariants,
+           "energy_balance": spec["energy_balance"], "start_values": start,
+           "inputs": {k: v for k, v in s.inputs.items()},
+           "scenario_dir": str(Path(s.path).resolve().parent)}
+    row["key"] = _key({k: row[k] for k in row if k not in ("fmu", "scenario_dir")})
+    return row
+
+
+def _key(data) -> str:
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _simulate(row: dict, start_values: dict) -> tuple[np.ndarray, float]:
+    """An fmpy run of the row's scene with these start values: (result, CPU seconds)."""
+    import fmpy
+
+    s = scenarios.Scenario(path=Path(row["scenario_dir"]) / "study.toml", name=row["scene"],
+                           description="", fmu=Path(row["fmu"]), stop_time=row["stop_time"],
+                           step=row["step"], outputs=row["outputs"], parameters={},
+                           inputs=row["inputs"], variants=[], invariants={}, paper={})
+    recorded = list(dict.fromkeys(row["outputs"] + scenarios.COUNTERS
+                                  + ["projection_energy"] + _event_outputs(row)))
+    started = time.process_time()
+    result = fmpy.simulate_fmu(row["fmu"], stop_time=row["stop_time"],
+                               output_interval=row["step"],
+                               start_values={**start_values, "outputs": " ".join(recorded)},
+                               input=scenarios._input_signal(s), output=recorded)
+    cpu = time.process_time() - started
+    if len(result) > 1 and result["time"][-1] == result["time"][-2]:
+        result = result[:-1]
+    return result, cpu
+
+
+def _event_outputs(row):
+    from fmpy import read_model_description
+
+    names = {v.name for v in read_model_description(row["fmu"]).modelVariables}
+    return [n for n in scenarios.EVENT_OUTPUTS if n in names]
+
+
+def reference(row: dict, spec_reference: dict, cache: Path) -> np.ndarray:
+    """The reference solution for a row's scene, from the cache when its key matches."""
+    start = {k: v for k, v in row["start_values"].items()
+             if k not in ("method", "integrator", "rtol", "atol")
+             and not k.startswith(("alpha", "beta"))}
+    ref_start = {**start, **spec_reference,
+                 "atol": spec_reference.get("atol", spec_reference["rtol"] * 1e-2)}
+    if "project_positions" not in spec_reference and row["scene"].startswith("fourbar"):
+        ref_start["project_positions"] = True
+    identity = {"fmu_model": Path(row["fmu"]).stem, "stop_time": row["stop_time"],
+                "step": row["step"], "inputs": row["inputs"], "start_values": ref_start,
+                "outputs": row["outputs"]}
+    key = _key(identity)
+    path = cache / f"{row['scene']}-{key}.json"
+    if path.exists():
+        stored = json.loads(path.read_text())
+        if stored["identity"] == identity:  # never a stale reference for other parameters
+            return _as_array(stored["result"])
+    result, _ = _simulate(row, ref_start)
+    cache.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"identity": identity, "result": _as_lists(result)}))
+    return result
+
+
+def _as_lists(result):
+    return {n: result[n].tolist() for n in result.dtype.names}
+
+
+def _as_array(columns):
+    names = list(columns)
+    return np.array(list(zip(*(columns[n] for n in names))),
+                    dtype=[(n, float) for n in names])
+
+
+def run_point(row: dict, cache: Path | str) -> dict:
+    """Run one row and return it with its measurements (the row is all it needs)."""
+    cache = Path(cache)
+    out = dict(row)
+    try:
+        result, cpu = _simulate(row, row["start_values"])
+    except Exception as exc:  # a point that fails is a finding, not a crash of the study
+        out.update(status="failed", message=str(exc), cpu_time=math.nan)
+        return out
+    spec_reference = row.get("reference") or DEFAULTS["reference"]
+    ref = reference(row, spec_reference, cache)
+    out.update(status="ok", message="", cpu_time=cpu,
+               t_end=float(result["time"][-1]), n_steps=int(result["n_steps"][-1]),
+               n_rhs=int(result["n_rhs"][-1]), max_abs_V=float(result["max_abs_V"][-1]),
+               max_residual=float(result["max_residual"][-1]))
+    if result["time"][-1] < row["stop_time"] * (1 - 1e-12) and not (
+            "stopped" in result.dtype.names and result["stopped"][-1]):
+        out.update(status="failed", message=f"stopped at t = {result['time'][-1]:.9g} s")
+    out["reference_error"] = _reference_error(result, ref, row["compare"])
+    out["invariant_errors"] = {}
+    for name, target in row["invariants"].items():
+        x = result[name]
+        err = x / x[0] - 1 if target == "initial" else x - float(target)
+        out["invariant_errors"][name] = float(np.max(np.abs(err)))
+    balance = row.get("energy_balance")
+    if balance:
+        E = result[balance["energy"]]
+        work = sum(result[w] for w in balance["work"])
+        out["invariant_errors"]["energy_balance"] = float(np.max(np.abs(
+            E - E[0] - work + result["projection_energy"])))
+    return out
+
+
+def _reference_error(result, ref, names) -> float:
+    """Largest |x - x_ref| over the communication points both runs reached."""
+    n = min(len(result), len(ref))
+    t_ok = np.isclose(result["time"][:n], ref["time"][:n], rtol=0, atol=1e-9)
+    if "stopped" in result.dtype.names:  # rows after an end event hold the event's state
+        t_ok &= (result["stopped"][:n] == 0) & (ref["stopped"][:n] == 0)
+    err = [np.max(np.abs(result[k][:n][t_ok] - ref[k][:n][t_ok]), initial=0.0) for k in names]
+    return float(max(err, default=0.0))
+
+
+def run_study(path: Path | str, results: Path | str = "results", fmu_dir="fmus",
+              workers: int | None = None, scheduler: str | None = None,
+              progress: bool = True) -> list[dict]:
+    """Run (or resume) a study; write its rows, CSV, Markdown table and diagrams."""
+    from tqdm import tqdm
+
+    s, spec = load(path, fmu_dir)
+    out = Path(results) / "study" / s.name
+    runs = out / "runs"
+    runs.mkdir(parents=True, exist_ok=True)
+    cache = Path(results) / "study" / "references"
+    rows = points(s, spec)
+    for row in rows:
+        row["reference"] = spec["reference"]
+    done = {p.stem: json.loads(p.read_text()) for p in runs.glob("*.json")}
+    todo = [r for r in rows if r["key"] not in done]
+    # the reference first, once, so parallel points do not compute it twice
+    if todo:
+        reference(todo[0], spec["reference"], cache)
+    bar = tqdm(total=len(rows), initial=len(rows) - len(todo), desc=f"study {s.name}",
+               unit="run", disable=None if progress else True)
+
+    def keep(finished):
+        (runs / f"{finished['key']}.json").write_text(json.dumps(finished))
+        done[finished["key"]] = finished
+        bar.update(1)
+
+    if scheduler:
+        from dask.distributed import Client, as_completed as dask_completed
+
+        with Client(scheduler) as client:
+            futures = client.map(run_point, todo, cache=str(cache.resolve()), pure=False)
+            for future in dask_completed(futures):
+                keep(future.result())
+    elif todo:
+        with ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
+            futures = [pool.submit(run_point, r, cache) for r in todo]
+            for future in as_completed(futures):
+                keep(future.result())
+    bar.close()
+    finished = [done[r["key"]] for r in rows]
+    write_outputs(finished, out, s.name)
+    return finished
+
+
+def table_rows(rows: list[dict]) -> list[dict]:
+    flat = []
+    for r in rows:
+        entry = {"method": r["start_values"]["method"],
+                 "integrator": r["start_values"]["integrator"],
+                 "rtol": r["start_values"]["rtol"], "status": r.get("status", "")}
+        entry.update({m: r.get(m, math.nan) for m in METRICS})
+        for name, err in r.get("invariant_errors", {}).items():
+            entry[f"err_{name}"] = err
+        entry["key"] = r["key"]
+        flat.append(entry)
+    return flat
+
+
+def write_outputs(rows: list[dict], out: Path, name: str) -> None:
+    from . import plots
+
+    flat = table_rows(rows)
+    columns = list(dict.fromkeys(k for e in flat for k in e))
+    with open(out / "study.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(flat)
+    lines = [f"# Work-precision study: {name}", "",
+             "Each row is one FMU run through fmpy; `key` names its row file in `runs/`, from "
+             "which `cvfmu study --regenerate` runs it again.", "",
+             "| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    for e in flat:
+        lines.append("| " + " | ".join(_cell(e.get(c, "")) for c in columns) + " |")
+    (out / "study.md").write_text("\n".join(lines) + "\n")
+    plots.work_precision_plot(flat, out / "work_precision.png", title=name)
+
+
+def _cell(x) -> str:
+    if isinstance(x, float):
+        return "" if math.isnan(x) else f"{x:.3g}"
+    return str(x)

@@ -1,0 +1,113 @@
+"""Work-precision studies: claims tested on a small sweep; resume, regenerate, Dask."""
+import json
+
+import numpy as np
+import pytest
+
+from cvfmu import study
+
+pytestmark = pytest.mark.integration
+
+SCENE = """
+fmu = "{fmu}"
+stop_time = 60.0
+step = 10.0
+outputs = ["q1", "u1", "f1", "KE", "V2", "V3"]
+[invariants]
+f1 = 0.6
+KE = "initial"
+[study]
+methods = ["none", "reimpose"]
+integrators = ["kutta_merson", "DOP853"]
+rtols = [1e-5, 1e-7, 1e-9]
+compare = ["q1", "u1"]
+reference = {{ integrator = "DOP853", rtol = 1e-13, method = "reimpose", project_positions = true }}
+"""
+
+
+@pytest.fixture(scope="module")
+def small_study(fmus, tmp_path_factory):
+    root = tmp_path_factory.mktemp("study")
+    path = root / "fourbar_small.toml"
+    path.write_text(SCENE.format(fmu=fmus["FourBar"]))
+    rows = study.run_study(path, root / "results", workers=2, progress=False)
+    return path, root, rows
+
+
+def by(rows, method, integrator):
+    return sorted((r for r in rows if r["start_values"]["method"] == method
+                   and r["start_values"]["integrator"] == integrator),
+                  key=lambda r: -r["start_values"]["rtol"])
+
+
+def test_tighter_tolerance_costs_more_and_never_worsens_reimpose(small_study):
+    _, root, rows = small_study
+    assert all(r["status"] == "ok" for r in rows) and len(rows) == 12
+    for integrator in ("kutta_merson", "DOP853"):
+        series = by(rows, "reimpose", integrator)
+        errors = [r["reference_error"] for r in series]
+        assert all(b <= 3 * a for a, b in zip(errors, errors[1:])), errors  # beyond noise
+        assert errors[-1] < 1e-2 * errors[0]
+        work = [r["n_rhs"] for r in series]
+        assert work == sorted(work) and work[-1] > work[0]
+        assert series[-1]["cpu_time"] > series[0]["cpu_time"]
+        assert max(r["max_abs_V"] for r in series) < 1e-12
+    for r in by(rows, "none", "kutta_merson"):
+        assert r["max_abs_V"] > 1e-12  # the violation the method removes is really there
+    out = root / "results" / "study" / "fourbar_small"
+    for name in ("study.csv", "study.md", "work_precision.png"):
+        assert (out / name).is_file()
+
+
+def test_every_point_regenerates_from_its_row(small_study):
+    _, root, rows = small_study
+    row_file = root / "results" / "study" / "fourbar_small" / "runs" / f"{rows[4]['key']}.json"
+    row = json.loads(row_file.read_text())
+    again = study.run_point(row, root / "results" / "study" / "references")
+    for metric in ("n_steps", "n_rhs", "max_abs_V", "max_residual", "reference_error"):
+        assert again[metric] == row[metric], metric
+    assert again["invariant_errors"] == row["invariant_errors"]
+
+
+def test_an_interrupted_study_resumes_and_keeps_finished_runs(small_study):
+    path, root, rows = small_study
+    runs = root / "results" / "study" / "fourbar_small" / "runs"
+    kept = {p.name: p.stat().st_mtime_ns for p in runs.glob("*.json")}
+    lost = runs / f"{rows[0]['key']}.json"
+    lost.unlink()  # as if the study had been stopped before this point
+    again = study.run_study(path, root / "results", workers=1, progress=False)
+    assert lost.is_file()
+    for name, mtime in kept.items():
+        if name != lost.name:
+            assert (runs / name).stat().st_mtime_ns == mtime  # not run again
+    assert [r["n_rhs"] for r in again] == [r["n_rhs"] for r in rows]
+
+
+def test_reference_is_cached_per_parameters(small_study):
+    _, root, rows = small_study
+    cache = root / "results" / "study" / "references"
+    assert len(list(cache.glob("*.json"))) == 1
+    base = study.reference(rows[0], rows[0]["reference"], cache)  # from the cache
+    for n, change in enumerate([{"lA": 0.21}, {"u1_0": -0.2}], start=2):
+        other = dict(rows[0], start_values={**rows[0]["start_values"], **change})
+        ref = study.reference(other, rows[0]["reference"], cache)
+        assert len(list(cache.glob("*.json"))) == n  # its own reference, not the stale one
+        assert not np.allclose(ref["u1"], base["u1"])
+    # a method's own options (tolerance, gains) do not change the reference
+    tighter = dict(rows[0], start_values={**rows[0]["start_values"], "rtol": 1e-3})
+    np.testing.assert_array_equal(study.reference(tighter, rows[0]["reference"], cache)["u1"],
+                                  base["u1"])
+    assert len(list(cache.glob("*.json"))) == 3
+
+
+def test_the_same_study_runs_on_a_dask_cluster(small_study, tmp_path):
+    distributed = pytest.importorskip("dask.distributed")
+    path, _, rows = small_study
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        on_dask = study.run_study(path, tmp_path / "results",
+                                  scheduler=cluster.scheduler_address, progress=False)
+    assert [r["key"] for r in on_dask] == [r["key"] for r in rows]
+    for a, b in zip(on_dask, rows):
+        assert (a["n_steps"], a["n_rhs"], a["reference_error"]) == \
+            (b["n_steps"], b["n_rhs"], b["reference_error"])
