@@ -183,7 +183,7 @@ def test_static_start_satisfies_the_equilibrium_and_eqs_55_57():
     beam = Beam()
     q0, F0 = beam.static_start()
     v = beam.v
-    z = np.concatenate([q0[:v + 3], [F0]])
+    z = np.concatenate([q0[:v + 2], [q0[v + 2] - beam.params.alpha, F0]])
     assert np.max(np.abs(beam._static_residual(z, beam.params.g))) < 1e-10
     assert 0 < F0 < beam.params.F  # holds the beam; the drive then accelerates it
 

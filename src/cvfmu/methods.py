@@ -22,6 +22,7 @@ import math
 from typing import Callable
 
 import numpy as np
+from scipy.linalg.lapack import dpotrf, dpotrs
 
 from .errors import ParameterError, StepFailure
 from .model import Mechanism
@@ -52,31 +53,28 @@ class MassMetric:
     """
 
     def __init__(self, M: np.ndarray, G: np.ndarray):
+        # LAPACK's Cholesky directly: these matrices are tiny, and numpy's wrappers cost
+        # more than the factorizations themselves
         self.M, self.G = M, G
-        try:
-            self.Minv = np.linalg.inv(M)
-        except np.linalg.LinAlgError:
-            raise StepFailure("mass matrix M is singular") from None
-        MinvGt = self.Minv @ G.T
+        self.chol, info = dpotrf(M, lower=0, clean=1)
+        if info != 0:
+            raise StepFailure("mass matrix M is not positive definite")
+        MinvGt = dpotrs(self.chol, G.T, lower=0)[0]
         W = G @ MinvGt
         self.gain = None  # M^-1 G^T W^-1 (n, m), where W is well conditioned
-        try:
-            d = np.diag(np.linalg.cholesky(W)) ** 2  # also proves W positive definite
-            if d.size == 0 or d.min() > WELL_CONDITIONED * d.max():
-                self.gain = MinvGt @ np.linalg.inv(W)
-        except np.linalg.LinAlgError:
-            pass
+        if W.size:
+            chol_W, info = dpotrf(W, lower=0, clean=1)  # also proves W positive definite
+            d = np.diag(chol_W) ** 2
+            if info == 0 and d.min() > WELL_CONDITIONED * d.max():
+                self.gain = dpotrs(chol_W, MinvGt.T, lower=0)[0].T
 
     def solve(self, f: np.ndarray) -> np.ndarray:
-        return self.Minv @ f
+        return dpotrs(self.chol, f, lower=0)[0]
 
     def correction(self, r: np.ndarray) -> np.ndarray:
         if self.gain is not None:
             return self.gain @ r
-        try:
-            L = np.linalg.cholesky(self.M)
-        except np.linalg.LinAlgError:
-            raise StepFailure("mass matrix M is not positive definite") from None
+        L = self.chol.T  # M = L L^T
         B = np.linalg.solve(L, self.G.T)
         z = np.linalg.lstsq(B.T, r, rcond=RANK_CUTOFF)[0]
         return np.linalg.solve(L.T, z)

@@ -62,6 +62,33 @@ def scenario_section(summary: dict, folder: Path) -> list[str]:
     return lines + [""]
 
 
+def study_section(study_csv: Path) -> list[str]:
+    """The work-precision diagram of a study and, per method and integrator, its points."""
+    import csv
+
+    rows = list(csv.DictReader(open(study_csv)))
+    folder = study_csv.parent
+    errors = [c for c in rows[0] if c.startswith("err_")] if rows else []
+    head = ["method", "integrator", "rtol", "CPU [s]", "steps", "max abs V", "reference error",
+            *[e[4:] + " error" for e in errors]]
+    lines = [f"## Work-precision: {folder.name}", "",
+             f"![{folder.name} work-precision](study/{folder.name}/work_precision.png)", "",
+             "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        cells = [r["method"], r["integrator"], r["rtol"], _num(r["cpu_time"], 3),
+                 r["n_steps"], _num(r["max_abs_V"]), _num(r["reference_error"]),
+                 *[_num(r[e]) for e in errors]]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines + ["", f"All points: `results/study/{folder.name}/study.md`.", ""]
+
+
+def _num(text, digits=2) -> str:
+    try:
+        return f"{float(text):.{digits}g}" if digits == 3 else f"{float(text):.{digits}e}"
+    except ValueError:
+        return text
+
+
 def write_report(results: Path | str = "results") -> Path:
     results = Path(results)
     lines = ["# cvfmu: the paper's scenarios", "",
@@ -69,6 +96,8 @@ def write_report(results: Path | str = "results") -> Path:
              "Every run is an FMU driven by fmpy.", ""]
     for summary_file in sorted(results.glob("*/summary.json")):
         lines += scenario_section(json.loads(summary_file.read_text()), summary_file.parent)
+    for study_csv in sorted(results.glob("study/*/study.csv")):
+        lines += study_section(study_csv)
     path = results / "report.md"
     path.write_text("\n".join(lines))
     return path

@@ -329,10 +329,13 @@ class Beam(Mechanism):
         return self._start
 
     def _static_residual(self, z, g):
+        """Residual of the static equations in z = (q_1..q_v, X, Y, theta - alpha, F0):
+        the angle is solved for as its difference from alpha, so that finite-difference
+        Jacobians take absolute steps even where alpha is tiny."""
         v, p = self.v, self.params
         x0 = p.L  # B-hat at O-hat-S
-        qm, X, Y, th, F0 = z[:v], z[v], z[v + 1], z[v + 2], z[v + 3]
-        q = np.concatenate([z[:v + 3], [x0]])
+        qm, X, Y, th, F0 = z[:v], z[v], z[v + 1], p.alpha + z[v + 2], z[v + 3]
+        q = np.concatenate([z[:v + 2], [th, x0]])
         y0 = self.modes.phi(x0) @ qm
         ya = self.modes.phi(x0 - p.D) @ qm
         f = self.static_forces(q, F0, g if p.gravity else 0.0)
@@ -346,8 +349,7 @@ class Beam(Mechanism):
 
     def _solve_static(self):
         v, p = self.v, self.params
-        z = np.zeros(v + 4)
-        z[v + 2] = p.alpha
+        z = np.zeros(v + 4)  # the straight beam along U, at rest, holds at g = 0
         last_good = 0.0
         for g in np.linspace(0.0, p.g, 41):
             solved = self._continue_static(z, g)
@@ -358,7 +360,7 @@ class Beam(Mechanism):
                     f"N.m^2, M = {p.M} kg, L = {p.L} m, D = {p.D} m: the linearized static "
                     f"branch folds at g = {fold:.3g} m/s^2 (EJ in N.m^2, not kgf.m^2?)")
             z, last_good = solved, g
-        q0 = np.concatenate([z[:v + 3], [p.L]])
+        q0 = np.concatenate([z[:v + 2], [p.alpha + z[v + 2], p.L]])
         return q0, float(z[v + 3])
 
     def _continue_static(self, z, g):
