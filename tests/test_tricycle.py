@@ -71,11 +71,16 @@ def test_reimpose_holds_the_constraints_and_the_exact_straight_line():
 
 
 def test_baumgarte_needs_many_more_steps_and_leaves_a_violation():
+    """Kutta-Merson runs Baumgarte's (500, 5) on its stability limit (h ~ 3.5e-3 s), where the
+    violation does not decay further but sits at amplified rounding noise: its value at one
+    instant ranges over 6e-9 .. 2e-6, so the level is checked over the last 20 s."""
     base = run("tricycle", 120.0, method="reimpose", parameters=PAPER, **TOL)
     baum = run("tricycle", 120.0, method="baumgarte", alpha=(500.0, 5.0), parameters=PAPER,
-               output_interval=120.0, **TOL)
+               output_interval=1.0, **TOL)
     assert baum.info["status"] == "ok"
-    assert 1e-7 < abs(baum["V2"][-1]) < 1e-5
+    level = np.abs(baum["V2"][-20:])
+    assert 1e-7 < level.max() < 1e-5
+    assert np.all(level < 1e-5) and np.abs(baum["V2"][0]) > 0.09  # from 0.0988 down to it
     assert baum.info["n_steps"] >= 100 * base.info["n_steps"]
 
 
