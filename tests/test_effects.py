@@ -7,21 +7,17 @@ import numpy as np
 import pytest
 
 import cvfmu
-from cvfmu import scenario
 from cvfmu.cli import main
+from conftest import run_scene as _run_scene
 
 pytestmark = pytest.mark.integration
 EFFECTS = Path(__file__).resolve().parent.parent / "scenarios" / "effects"
 
 
 def run_scene(name, fmus, tmp_path):
-    s = scenario.load(EFFECTS / f"{name}.toml", next(iter(fmus.values())).parent)
-    summary = scenario.run(s, tmp_path, progress=False)
-    results = {v.name: np.genfromtxt(tmp_path / s.name / f"{v.name}.csv", delimiter=",",
-                                     names=True) for v in s.variants}
-    summary = {v["variant"]: v for v in summary["variants"]}
-    for name, v in summary.items():
-        assert all(c["passed"] for c in v["checks"]), (name, v["checks"])
+    summary, results = _run_scene("effects", name, fmus, tmp_path)
+    for variant, v in summary.items():
+        assert all(c["passed"] for c in v["checks"]), (variant, v["checks"])
     return summary, results
 
 

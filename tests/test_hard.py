@@ -6,18 +6,14 @@ import numpy as np
 import pytest
 
 from cvfmu import scenario
-from conftest import EPS
+from conftest import EPS, run_scene as _run_scene
 
 pytestmark = pytest.mark.integration
 HARD = Path(__file__).resolve().parent.parent / "scenarios" / "hard"
 
 
 def run_scene(name, fmus, tmp_path):
-    s = scenario.load(HARD / f"{name}.toml", next(iter(fmus.values())).parent)
-    summary = scenario.run(s, tmp_path, progress=False)
-    results = {v.name: np.genfromtxt(tmp_path / s.name / f"{v.name}.csv", delimiter=",",
-                                     names=True) for v in s.variants}
-    return {v["variant"]: v for v in summary["variants"]}, results
+    return _run_scene("hard", name, fmus, tmp_path)
 
 
 def assert_checks_pass(summary):

@@ -152,21 +152,25 @@ def _check_keys(where: str, table: dict, allowed: dict) -> list[str]:
     return problems
 
 
-def _parse_checks(where: str, raw: list, problems: list[str]) -> list[Check]:
-    checks = []
+def _tables(where: str, raw: list, allowed: dict, example: str, problems: list[str],
+            required: tuple[str, ...] = ()):
+    """(place, table) for each well-formed table of a list; problems for the others."""
     for i, entry in enumerate(raw):
         here = f"{where}[{i}]"
         if not isinstance(entry, dict):
-            problems.append(f"{here}: {entry!r} must be a table like "
-                            f"{{output = \"f1\", max = 1.0}}")
+            problems.append(f"{here}: {entry!r} must be a table like {example}")
             continue
-        found = _check_keys(here, entry, CHECK_KEYS)
+        found = _check_keys(here, entry, allowed)
+        found += [f"{here}: key `{k}` is missing" for k in required if k not in entry]
         problems.extend(found)
-        if found:
-            continue
-        if "output" not in entry:
-            problems.append(f"{here}: key `output` is missing")
-            continue
+        if not found:
+            yield here, entry
+
+
+def _parse_checks(where: str, raw: list, problems: list[str]) -> list[Check]:
+    checks = []
+    for here, entry in _tables(where, raw, CHECK_KEYS, '{output = "f1", max = 1.0}', problems,
+                               required=("output",)):
         check = Check(**entry)
         if check.over not in ("all", "final"):
             problems.append(f"{here}: key `over` = {check.over!r} must be 'all' or 'final'")
@@ -242,18 +246,9 @@ def load(path: Path | str, fmu_dir: Path | str = "fmus") -> Scenario:
     names = [v.name for v in variants]
     for name in {n for n in names if names.count(n) > 1}:
         problems.append(f"{where}: variant name {name!r} is used more than once")
-    plots = []
-    for i, entry in enumerate(raw.get("plots", [])):
-        here = f"{where}: plots[{i}]"
-        if not isinstance(entry, dict):
-            problems.append(f"{here}: {entry!r} must be a table like "
-                            f"{{name = \"ends\", outputs = [\"z0\"]}}")
-            continue
-        found = _check_keys(here, entry, PLOT_KEYS)
-        found += [f"{here}: key `{k}` is missing" for k in ("name", "outputs") if k not in entry]
-        problems.extend(found)
-        if not found:
-            plots.append(entry)
+    plots = [entry for _, entry in _tables(f"{where}: plots", raw.get("plots", []), PLOT_KEYS,
+                                           '{name = "ends", outputs = ["z0"]}', problems,
+                                           required=("name", "outputs"))]
     common = _parse_checks(f"{where}: checks", raw.get("checks", []), problems)
     for v in variants:
         v.checks = common + v.checks
