@@ -146,7 +146,6 @@ def test_non_finite_input_is_refused_naming_it(fmus, value):
 
 
 def test_two_fmus_side_by_side_in_libcosim_agree_with_fmpy(fmus):
-    libcosimpy = pytest.importorskip("libcosimpy")
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimObserver import CosimObserver
     from libcosimpy.CosimSlave import CosimLocalSlave

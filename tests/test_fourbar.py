@@ -7,7 +7,7 @@ import sympy as sp
 
 from cvfmu.mechanisms import FourBar
 from cvfmu.methods import impose
-from conftest import EPS, run
+from conftest import run
 
 L = 0.2
 RHO = 5.0

@@ -101,7 +101,8 @@ def test_reference_is_cached_per_parameters(small_study):
 
 
 def test_the_same_study_runs_on_a_dask_cluster(small_study, tmp_path):
-    distributed = pytest.importorskip("dask.distributed")
+    from dask import distributed
+
     path, _, rows = small_study
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:

@@ -37,7 +37,6 @@ from .errors import CvfmuError
 from .integrators import INTEGRATORS
 from .mechanisms import mechanism_class
 from .methods import METHODS
-from .model import names
 from .simulation import Simulation, make_parameters
 
 PARAMETER = dict(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed)
