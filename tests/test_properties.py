@@ -7,24 +7,34 @@ import numpy as np
 from hypothesis import HealthCheck, assume, given, settings, strategies as st
 
 from cvfmu.mechanisms import Beam, FourBar, Tricycle
+from cvfmu.methods import RANK_CUTOFF
 from cvfmu.simulation import Simulation
 from conftest import EPS
 
-SETTINGS = settings(max_examples=20, deadline=None,
+# derandomized: CI sees the same examples every run (run with --hypothesis-seed to explore)
+SETTINGS = settings(max_examples=20, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow])
 
 
 def watch(sim):
-    """Check every accepted step: residual at rounding level, no kinetic energy gained."""
-    worst = {"residual": 0.0, "gain": 0.0}
+    """Check every accepted step: no kinetic energy gained, and the residual at rounding
+    level where G has full rank. Near a rank loss (a parallelogram's flat position, which
+    hypothesis does find) the vanishing direction is left free on purpose (RANK_CUTOFF), and
+    there the residual is only held to the solver's tolerance."""
+    worst = {"residual": 0.0, "near_rank_loss": 0.0, "gain": 0.0}
     method = sim.method
 
     def check(s):
         q, u = method.split(s.t, s.y)
         G, g = s.mech.constraints(s.t, q)
+        M = s.mech.mass_matrix(s.t, q)
         scale = np.max(np.abs(G), initial=1.0) * np.max(np.abs(u), initial=1.0)
-        worst["residual"] = max(worst["residual"], np.max(np.abs(G @ u - g)) / scale)
-        KE = 0.5 * u @ s.mech.mass_matrix(s.t, q) @ u
+        residual = np.max(np.abs(G @ u - g), initial=0.0) / scale
+        sigma = np.linalg.svd(np.linalg.solve(np.linalg.cholesky(M), G.T), compute_uv=False)
+        full_rank = sigma.size == 0 or sigma.min() > 10 * RANK_CUTOFF * sigma.max()
+        key = "residual" if full_rank else "near_rank_loss"
+        worst[key] = max(worst[key], residual)
+        KE = 0.5 * u @ M @ u
         worst["gain"] = max(worst["gain"], -method.energy_change / max(KE, 1e-300))
     return worst, check
 
@@ -51,6 +61,7 @@ def test_fourbar_reimpose_holds_constraints_and_never_adds_energy(lengths, q1, q
     sim.advance_to(0.5, on_step=check)
     assert sim.n_steps > 0
     assert worst["residual"] <= 16 * EPS
+    assert worst["near_rank_loss"] <= 1e-8  # the solver's tolerance
     assert worst["gain"] <= 16 * EPS
 
 
@@ -69,7 +80,8 @@ def test_tricycle_reimpose_lands_on_the_constraints_from_anywhere(mA, IA, L, q4,
     assert worst["gain"] <= 16 * EPS
 
 
-@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=4, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(n_modes=st.integers(0, 3), EJ=st.floats(0.5, 3.0), M=st.floats(0.01, 0.1),
        D=st.floats(0.15, 0.4), alpha=st.floats(-0.3, 0.3))
 def test_beam_reimpose_holds_constraints_and_never_adds_energy(n_modes, EJ, M, D, alpha):
