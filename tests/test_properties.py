@@ -11,7 +11,7 @@ from cvfmu.methods import RANK_CUTOFF
 from cvfmu.simulation import Simulation
 from conftest import EPS
 
-# derandomized: CI sees the same examples every run (run with --hypothesis-seed to explore)
+# derandomized: CI sees the same examples every run (derandomize=False explores new ones)
 SETTINGS = settings(max_examples=20, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow])
 
