@@ -165,6 +165,7 @@ class Method:
         return self.mech.quadrature_rates(t, q, u) if self.n_quad else np.zeros(0)
 
     post_step: Callable[[float, np.ndarray], np.ndarray | None] | None = None
+    energy_change = 0.0  # kinetic energy the last post_step removed [J]; only reimpose's moves
 
 
 class NoSuppression(Method):
@@ -224,7 +225,6 @@ class Reimpose(Method):
         self.project_positions = project_positions
         self.position_tol = position_tol
         self.max_newton = max_newton
-        self.energy_change = 0.0  # kinetic energy removed by the last imposition [J]
 
     def post_step(self, t: float, y: np.ndarray) -> np.ndarray:
         mech = self.mech

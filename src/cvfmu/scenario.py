@@ -45,8 +45,9 @@ from typing import Any
 import numpy as np
 
 from .errors import ScenarioError
+from .simulation import COUNTERS as SIMULATION_COUNTERS
 
-COUNTERS = ["n_steps", "n_rhs", "max_abs_V", "max_residual"]
+COUNTERS = list(SIMULATION_COUNTERS)  # every cvfmu FMU outputs them
 TOP_KEYS = {"description": str, "fmu": str, "stop_time": (int, float), "step": (int, float),
             "outputs": list, "parameters": dict, "inputs": dict, "sweep": dict,
             "variants": list, "checks": list, "invariants": dict, "paper": dict,
@@ -393,15 +394,13 @@ def _input_table(s: Scenario, name: str, spec) -> tuple[np.ndarray, np.ndarray]:
     return t, x
 
 
-def _input_signal(s: Scenario) -> np.ndarray | None:
+def _input_signal(s: Scenario, md) -> np.ndarray | None:
     """The inputs as fmpy wants them: one structured array, time first; inputs the
-    scenario leaves out hold their start values from the model description."""
+    scenario leaves out hold their start values from the model description ``md``."""
     if not s.inputs:
         return None
-    from fmpy import read_model_description
-
     tables = {n: _input_table(s, n, spec) for n, spec in s.inputs.items()}
-    for v in read_model_description(str(s.fmu)).modelVariables:
+    for v in md.modelVariables:
         if v.causality == "input" and v.name not in tables:
             tables[v.name] = _input_table(s, v.name, float(v.start))
     times = np.unique(np.concatenate([t for t, _ in tables.values()]))
@@ -412,6 +411,28 @@ def _input_signal(s: Scenario) -> np.ndarray | None:
     return signal
 
 
+def simulate_scene(s: Scenario, start_values: dict, md, **options) -> np.ndarray:
+    """One fmpy run of a scene with these start values (``md``: the FMU's model description).
+
+    Records the scene's outputs, the counters and, where the FMU has them, its end-event
+    outputs, and tells the FMU to compute only those. fmpy records the row of a discarded
+    step twice; the copy is dropped.
+    """
+    import fmpy
+
+    variables = {v.name for v in md.modelVariables}
+    recorded = list(dict.fromkeys(s.outputs + COUNTERS
+                                  + [n for n in EVENT_OUTPUTS if n in variables]))
+    if "outputs" in variables:
+        start_values = {**start_values, "outputs": " ".join(recorded)}
+    result = fmpy.simulate_fmu(str(s.fmu), stop_time=s.stop_time, output_interval=s.step,
+                               start_values=start_values, input=_input_signal(s, md),
+                               output=recorded, **options)
+    if len(result) > 1 and result["time"][-1] == result["time"][-2]:
+        result = result[:-1]
+    return result
+
+
 def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[np.ndarray, dict]:
     """Simulate one variant through fmpy; returns (result, summary)."""
     import fmpy
@@ -419,13 +440,9 @@ def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[n
     from tqdm import tqdm
 
     md = fmpy.read_model_description(str(s.fmu))
-    variables = {v.name for v in md.modelVariables}
     effects = ({} if variant.effects is None
                else effect_values(variant.effects, fmu_effects(md.modelVariables)))
-    recorded = s.outputs + COUNTERS + [n for n in EVENT_OUTPUTS if n in variables]
-    # only what is recorded is computed
-    start_values = {**effects, **s.parameters, **variant.parameters,
-                    **({"outputs": " ".join(recorded)} if "outputs" in variables else {})}
+    start_values = {**effects, **s.parameters, **variant.parameters}
     bar = tqdm(total=s.stop_time, desc=f"{s.name}/{variant.name}", unit="s",
                disable=None if progress else True, leave=False)
 
@@ -442,18 +459,13 @@ def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[n
     started = time.process_time()
     status, reason = "ok", ""
     try:
-        result = fmpy.simulate_fmu(str(s.fmu), stop_time=s.stop_time, output_interval=s.step,
-                                   start_values=start_values, input=_input_signal(s),
-                                   output=list(dict.fromkeys(recorded)),
-                                   step_finished=step_finished, logger=logger,
-                                   debug_logging=True)
+        result = simulate_scene(s, start_values, md, step_finished=step_finished,
+                                logger=logger, debug_logging=True)
     except FMICallException as exc:
         result, status, reason = None, "failed", f"{exc}; FMU log: {' | '.join(messages)}"
     finally:
         bar.close()
     cpu = time.process_time() - started
-    if result is not None and len(result) > 1 and result["time"][-1] == result["time"][-2]:
-        result = result[:-1]  # fmpy records the row of a discarded step twice
     ended_by_event = result is not None and "stopped" in result.dtype.names \
         and bool(result["stopped"][-1])
     if ended_by_event:

@@ -172,7 +172,7 @@ class Simulation:
 
     def _post_step(self, t, y):
         y_new = y if self.method.post_step is None else self.method.post_step(t, y)
-        self.projection_energy += getattr(self.method, "energy_change", 0.0)
+        self.projection_energy += self.method.energy_change
         if self.track_violation:
             q, u = self.method.split(t, y_new)
             V, residual = self.mech.violation_and_residual(t, q, u)
@@ -275,18 +275,19 @@ class Simulation:
         if want(mech.extra_outputs):
             values.update(mech.outputs(self.t, q, u, wanted))
         values.update(zip(names(mech.quadratures), self.method.quadratures(self.y).tolist()))
-        values.update(n_steps=self.n_steps, n_rhs=self.n_rhs, max_abs_V=self.max_abs_V,
-                      max_residual=self.max_residual, projection_energy=self.projection_energy)
+        values.update(self._counters())
         if self.has_event:
             values.update(stopped=float(self.stopped), t_event=self.t_event)
         return values if wanted is None else {k: v for k, v in values.items() if k in wanted}
 
+    def _counters(self) -> dict[str, float]:
+        return {name: getattr(self, name) for name in COUNTERS}
+
     # -- saved states --------------------------------------------------------------------------
     def get_state(self) -> dict[str, Any]:
         """The whole numeric state as plain numbers (JSON-serializable, no pickle)."""
-        return {"t": self.t, "y": [float(v) for v in self.y], "h": self.h,
-                "n_steps": self.n_steps, "n_rhs": self.n_rhs, "max_abs_V": self.max_abs_V,
-                "max_residual": self.max_residual, "projection_energy": self.projection_energy, "inputs": dict(self.mech.input_values), "stopped": self.stopped,
+        return {"t": self.t, "y": [float(v) for v in self.y], "h": self.h, **self._counters(),
+                "inputs": dict(self.mech.input_values), "stopped": self.stopped,
                 "t_event": None if math.isnan(self.t_event) else self.t_event}
 
     def set_state(self, state: Mapping[str, Any]) -> None:
@@ -299,10 +300,8 @@ class Simulation:
         if y.shape != self.y.shape:
             raise ParameterError(f"saved state has {y.size} states, expected {self.y.size}")
         self.t, self.y, self.h = float(state["t"]), y, float(state["h"])
-        self.n_steps, self.n_rhs = int(state["n_steps"]), int(state["n_rhs"])
-        self.max_abs_V = float(state["max_abs_V"])
-        self.max_residual = float(state["max_residual"])
-        self.projection_energy = float(state["projection_energy"])
+        for name in COUNTERS:
+            setattr(self, name, type(getattr(self, name))(state[name]))
         self.mech.input_values.update(state["inputs"])
         self.stopped = bool(state["stopped"])
         self.t_event = math.nan if state["t_event"] is None else float(state["t_event"])
@@ -364,9 +363,7 @@ def simulate(mechanism: str, t_end: float, *, method: str = "reimpose",
     dtype = [(n, np.float64) for n in sim.output_names]
     result = np.array([tuple(r[n] for n in sim.output_names) for r in rows],
                       dtype=dtype).view(SimulationResult)
-    result.info = {"n_steps": sim.n_steps, "n_rhs": sim.n_rhs, "max_abs_V": sim.max_abs_V,
-                   "max_residual": sim.max_residual,
-                   "projection_energy": sim.projection_energy, "t_event": sim.t_event,
+    result.info = {**sim._counters(), "t_event": sim.t_event,
                    "step_limit": sim.step_limit, "note": sim.stiffness_note,
                    "cpu_time": sim.cpu_time, "status": status, "message": message}
     return result

@@ -112,30 +112,17 @@ def _key(data) -> str:
 
 def _simulate(row: dict, start_values: dict) -> tuple[np.ndarray, float]:
     """An fmpy run of the row's scene with these start values: (result, CPU seconds)."""
-    import fmpy
+    from fmpy import read_model_description
 
+    # the scene as the row holds it (a row is all a point needs)
     s = scenarios.Scenario(path=Path(row["scenario_dir"]) / "study.toml", name=row["scene"],
                            description="", fmu=Path(row["fmu"]), stop_time=row["stop_time"],
                            step=row["step"], outputs=row["outputs"], parameters={},
                            inputs=row["inputs"], variants=[], invariants={}, paper={})
-    recorded = list(dict.fromkeys(row["outputs"] + scenarios.COUNTERS
-                                  + ["projection_energy"] + _event_outputs(row)))
+    md = read_model_description(row["fmu"])
     started = time.process_time()
-    result = fmpy.simulate_fmu(row["fmu"], stop_time=row["stop_time"],
-                               output_interval=row["step"],
-                               start_values={**start_values, "outputs": " ".join(recorded)},
-                               input=scenarios._input_signal(s), output=recorded)
-    cpu = time.process_time() - started
-    if len(result) > 1 and result["time"][-1] == result["time"][-2]:
-        result = result[:-1]
-    return result, cpu
-
-
-def _event_outputs(row):
-    from fmpy import read_model_description
-
-    names = {v.name for v in read_model_description(row["fmu"]).modelVariables}
-    return [n for n in scenarios.EVENT_OUTPUTS if n in names]
+    result = scenarios.simulate_scene(s, start_values, md)
+    return result, time.process_time() - started
 
 
 def reference(row: dict, spec_reference: dict, cache: Path) -> np.ndarray:
