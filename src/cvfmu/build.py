@@ -15,7 +15,7 @@ from xml.etree import ElementTree
 
 from pythonfmu import FmuBuilder
 
-from .slave import MechanismSlave
+from .slave import Fmi2Binding, MechanismSlave, PartnerSlave
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 CAPABILITIES = dict(canHandleVariableCommunicationStepSize=True, canGetAndSetFMUstate=True,
@@ -23,14 +23,15 @@ CAPABILITIES = dict(canHandleVariableCommunicationStepSize=True, canGetAndSetFMU
 
 
 def slave_class(script: Path) -> type:
-    """The MechanismSlave subclass defined in an entry script."""
+    """The slave class (a mechanism or a partner) defined in an entry script."""
     spec = importlib.util.spec_from_file_location(f"_cvfmu_entry_{script.stem}", script)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     found = [obj for obj in vars(module).values() if inspect.isclass(obj)
-             and issubclass(obj, MechanismSlave) and obj is not MechanismSlave]
+             and issubclass(obj, Fmi2Binding)
+             and obj not in (Fmi2Binding, MechanismSlave, PartnerSlave)]
     if len(found) != 1:
-        raise ValueError(f"{script}: expected one MechanismSlave subclass, found "
+        raise ValueError(f"{script}: expected one MechanismSlave or PartnerSlave subclass, found "
                          f"{[c.__name__ for c in found]}")
     return found[0]
 

@@ -38,7 +38,8 @@ class TricycleParameters:
     q4_limit: float = parameter(1.5, "rad", "largest steering angle |q4| accepted (tan q4 "
                                 "blows up at pi/2)", positive=True, maximum=1.56)
     paper_c31: bool = switch(False, "use the printed C31 = 0.5 tan(q4)/L instead of tan(q4)/L")
-    track_position: bool = switch(False, "also integrate the position and heading of A in N")
+    track_position: bool = switch(False, "effect track_position: also integrate the position "
+                                  "and heading of A in N", effect="track_position")
     steer_input: bool = switch(False, "effect steer_input: the host steers through q4 during "
                                "the run (else q4 keeps its start value)", effect="steer_input")
     drive_force: bool = switch(True, "effect drive_force: the input F drives A", effect="drive_force")
