@@ -17,6 +17,7 @@ fmus: $(STAMP)
 
 demo: fmus
 	$(BIN)/cvfmu run scenarios/paper/*.toml --results results
+	$(BIN)/cvfmu run scenarios/chains/*.ssp --engine all --results results
 	$(BIN)/cvfmu study scenarios/study/*.toml --results results
 	$(BIN)/cvfmu report --results results
 

@@ -199,11 +199,12 @@ def load(path: Path) -> Chain:
         components[element.name] = Component(element.name, element.source, fmu, model,
                                               variables, bindings, sets)
     declared = _connector_types(root)
-    connections, fed = [], {}
+    connections, fed, broken_ends = [], {}, set()
     for c in ssd.system.connections:
         conn = Connection((c.startElement, c.startConnector), (c.endElement, c.endConnector))
         where = f"{path}: connection {conn}"
         ends = []
+        problems_before = len(problems)
         for (element, name), role in ((conn.start, "output"), (conn.end, "input")):
             comp = components.get(element)
             if comp is None:
@@ -233,7 +234,11 @@ def load(path: Path) -> Chain:
             else:
                 fed[conn.end] = conn
                 connections.append(conn)
+        if len(problems) > problems_before:
+            broken_ends.add(conn.end[0])
     for comp in components.values():
+        if comp.name in broken_ends:
+            continue  # its inputs were meant to be fed by a broken connection: said once
         for v in comp.model.modelVariables:
             if v.causality == "input" and (comp.name, v.name) not in fed \
                     and v.name not in comp.bindings:

@@ -1,4 +1,4 @@
-"""The command line: cvfmu build | run | validate | report."""
+"""The command line: cvfmu build | run | validate | study | report."""
 from __future__ import annotations
 
 import argparse
@@ -10,9 +10,14 @@ from .errors import ScenarioError
 
 def _build(args) -> int:
     from .build import build_all
+    from .chains import pack_all
 
-    for fmu in build_all(Path(args.source), Path(args.dest) if args.dest else None):
+    built = build_all(Path(args.source), Path(args.dest) if args.dest else None)
+    for fmu in built:
         print(f"built {fmu}")
+    if args.chains and Path(args.chains).is_dir():
+        for ssp in pack_all(Path(args.chains), built[0].parent):
+            print(f"packed {ssp}")
     return 0
 
 
@@ -29,7 +34,17 @@ def _load_all(paths, fmu_dir):
 
 
 def _validate(args) -> int:
-    loaded, problems = _load_all(args.scenarios, args.fmus)
+    from .chains import ChainError, load
+
+    chains = [p for p in args.scenarios if str(p).endswith(".ssp")]
+    loaded, problems = _load_all([p for p in args.scenarios if p not in chains], args.fmus)
+    for path in chains:
+        try:
+            chain = load(path)
+            print(f"{path}: ok ({len(chain.components)} components, "
+                  f"{len(chain.connections)} connections)")
+        except ChainError as exc:
+            problems += exc.problems
     for line in problems:
         print(line, file=sys.stderr)
     for s in loaded:
@@ -37,11 +52,56 @@ def _validate(args) -> int:
     return len(problems)
 
 
+def _run_chain(path, args) -> int:
+    """Run one .ssp in each engine asked for; CSV per engine; the engines compared."""
+    import numpy as np
+
+    from .chains import ChainError, load
+    from .engines import ENGINES, EngineError, run
+
+    engines = ENGINES if args.engine == "all" else args.engine.split(",")
+    try:
+        chain = load(path)
+    except ChainError as exc:
+        for line in exc.problems:
+            print(line, file=sys.stderr)
+        return 2
+    results, failures = {}, 0
+    for engine in engines:
+        try:
+            result = run(chain, engine, step=args.step, stop=args.stop)
+        except EngineError as exc:
+            print(f"{chain.name}/{engine}: {exc}", file=sys.stderr)
+            failures += 1
+            continue
+        csv = result.write_csv(Path(args.results) / "chains" / chain.name / f"{engine}.csv")
+        failures += result.status != "ok"
+        if result.status != "ok":
+            print(f"{chain.name}/{engine}: {result.status}", file=sys.stderr)
+        results[engine] = result
+        print(f"{chain.name}/{engine}: {result.status} ({len(result.time)} steps, CPU "
+              f"{result.cpu_time:.2f} s) -> {csv}")
+    names = list(results)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            if len(results[a].time) == len(results[b].time):
+                gap = max(float(np.max(np.abs(results[a][k] - results[b][k]), initial=0.0))
+                          for k in results[a].values)
+                print(f"{chain.name}: {a} and {b} differ by at most {gap:.3g}")
+    return 1 if failures else 0
+
+
 def _run(args) -> int:
     from . import scenario
 
     failures = 0
     for path in args.scenarios:
+        if str(path).endswith(".ssp"):
+            code = _run_chain(path, args)
+            if code == 2:  # the chain does not load: nothing ran
+                return 2
+            failures += code
+            continue
         loaded, problems = _load_all([path], args.fmus)
         if problems:
             for line in problems:
@@ -97,16 +157,25 @@ def main(argv=None) -> int:
     p = sub.add_parser("build", help="build the FMUs from the entry scripts in fmus/")
     p.add_argument("--source", default="fmus", help="folder of entry scripts (default fmus)")
     p.add_argument("--dest", default=None, help="where the .fmu files go (default: --source)")
+    p.add_argument("--chains", default="scenarios/chains",
+                   help="folder of chain sources (*/SystemStructure.ssd) to pack into .ssp "
+                        "archives with the FMUs (default scenarios/chains; '' to skip)")
     p.set_defaults(func=_build)
     for name, func, text in (("run", _run, "run scenario files through fmpy"),
                              ("validate", _validate, "check scenario files; exit code = "
                                                      "number of problems")):
         p = sub.add_parser(name, help=text)
-        p.add_argument("scenarios", nargs="+", help="TOML scenario files")
+        p.add_argument("scenarios", nargs="+", help="TOML scenario files, or .ssp chains")
         p.add_argument("--fmus", default="fmus", help="folder of built FMUs (default fmus)")
         p.add_argument("--results", default="results", help="output folder (default results)")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
         p.add_argument("--strict", action="store_true", help="exit 1 if a check fails")
+        p.add_argument("--engine", default="fmpy", help="for .ssp chains: fmpy, libcosim, "
+                       "ecos, a comma-separated list of them, or all (default fmpy)")
+        p.add_argument("--step", type=float, default=None, help="for .ssp chains: the "
+                       "communication step [s] (default: the SSD's baseStepSize)")
+        p.add_argument("--stop", type=float, default=None, help="for .ssp chains: the stop "
+                       "time [s] (default: the SSD's DefaultExperiment)")
         p.set_defaults(func=func)
     p = sub.add_parser("study", help="work-precision study of a scene: methods x integrators x "
                                      "tolerances, in parallel, resumable")

@@ -1,0 +1,138 @@
+"""Co-simulation chains in three engines: the four-bar under a PI controller, the tricycle
+under a lane-change driver (scenarios/chains/). Figures come from the partners' designs
+(settling time ln(100) kp/ki, the lateral error's closed-form law, the first torque kp e +
+ki e h), not from earlier runs."""
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cvfmu import chains, engines
+from cvfmu.partners import PathDriver, SpeedController
+
+ROOT = Path(__file__).resolve().parent.parent
+SOURCES = ROOT / "scenarios" / "chains"
+EPS = np.finfo(float).eps
+ENGINES = engines.ENGINES
+_RUNS = {}
+
+
+def make_chain(fmus, folder, name, edit=None):
+    """Pack scenarios/chains/<name> (its SSD edited by ``edit`` text pairs) with the FMUs."""
+    text = (SOURCES / name / chains.SSD).read_text()
+    for old, new in edit or ():
+        assert old in text, old
+        text = text.replace(old, new)
+    source = Path(folder) / name
+    source.mkdir(parents=True, exist_ok=True)
+    (source / chains.SSD).write_text(text)
+    return chains.pack(source, next(iter(fmus.values())).parent)
+
+
+def run(fmus, tmp_path_factory, name, engine, edit=()):
+    key = (name, engine, tuple(edit))
+    if key not in _RUNS:
+        folder = tmp_path_factory.mktemp(name)
+        result = engines.run(chains.load(make_chain(fmus, folder, name, edit)), engine)
+        assert result.status == "ok", result.status
+        _RUNS[key] = result
+    return _RUNS[key]
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_pi_chain_holds_the_target_speed_and_the_constraints(fmus, tmp_path_factory, engine):
+    r = run(fmus, tmp_path_factory, "fourbar_pi", engine)
+    controller = SpeedController(SpeedController.Parameters(target=1.0, kp=2.0, ki=10.0))
+    settled = r.time >= controller.settling_time()
+    u1 = r["fourbar.u1"]
+    assert np.max(np.abs(u1[settled] - 1.0)) <= 0.01 * 1.0
+    assert np.max(np.abs(u1[:5] - 1.0)) > 0.5  # it did start far from the target
+    assert r["fourbar.max_abs_V"][-1] <= 1e-12
+    # the crank went round (Grashof lengths), more than a turn: about target x 10 s
+    assert r["fourbar.q1"][-1] - 1.0 == pytest.approx(1.0 * 10.0, rel=0.1)
+
+
+@pytest.mark.parametrize("name", ["fourbar_pi", "tricycle_lane"])
+def test_the_engines_agree(fmus, tmp_path_factory, name):
+    results = [run(fmus, tmp_path_factory, name, e) for e in ENGINES]
+    for other in results[1:]:
+        np.testing.assert_array_equal(other.time, results[0].time)
+        for key, values in results[0].values.items():
+            scale = max(1.0, float(np.max(np.abs(values))))
+            assert np.max(np.abs(other[key] - values)) <= 1e-6 * scale, (other.engine, key)
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_a_binding_in_the_ssp_changes_the_result(fmus, tmp_path_factory, engine):
+    """The first torque is kp e + ki e h with e = target - u1_0 = 1 (hand value), so it shows
+    the bound kp; the lengths bound for the four-bar show in its closure f1 = lA cos q1 +..."""
+    h = 0.005
+    base = run(fmus, tmp_path_factory, "fourbar_pi", engine)
+    soft = run(fmus, tmp_path_factory, "fourbar_pi", engine,
+               edit=[('name="kp"><ssv:Real value="2.0"', 'name="kp"><ssv:Real value="1.0"')])
+    assert base["controller.torque"][0] == pytest.approx(2.0 + 10.0 * h, rel=1e-14)
+    assert soft["controller.torque"][0] == pytest.approx(1.0 + 10.0 * h, rel=1e-14)
+    assert np.max(np.abs(soft["fourbar.u1"] - base["fourbar.u1"])) > 1e-3
+    assert base["fourbar.f1"][-1] == pytest.approx(0.4, abs=1e-9)  # lD bound to 0.4 (not 0.6)
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_the_tricycle_follows_the_lane_change_the_driver_predicts(fmus, tmp_path_factory,
+                                                                  engine):
+    r = run(fmus, tmp_path_factory, "tricycle_lane", engine)
+    driver = PathDriver(PathDriver.Parameters(L=1.0, lane_y=1.0, v_target=5.0, omega=1.0,
+                                              zeta=0.9))
+    h = 0.01
+    # lateral_error after step k was measured at its start, t_k - h; it starts at -lane_y
+    predicted = driver.predicted_error(r.time - h, e0=-1.0)
+    error = r["driver.lateral_error"]
+    assert np.max(np.abs(error - predicted)) <= 0.01 * 1.0  # the design's law, to 1 % of the lane
+    assert abs(error[-1]) <= 1e-3 and abs(r["tricycle.y"][-1] - 1.0) <= 1e-3
+    speed = np.abs(r["tricycle.u1"])
+    assert np.max(np.abs(speed - 5.0)) <= 0.01 * 5.0
+    assert r["tricycle.max_abs_V"][-1] <= 10 * EPS * np.max(speed)  # V at rounding level
+
+
+BAD = {
+    "missing variable": ([('endConnector="speed"', 'endConnector="sped"')],
+                         "connection fourbar.u1 -> controller.sped", "has no variable 'sped'"),
+    "type mismatch": ([('startConnector="u1" endElement="controller"',
+                        'startConnector="n_steps" endElement="controller"')],
+                      "connection fourbar.n_steps -> controller.speed", "type mismatch"),
+    "unconnected input": ([('<ssd:Connection startElement="controller" startConnector="torque" '
+                            'endElement="fourbar" endConnector="torque"/>', '')],
+                          "input fourbar.torque", "is not connected"),
+}
+
+
+@pytest.mark.parametrize("case", BAD)
+def test_bad_chain_input_is_one_line_naming_the_ssp_and_the_connection(fmus, tmp_path, case):
+    edit, item, problem = BAD[case]
+    ssp = make_chain(fmus, tmp_path, "fourbar_pi", edit)
+    for command in ("validate", "run"):
+        out = subprocess.run([sys.executable, "-m", "cvfmu.cli", command, str(ssp),
+                              "--results", str(tmp_path / "results")],
+                             capture_output=True, text=True, timeout=120)
+        assert out.returncode != 0
+        lines = out.stderr.strip().splitlines()
+        assert len(lines) == 1, out.stderr
+        assert str(ssp) in lines[0] and item in lines[0] and problem in lines[0]
+    assert not (tmp_path / "results" / "chains").exists()  # nothing ran
+
+
+def test_cli_runs_a_chain_in_every_engine_and_compares_them(fmus, tmp_path):
+    ssp = make_chain(fmus, tmp_path, "tricycle_lane")
+    out = subprocess.run([sys.executable, "-m", "cvfmu.cli", "run", str(ssp), "--engine",
+                          "all", "--stop", "2", "--results", str(tmp_path)],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    for engine in ENGINES:
+        csv = np.genfromtxt(tmp_path / "chains" / "tricycle_lane" / f"{engine}.csv",
+                            delimiter=",", names=True)
+        assert len(csv) == 200 and csv["time"][-1] == pytest.approx(2.0)
+    gaps = [float(line.rsplit(" ", 1)[1]) for line in out.stdout.splitlines()
+            if "differ by at most" in line]
+    assert len(gaps) == 3 and max(gaps) <= 1e-6
