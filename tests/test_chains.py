@@ -136,3 +136,34 @@ def test_cli_runs_a_chain_in_every_engine_and_compares_them(fmus, tmp_path):
     gaps = [float(line.rsplit(" ", 1)[1]) for line in out.stdout.splitlines()
             if "differ by at most" in line]
     assert len(gaps) == 3 and max(gaps) <= 1e-6
+
+
+STEER_LIMIT = [('<ssv:Parameter name="track_position">',
+                '<ssv:Parameter name="q4_limit"><ssv:Real value="0.02"/></ssv:Parameter>\n'
+                '                  <ssv:Parameter name="track_position">')]
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_a_refused_step_ends_the_run_in_every_engine_and_names_the_fmu(fmus, tmp_path,
+                                                                       engine):
+    """The driver's first steering command (0.04 rad) exceeds a bound q4_limit of 0.02 rad:
+    the tricycle refuses the step from t = 0.01 s; ecos, which does not stop on a discarded
+    step, is stopped through the FMU's n_refused output."""
+    chain = chains.load(make_chain(fmus, tmp_path, "tricycle_lane", STEER_LIMIT))
+    result = engines.run(chain, engine)
+    assert result.status != "ok"
+    assert "tricycle" in result.status and "t = 0.01 s" in result.status
+    np.testing.assert_allclose(result.time, [0.01])  # what was recorded is kept
+
+
+def test_cli_keeps_what_was_recorded_when_a_step_fails(fmus, tmp_path):
+    ssp = make_chain(fmus, tmp_path, "tricycle_lane", STEER_LIMIT)
+    out = subprocess.run([sys.executable, "-m", "cvfmu.cli", "run", str(ssp), "--engine",
+                          "fmpy", "--strict", "--results", str(tmp_path)],
+                         capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 1
+    assert "tricycle.doStep at t = 0.01 s failed" in out.stderr
+    csv = np.genfromtxt(tmp_path / "chains" / "tricycle_lane" / "fmpy.csv", delimiter=",",
+                        names=True)
+    assert csv["time"] == pytest.approx(0.01)

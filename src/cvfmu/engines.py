@@ -188,8 +188,9 @@ def _run_libcosim(chain, h, n, recorded):
     execution.add_observer(observer=observer)
     for k in range(n):
         if not execution.step():
+            from libcosimpy._internal import get_last_error_message
             raise _StepFailed(f"engine libcosim: the step from t = {chain.start_time + k * h!r} s "
-                              f"failed (see the FMUs' log above); the run ends there")
+                              f"failed ({get_last_error_message().strip()}); the run ends there")
         row = []
         for e in refs:
             row += observer.last_real_values(index[e], refs[e])
@@ -225,12 +226,19 @@ def _run_ecos(chain, h, n, recorded):
             raise EngineError(f"{chain.path}: ecos could not initialize the chain: "
                               f"{ecospy.EcosLib.get_last_error()}")
         names = [f"{e}::{v}" for e, v in recorded]
+        # ecos goes on after an FMU discards a step; cvfmu's FMUs count refusals in an output
+        watched = [c.name for c in chain.components.values() if "n_refused" in c.variables]
         for k in range(n):
             t = sim.step(1)
             expected = chain.start_time + (k + 1) * h
             if not math.isclose(t, expected, rel_tol=1e-9, abs_tol=1e-12):
                 raise _StepFailed(f"engine ecos: the step from t = {expected - h!r} s failed "
                                   f"({ecospy.EcosLib.get_last_error()}); the run ends there")
+            refused = [c for c in watched if sim.get_integer(f"{c}::n_refused") > 0]
+            if refused:
+                raise _StepFailed(f"engine ecos: {', '.join(refused)} refused the step from "
+                                  f"t = {expected - h!r} s (ecos does not stop on a discarded "
+                                  f"step; n_refused > 0); the run ends there")
             # ecos adds the step to its clock; report the exact grid the others use
             yield expected, [sim.get_real(name) for name in names]
     finally:

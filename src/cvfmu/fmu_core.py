@@ -89,6 +89,17 @@ class UnitCore:
             self.values[name] = value
         return set_input
 
+    def _add_refusal_count(self):
+        self._add("n_refused", int, 0, "communication steps refused or failed so far (for "
+                  "hosts that do not act on the FMI status)", "", OUTPUT)
+
+    def step_counted(self, current_time: float, step_size: float) -> bool:
+        """:meth:`step_unit`, counting refusals in the output ``n_refused``."""
+        ok = self.step_unit(current_time, step_size)
+        if not ok:
+            self.values["n_refused"] += 1
+        return ok
+
     def _refusal(self, current_time) -> bool:
         refusal = self.init_error or next(iter(self.input_errors.values()), None)
         if refusal is not None:
@@ -139,6 +150,7 @@ class MechanismCore(UnitCore):
                   "after any accepted step so far", "", OUTPUT)
         self._add("projection_energy", float, 0.0, "kinetic energy removed by the "
                   "re-impositions so far [J]", "J", OUTPUT)
+        self._add_refusal_count()
         q0 = np.array([s.start for s in probe.coordinates])
         u0 = np.array([s.start for s in probe.speeds])
         if probe.terminal_event(0.0, q0, u0) is not None:
@@ -268,6 +280,7 @@ class PartnerCore(UnitCore):
             self._add(s.name, float, s.start, f"{s.description} [{s.unit}]", s.unit, INPUT)
         for s in cls.outputs:
             self._add(s.name, float, s.start, f"{s.description} [{s.unit}]", s.unit, OUTPUT)
+        self._add_refusal_count()
 
     def exit_initialization_mode(self):
         cls = self.partner_class

@@ -70,7 +70,7 @@ class Fmi2Binding(Fmi2Slave):
         self.log(message, Fmi2Status.warning)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        return self.step_unit(current_time, step_size)
+        return self.step_counted(current_time, step_size)
 
     def _get_fmu_state(self):
         return self.get_unit_state()
