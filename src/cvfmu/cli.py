@@ -144,6 +144,13 @@ def _study(args) -> int:
     return 0
 
 
+def _host_env(args) -> int:
+    from .host_env import shell_lines
+
+    print(shell_lines())
+    return 0
+
+
 def _report(args) -> int:
     from .report import write_report
 
@@ -188,6 +195,9 @@ def main(argv=None) -> int:
     p.add_argument("--regenerate", action="store_true", help="run row files again")
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_study)
+    p = sub.add_parser("host-env", help="print the environment a C/C++ host needs to load "
+                                        "cvfmu's FMUs (eval \"$(cvfmu host-env)\")")
+    p.set_defaults(func=_host_env)
     p = sub.add_parser("report", help="write results/report.md from the run summaries")
     p.add_argument("--results", default="results")
     p.set_defaults(func=_report)
