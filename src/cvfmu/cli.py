@@ -15,6 +15,11 @@ def _build(args) -> int:
     built = build_all(Path(args.source), Path(args.dest) if args.dest else None)
     for fmu in built:
         print(f"built {fmu}")
+    if args.cross_check:
+        from .cross_check import write_all
+
+        for folder in write_all(built, Path(args.cross_check)):
+            print(f"cross-check files in {folder}")
     if args.chains and Path(args.chains).is_dir():
         for ssp in pack_all(Path(args.chains), built[0].parent):
             print(f"packed {ssp}")
@@ -164,6 +169,8 @@ def main(argv=None) -> int:
     p = sub.add_parser("build", help="build the FMUs from the entry scripts in fmus/")
     p.add_argument("--source", default="fmus", help="folder of entry scripts (default fmus)")
     p.add_argument("--dest", default=None, help="where the .fmu files go (default: --source)")
+    p.add_argument("--cross-check", default=None, metavar="DIR",
+                   help="also write the FMI cross-check files of every FMU under DIR")
     p.add_argument("--chains", default="scenarios/chains",
                    help="folder of chain sources (*/SystemStructure.ssd) to pack into .ssp "
                         "archives with the FMUs (default scenarios/chains; '' to skip)")
