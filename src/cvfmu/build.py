@@ -20,6 +20,8 @@ from .slave import Fmi2Binding, MechanismSlave, PartnerSlave
 PACKAGE_DIR = Path(__file__).resolve().parent
 CAPABILITIES = dict(canHandleVariableCommunicationStepSize=True, canGetAndSetFMUstate=True,
                     canSerializeFMUstate=True)
+CAPABILITIES3 = dict(canHandleVariableCommunicationStepSize=True, canGetAndSetFMUState=True,
+                     canSerializeFMUState=True)
 
 
 def slave_class(script: Path) -> type:
@@ -40,7 +42,7 @@ def build_fmu(script: Path, dest: Path) -> Path:
     """Build one FMU from ``script`` into the folder ``dest``; returns the FMU's path."""
     script, dest = Path(script).resolve(), Path(dest).resolve()
     dest.mkdir(parents=True, exist_ok=True)
-    units = slave_class(script)(instance_name="probe").units
+    units = slave_class(script)(instance_name="probe").unit_of
     with tempfile.TemporaryDirectory(prefix="cvfmu_build_") as tmp:
         # a clean copy of the package: no caches or stray files in the FMU
         package = Path(tmp) / "cvfmu"
@@ -51,14 +53,58 @@ def build_fmu(script: Path, dest: Path) -> Path:
     return fmu
 
 
-def build_all(source: Path = Path("fmus"), dest: Path | None = None) -> list[Path]:
-    """Build every entry script ``source/*.py`` into ``dest`` (default: ``source``)."""
+FMI3_ENTRY = '''"""FMI 3.0 entry script written by cvfmu from {script}."""
+from pythonfmu3 import DefaultExperiment, Fmi3Slave
+
+from cvfmu.slave3 import {base}
+
+
+# pythonfmu3's builder finds the slave class by the name Fmi3Slave among its bases
+class {name}({base}, Fmi3Slave):
+    {kind} = {target!r}
+    default_experiment = DefaultExperiment(start_time={start!r}, stop_time={stop!r},
+                                           step_size={step!r})
+'''
+
+
+def build_fmu3(script: Path, dest: Path) -> Path:
+    """Build the FMI 3.0 FMU of an FMI 2.0 entry script: the same FMU logic behind
+    pythonfmu3, from an entry script written for it (same class name and experiment)."""
+    from pythonfmu3 import FmuBuilder as Fmu3Builder
+
+    script, dest = Path(script).resolve(), Path(dest).resolve()
+    dest.mkdir(parents=True, exist_ok=True)
+    cls = slave_class(script)
+    kind, base = (("mechanism", "MechanismSlave3") if issubclass(cls, MechanismSlave)
+                  else ("partner", "PartnerSlave3"))
+    exp = cls.default_experiment
+    with tempfile.TemporaryDirectory(prefix="cvfmu_build3_") as tmp:
+        # a module name of its own: the FMI 2.0 and 3.0 FMUs can then load in one process
+        entry = Path(tmp) / f"{script.stem}_fmi3.py"
+        entry.write_text(FMI3_ENTRY.format(script=script.name, base=base, name=cls.__name__,
+                                           kind=kind, target=getattr(cls, kind),
+                                           start=exp.start_time, stop=exp.stop_time,
+                                           step=exp.step_size))
+        package = Path(tmp) / "cvfmu"
+        shutil.copytree(PACKAGE_DIR, package, ignore=shutil.ignore_patterns("__pycache__"))
+        return Path(Fmu3Builder.build_FMU(entry, dest=dest, project_files=[package],
+                                          **CAPABILITIES3))
+
+
+def build_all(source: Path = Path("fmus"), dest: Path | None = None,
+              fmi_version: int = 2) -> list[Path]:
+    """Build every entry script ``source/*.py`` into ``dest``: FMI 2.0 FMUs by default
+    into ``source``, FMI 3.0 ones (``fmi_version=3``) into ``source/fmi3``."""
+    if fmi_version not in (2, 3):
+        raise ValueError(f"--fmi must be 2 or 3, got {fmi_version!r}")
     scripts = sorted(Path(source).glob("*.py"))
     if not scripts:
         raise FileNotFoundError(f"no FMU entry scripts (*.py) in {source}")
+    builder = build_fmu if fmi_version == 2 else build_fmu3
+    dest = Path(dest) if dest else (Path(source) if fmi_version == 2 else Path(source) / "fmi3")
     sys.path.insert(0, str(Path(source).resolve()))
     try:
-        return [build_fmu(s, dest or source) for s in scripts]
+        return [builder(s, dest) for s in scripts]
     finally:
         sys.path.pop(0)
 

@@ -12,9 +12,12 @@ def _build(args) -> int:
     from .build import build_all
     from .chains import pack_all
 
-    built = build_all(Path(args.source), Path(args.dest) if args.dest else None)
+    built = build_all(Path(args.source), Path(args.dest) if args.dest else None,
+                      fmi_version=args.fmi)
     for fmu in built:
         print(f"built {fmu}")
+    if args.fmi == 3:
+        return 0  # cross-check files and chains are made from the FMI 2.0 FMUs
     if args.cross_check:
         from .cross_check import write_all
 
@@ -169,6 +172,9 @@ def main(argv=None) -> int:
     p = sub.add_parser("build", help="build the FMUs from the entry scripts in fmus/")
     p.add_argument("--source", default="fmus", help="folder of entry scripts (default fmus)")
     p.add_argument("--dest", default=None, help="where the .fmu files go (default: --source)")
+    p.add_argument("--fmi", type=int, default=2, choices=(2, 3),
+                   help="FMI version: 2 (pythonfmu, into --source) or 3 (pythonfmu3, into "
+                        "--source/fmi3); default 2")
     p.add_argument("--cross-check", default=None, metavar="DIR",
                    help="also write the FMI cross-check files of every FMU under DIR")
     p.add_argument("--chains", default="scenarios/chains",

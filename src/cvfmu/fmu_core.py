@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 
 import numpy as np
 
@@ -47,6 +48,12 @@ OPTIONS = (
 COUNTS = ("n_steps", "n_rhs")
 
 
+def describe(cls) -> str:
+    """One line about a mechanism or partner class: its docstring's or its module's."""
+    doc = cls.__doc__ or getattr(sys.modules.get(cls.__module__), "__doc__", None) or cls.name
+    return doc.strip().splitlines()[0]
+
+
 def _kind(meta) -> type:
     return bool if meta.get("boolean") else int if meta.get("integer") else float
 
@@ -60,14 +67,14 @@ class UnitCore:
 
     def _setup_values(self):
         self.values: dict[str, object] = {}
-        self.units: dict[str, str] = {}
+        self.unit_of: dict[str, str] = {}  # variable name -> unit ("" for none)
         self.output_names: list[str] = []
         self.init_error: str | None = None  # invalid parameters: every step is refused
         self.input_errors: dict[str, str] = {}  # refused input values, by input
 
     def _add(self, name, kind, default, description, unit, role):
         self.values[name] = default
-        self.units[name] = unit
+        self.unit_of[name] = unit
         if role == OUTPUT:
             self.output_names.append(name)
             setter = None

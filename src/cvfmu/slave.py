@@ -14,7 +14,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
 from pythonfmu.enums import Fmi2Status
 from pythonfmu.variables import Boolean, Integer, Real, String
 
-from .fmu_core import INPUT, OUTPUT, MechanismCore, PartnerCore
+from .fmu_core import INPUT, OUTPUT, MechanismCore, PartnerCore, describe
 
 TYPES = {float: Real, int: Integer, bool: Boolean, str: String}
 
@@ -84,8 +84,7 @@ class MechanismSlave(MechanismCore, Fmi2Binding):
 
     def _setup(self):
         super()._setup()
-        self.description = (self.mech_class.__doc__ or self.mech_class.name).strip() \
-            .splitlines()[0]
+        self.description = describe(self.mech_class)
 
 
 class PartnerSlave(PartnerCore, Fmi2Binding):
@@ -93,4 +92,4 @@ class PartnerSlave(PartnerCore, Fmi2Binding):
 
     def _setup(self):
         super()._setup()
-        self.description = (self.partner_class.__doc__ or self.partner).strip().splitlines()[0]
+        self.description = describe(self.partner_class)
