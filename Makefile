@@ -13,7 +13,8 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 fmus: $(STAMP)
-	$(BIN)/cvfmu build
+	$(BIN)/cvfmu build --cross-check results/cross-check
+	$(BIN)/cvfmu build --fmi 3
 
 demo: fmus
 	$(BIN)/cvfmu run scenarios/paper/*.toml --results results
@@ -28,4 +29,4 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 clean:
-	rm -rf $(VENV) results fmus/*.fmu
+	rm -rf $(VENV) results fmus/*.fmu fmus/fmi3 scenarios/chains/*.ssp

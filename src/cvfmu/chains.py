@@ -172,6 +172,11 @@ def load(path: Path) -> Chain:
                             f"is not in the archive")
             continue
         model = fmpy.read_model_description(str(fmu))
+        if model.fmiVersion != "2.0":
+            problems.append(f"{path}: component {element.name}: {element.source} is an FMI "
+                            f"{model.fmiVersion} FMU; chains take FMI 2.0 FMUs (libcosim "
+                            f"crashed on FMI 3.0 ones here)")
+            continue
         variables = {v.name: v for v in model.modelVariables}
         bindings, sets = {}, set()
         for binding in element.parameterBindings:

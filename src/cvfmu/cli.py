@@ -62,10 +62,8 @@ def _validate(args) -> int:
 
 def _run_chain(path, args) -> int:
     """Run one .ssp in each engine asked for; CSV per engine; the engines compared."""
-    import numpy as np
-
     from .chains import ChainError, load
-    from .engines import ENGINES, EngineError, run
+    from .engines import ENGINES, run_and_record
 
     engines = ENGINES if args.engine == "all" else args.engine.split(",")
     try:
@@ -74,29 +72,12 @@ def _run_chain(path, args) -> int:
         for line in exc.problems:
             print(line, file=sys.stderr)
         return 2
-    results, failures = {}, 0
-    for engine in engines:
-        try:
-            result = run(chain, engine, step=args.step, stop=args.stop)
-        except EngineError as exc:
-            print(f"{chain.name}/{engine}: {exc}", file=sys.stderr)
-            failures += 1
-            continue
-        csv = result.write_csv(Path(args.results) / "chains" / chain.name / f"{engine}.csv")
-        failures += result.status != "ok"
-        if result.status != "ok":
-            print(f"{chain.name}/{engine}: {result.status}", file=sys.stderr)
-        results[engine] = result
-        print(f"{chain.name}/{engine}: {result.status} ({len(result.time)} steps, CPU "
-              f"{result.cpu_time:.2f} s) -> {csv}")
-    names = list(results)
-    for i, a in enumerate(names):
-        for b in names[i + 1:]:
-            if len(results[a].time) == len(results[b].time):
-                gap = max(float(np.max(np.abs(results[a][k] - results[b][k]), initial=0.0))
-                          for k in results[a].values)
-                print(f"{chain.name}: {a} and {b} differ by at most {gap:.3g}")
-    return 1 if failures else 0
+    summary = run_and_record(chain, engines, Path(args.results), step=args.step,
+                             stop=args.stop)
+    failed = [e for e, s in summary["engines"].items() if s["status"] != "ok"]
+    for engine in failed:
+        print(f"{chain.name}/{engine}: {summary['engines'][engine]['status']}", file=sys.stderr)
+    return 1 if failed else 0
 
 
 def _run(args) -> int:

@@ -101,6 +101,48 @@ class _StepFailed(Exception):
     pass
 
 
+def run_and_record(chain: Chain, engines: list[str], results: Path, step: float | None = None,
+                   stop: float | None = None, report=print) -> dict:
+    """Run a chain in each engine; write ``<results>/chains/<name>/<engine>.csv``, a plot of
+    the connected signals and ``summary.json`` (status, steps, CPU, the engines' largest
+    difference). ``report`` gets one line per engine and per comparison."""
+    import json
+
+    from .plots import chain_plot
+
+    folder = Path(results) / "chains" / chain.name
+    runs, summary = {}, {"chain": chain.name, "ssp": str(chain.path), "engines": {},
+                         "differences": {}}
+    for engine in engines:
+        try:
+            result = run(chain, engine, step=step, stop=stop)
+        except EngineError as exc:
+            summary["engines"][engine] = {"status": str(exc)}
+            report(f"{chain.name}/{engine}: {exc}")
+            continue
+        csv = result.write_csv(folder / f"{engine}.csv")
+        runs[engine] = result
+        summary["engines"][engine] = {"status": result.status, "steps": len(result.time),
+                                      "cpu_time": result.cpu_time,
+                                      "final": {k: float(v[-1]) for k, v in result.values.items()
+                                                if len(v)}}
+        report(f"{chain.name}/{engine}: {result.status} ({len(result.time)} steps, CPU "
+               f"{result.cpu_time:.2f} s) -> {csv}")
+    names = list(runs)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            if len(runs[a].time) == len(runs[b].time) and len(runs[a].time):
+                gap = max(float(np.max(np.abs(runs[a][k] - runs[b][k])))
+                          for k in runs[a].values)
+                summary["differences"][f"{a}/{b}"] = gap
+                report(f"{chain.name}: {a} and {b} differ by at most {gap:.3g}")
+    if runs:
+        signals = list(dict.fromkeys(".".join(c.start) for c in chain.connections))
+        chain_plot(runs, signals, folder / "signals.png", chain.name)
+    (folder / "summary.json").write_text(json.dumps(summary, indent=1))
+    return summary
+
+
 # -- fmpy: cvfmu's master ---------------------------------------------------------------------
 def _run_fmpy(chain, h, n, recorded):
     import fmpy

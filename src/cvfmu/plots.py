@@ -107,3 +107,23 @@ def work_precision_plot(rows: list[dict], path: Path, title: str = "") -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def chain_plot(results: dict, signals: list[str], path: Path, title: str = "") -> None:
+    """The signals a chain passes between its FMUs against time: one panel per signal,
+    one line per engine (they should lie on top of each other)."""
+    fig, axes = plt.subplots(len(signals), 1, figsize=(7, 1.9 * len(signals) + 0.6),
+                             sharex=True, squeeze=False)
+    styles = ["-", "--", ":"]
+    for ax, signal in zip(axes[:, 0], signals):
+        for (engine, r), style in zip(results.items(), styles * len(results)):
+            if len(r.time):
+                ax.plot(r.time, r[signal], style, label=engine)
+        ax.set_ylabel(signal, fontsize=8)
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].set_title(f"{title}: the signals between the FMUs, per engine")
+    axes[0, 0].legend(fontsize=8)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -82,6 +82,21 @@ def study_section(study_csv: Path) -> list[str]:
     return lines + ["", f"All points: `results/study/{folder.name}/study.md`.", ""]
 
 
+def chain_section(summary: dict) -> list[str]:
+    """A chain run in its engines: status, steps, CPU and how far the engines differ."""
+    name = summary["chain"]
+    lines = [f"## Chain: {name}", "", f"`{summary['ssp']}`, run by `cvfmu run` in each engine.",
+             "", "| engine | status | steps | CPU [s] |", "|---|---|---|---|"]
+    for engine, s in summary["engines"].items():
+        lines.append(f"| {engine} | {s['status'][:100]} | {s.get('steps', '')} | "
+                     f"{s['cpu_time']:.2f} |" if "cpu_time" in s else
+                     f"| {engine} | {s['status'][:100]} | | |")
+    lines.append("")
+    for pair, gap in summary["differences"].items():
+        lines.append(f"- {pair.replace('/', ' and ')} differ by at most {gap:.3g}")
+    return lines + ["", f"![{name} signals](chains/{name}/signals.png)", ""]
+
+
 def _num(text, digits=2) -> str:
     try:
         return f"{float(text):.{digits}g}" if digits == 3 else f"{float(text):.{digits}e}"
@@ -98,6 +113,8 @@ def write_report(results: Path | str = "results") -> Path:
         lines += scenario_section(json.loads(summary_file.read_text()), summary_file.parent)
     for study_csv in sorted(results.glob("study/*/study.csv")):
         lines += study_section(study_csv)
+    for summary_file in sorted(results.glob("chains/*/summary.json")):
+        lines += chain_section(json.loads(summary_file.read_text()))
     path = results / "report.md"
     path.write_text("\n".join(lines))
     return path
