@@ -153,6 +153,8 @@ def test_a_refused_step_ends_the_run_in_every_engine_and_names_the_fmu(fmus, tmp
     result = engines.run(chain, engine)
     assert result.status != "ok"
     assert "tricycle" in result.status and "t = 0.01 s" in result.status
+    if engine == "fmpy":  # cvfmu's master also passes on what the FMU logged
+        assert "q4_limit = 0.02" in result.status
     np.testing.assert_allclose(result.time, [0.01])  # what was recorded is kept
 
 

@@ -147,15 +147,27 @@ def run_and_record(chain: Chain, engines: list[str], results: Path, step: float 
 def _run_fmpy(chain, h, n, recorded):
     import fmpy
     from fmpy.fmi1 import FMICallException
-    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE,
+                           fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
+                           fmi2CallbackLoggerTYPE, free)
 
+    messages = {}  # instance name -> the FMU's last warning or error
+
+    def logger(env, instance, status, category, message):
+        if status >= 1:
+            messages[instance.decode()] = message.decode(errors="replace")
+
+    callbacks = fmi2CallbackFunctions()  # kept alive while the FMUs live
+    callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+    callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     slaves = {}
     try:
         for comp in chain.components.values():
             slave = FMU2Slave(guid=comp.model.guid, unzipDirectory=fmpy.extract(str(comp.fmu)),
                               modelIdentifier=comp.model.coSimulation.modelIdentifier,
                               instanceName=comp.name)
-            slave.instantiate()
+            slave.instantiate(callbacks=callbacks, loggingOn=True)
             slaves[comp.name] = slave
             slave.setupExperiment(startTime=chain.start_time)
             slave.enterInitializationMode()
@@ -178,8 +190,9 @@ def _run_fmpy(chain, h, n, recorded):
                 try:
                     slave.doStep(currentCommunicationPoint=t, communicationStepSize=h)
                 except FMICallException as exc:
+                    said = f"; {name} says: {messages[name]}" if name in messages else ""
                     raise _StepFailed(f"engine fmpy: {name}.doStep at t = {t!r} s failed "
-                                      f"({exc}); the run ends at t = {t!r} s") from None
+                                      f"({exc}){said}; the run ends at t = {t!r} s") from None
             transfer()
             yield chain.start_time + (k + 1) * h, [s.getReal([vr])[0] for s, vr in refs]
     finally:
