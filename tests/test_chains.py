@@ -55,7 +55,7 @@ def test_pi_chain_holds_the_target_speed_and_the_constraints(fmus, tmp_path_fact
     assert r["fourbar.q1"][-1] - 1.0 == pytest.approx(1.0 * 10.0, rel=0.1)
 
 
-@pytest.mark.parametrize("name", ["fourbar_pi", "tricycle_lane"])
+@pytest.mark.parametrize("name", ["fourbar_pi", "tricycle_lane", "tricycle_circle"])
 def test_the_engines_agree(fmus, tmp_path_factory, name):
     results = [run(fmus, tmp_path_factory, name, e) for e in ENGINES]
     for other in results[1:]:
@@ -94,6 +94,47 @@ def test_the_tricycle_follows_the_lane_change_the_driver_predicts(fmus, tmp_path
     speed = np.abs(r["tricycle.u1"])
     assert np.max(np.abs(speed - 5.0)) <= 0.01 * 5.0
     assert r["tricycle.max_abs_V"][-1] <= 10 * EPS * np.max(speed)  # V at rounding level
+
+
+CIRCLE = dict(L=1.0, lane_y=1.0, radius=10.0, v_target=5.0, omega=1.0, zeta=0.9)
+
+
+def circle_start():
+    """e(0), e'(0) by hand: the rear axle starts at (-L/2, 0), the centre is at (0, 11)."""
+    e0 = 10.0 - math.hypot(0.5, 11.0)
+    chi0 = 0.0 - math.atan2(-11.0, -0.5) - math.pi / 2
+    return e0, 5.0 * math.sin(chi0)
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_the_tricycle_follows_the_circle_the_driver_predicts(fmus, tmp_path_factory, engine):
+    r = run(fmus, tmp_path_factory, "tricycle_circle", engine)
+    driver = PathDriver(PathDriver.Parameters(**CIRCLE))
+    predicted = driver.predicted_error(r.time - 0.01, *circle_start())
+    error = r["driver.lateral_error"]
+    assert np.max(np.abs(error - predicted)) <= 0.02 * 1.0  # 2 % of the 1 m start offset
+    x, y, psi = r["tricycle.x"], r["tricycle.y"], r["tricycle.heading"]
+    radius = np.hypot(x - 0.5 * np.cos(psi), y - 0.5 * np.sin(psi) - 11.0)
+    assert abs(radius[-1] - 10.0) <= 1e-3
+    assert r["driver.q4"][-1] == pytest.approx(math.atan(1.0 / 10.0), abs=1e-5)  # kinematic
+    assert r["tricycle.max_abs_V"][-1] <= 10 * EPS * np.max(np.abs(r["tricycle.u1"]))
+
+
+@pytest.mark.parametrize("name", ["tricycle_lane", "tricycle_circle"])
+def test_the_gap_to_the_design_law_is_the_sampling_and_halves_with_the_step(fmus, tmp_path,
+                                                                           name):
+    """The driver's law is continuous; the chain holds its steering over a step and delivers
+    it one step late, so the lateral error departs from the law by O(h)."""
+    chain = chains.load(make_chain(fmus, tmp_path, name))
+    params = CIRCLE if name == "tricycle_circle" else {**CIRCLE, "radius": 0.0}
+    start = circle_start() if name == "tricycle_circle" else (-1.0, 0.0)
+    driver = PathDriver(PathDriver.Parameters(**params))
+    gaps = []
+    for h in (0.01, 0.005):
+        r = engines.run(chain, "fmpy", step=h, stop=10.0)
+        gaps.append(np.max(np.abs(r["driver.lateral_error"]
+                                  - driver.predicted_error(r.time - h, *start))))
+    assert 1.6 <= gaps[0] / gaps[1] <= 2.5, gaps
 
 
 BAD = {

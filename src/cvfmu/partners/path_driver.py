@@ -1,14 +1,22 @@
-"""A driver that changes lane: steers a no-side-slip vehicle from y = 0 onto y = lane_y.
+"""A driver that steers a no-side-slip vehicle onto a path: a lane or a circle.
 
 The rear-axle point R of a vehicle with wheelbase L, heading psi, forward speed v and
-steering angle delta moves by y_R' = v sin psi, psi' = v tan(delta) / L. The driver
-places the lateral error e = y_R - lane_y on the linear law
+steering angle delta moves by R' = v (cos psi, sin psi), psi' = v tan(delta) / L. The driver
+places the lateral error e on the linear law
 
     e'' + 2 zeta omega e' + omega^2 e = 0
 
-by exact feedback linearization (v held constant): since e'' = v^2 cos(psi) tan(delta) / L,
+by exact feedback linearization (v held constant).
 
-    tan(delta) = -L (2 zeta omega v sin psi + omega^2 e) / (v^2 cos psi).
+* Lane (radius = 0), the line y = lane_y: e = y_R - lane_y, e' = v sin psi and
+  e'' = v^2 cos(psi) tan(delta) / L, so
+  tan(delta) = -L (2 zeta omega v sin psi + omega^2 e) / (v^2 cos psi).
+* Circle (radius > 0, counter-clockwise) about (0, lane_y + radius), so it touches
+  y = lane_y at x = 0: with r = |R - centre|, phi the polar angle of R and the heading error
+  chi = psi - phi - pi/2, e = radius - r, e' = v sin chi and
+  e'' = v cos(chi) (v tan(delta) / L - v cos(chi) / r), so
+  tan(delta) = L ((-2 zeta omega v sin chi - omega^2 e) / (v^2 cos chi) + cos(chi) / r).
+  On the circle this is the kinematic steering angle atan(L / radius).
 
 So the design predicts e(t) in closed form (:meth:`predicted_error`); the steering angle is
 clipped to |delta| <= steer_max and held over each communication step. The speed is held by
@@ -29,7 +37,11 @@ from .base import Partner
 @dataclasses.dataclass
 class PathDriverParameters:
     L: float = parameter(1.0, "m", "wheelbase: rear axle to front wheel", positive=True)
-    lane_y: float = parameter(1.0, "m", "lateral position of the target lane")
+    lane_y: float = parameter(1.0, "m", "lateral position of the target lane (for a circle: "
+                              "of its point nearest the start)")
+    radius: float = parameter(0.0, "m", "0: follow the lane y = lane_y; > 0: the circle of "
+                              "this radius about (0, lane_y + radius), counter-clockwise",
+                              minimum=0.0)
     v_target: float = parameter(5.0, "m/s", "forward speed to hold", positive=True)
     omega: float = parameter(1.0, "rad/s", "natural frequency of the lateral error",
                              positive=True)
@@ -49,15 +61,24 @@ class PathDriver(Partner):
               Signal("speed", "m/s", "forward speed", 5.0))
     outputs = (Signal("F", "N", "drive force"),
                Signal("q4", "rad", "steering angle"),
-               Signal("lateral_error", "m", "y_R - lane_y at the start of the last step"))
+               Signal("lateral_error", "m", "lateral error e at the start of the last step "
+                      "(y_R - lane_y, or radius - r)"))
 
     def step(self, h):
         p, i = self.params, self.input_values
         psi, v = i["heading"], i["speed"]
-        error = i["y"] - 0.5 * p.L * math.sin(psi) - p.lane_y
+        x_r = i["x"] - 0.5 * p.L * math.cos(psi)
+        y_r = i["y"] - 0.5 * p.L * math.sin(psi)
+        if p.radius > 0:
+            dx, dy = x_r, y_r - (p.lane_y + p.radius)
+            r = math.hypot(dx, dy)
+            chi = psi - math.atan2(dy, dx) - 0.5 * math.pi
+            error, curvature = p.radius - r, math.cos(chi) / r
+        else:
+            chi, error, curvature = psi, y_r - p.lane_y, 0.0
         if v > 1e-9:
-            demand = -(2 * p.zeta * p.omega * v * math.sin(psi) + p.omega ** 2 * error)
-            steer = math.atan(p.L * demand / (v * v * math.cos(psi)))
+            demand = -(2 * p.zeta * p.omega * v * math.sin(chi) + p.omega ** 2 * error)
+            steer = math.atan(p.L * (demand / (v * v * math.cos(chi)) + curvature))
         else:  # at rest the steering has no effect on the path: keep it straight
             steer = 0.0
         self.output_values["q4"] = max(-p.steer_max, min(p.steer_max, steer))
