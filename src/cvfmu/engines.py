@@ -21,6 +21,7 @@ import dataclasses
 import importlib.metadata
 import math
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -162,9 +163,11 @@ def _run_fmpy(chain, h, n, recorded):
     callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     slaves = {}
+    unzipped = tempfile.TemporaryDirectory(prefix="cvfmu_fmpy_")
     try:
         for comp in chain.components.values():
-            slave = FMU2Slave(guid=comp.model.guid, unzipDirectory=fmpy.extract(str(comp.fmu)),
+            folder = fmpy.extract(str(comp.fmu), Path(unzipped.name) / comp.name)
+            slave = FMU2Slave(guid=comp.model.guid, unzipDirectory=folder,
                               modelIdentifier=comp.model.coSimulation.modelIdentifier,
                               instanceName=comp.name)
             slave.instantiate(callbacks=callbacks, loggingOn=True)
@@ -202,6 +205,7 @@ def _run_fmpy(chain, h, n, recorded):
             except Exception:  # a slave that failed a step may refuse to terminate
                 pass
             slave.freeInstance()
+        unzipped.cleanup()
 
 
 def _fmpy_set(slave, variable, value):
