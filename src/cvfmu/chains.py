@@ -222,8 +222,9 @@ def load(path: Path) -> Chain:
                                 f"variable {name!r}")
                 break
             if v.causality != role:
+                rule = "starts at an output" if role == "output" else "ends at an input"
                 problems.append(f"{where}: {element}.{name} is an {v.causality}, a connection "
-                                f"{'starts at an output' if role == 'output' else 'ends at an input'}")
+                                f"{rule}")
                 break
             if declared.get((element, name), v.type) != v.type:
                 problems.append(f"{where}: type mismatch, the SSD declares {element}.{name} "

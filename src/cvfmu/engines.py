@@ -177,11 +177,14 @@ def _run_fmpy(chain, h, n, recorded):
             for name, value in comp.bindings.items():
                 _fmpy_set(slave, comp.variables[name], value)
 
-        def transfer():
-            values = [_fmpy_get(slaves[c.start[0]], chain.components[c.start[0]].variables[c.start[1]])
+        def variable(element, name):
+            return chain.components[element].variables[name]
+
+        def transfer():  # read every output first, then set the inputs (Jacobi)
+            values = [_fmpy_get(slaves[c.start[0]], variable(*c.start))
                       for c in chain.connections]
             for c, value in zip(chain.connections, values):
-                _fmpy_set(slaves[c.end[0]], chain.components[c.end[0]].variables[c.end[1]], value)
+                _fmpy_set(slaves[c.end[0]], variable(*c.end), value)
 
         for slave in slaves.values():
             slave.exitInitializationMode()
