@@ -142,6 +142,20 @@ def test_pythonfmu3s_default_array_setter_needs_the_workaround():
     assert slave.get_float64([vr]) == [1.0, 2.0, 3.0]
 
 
+def test_a_chain_of_fmi3_fmus_is_refused_naming_each_component(fmus3, tmp_path):
+    from cvfmu import chains
+    from test_chains import make_chain
+
+    ssp = make_chain(fmus3, tmp_path, "fourbar_pi")
+    with pytest.raises(chains.ChainError) as info:
+        chains.load(ssp)
+    problems = info.value.problems
+    assert len(problems) == 2
+    for component in ("fourbar", "controller"):
+        assert any(str(ssp) in p and f"component {component}" in p and "FMI 3.0" in p
+                   for p in problems)
+
+
 if __name__ == "__main__":
     replay_after_restore(sys.argv[1])
     print("replayed")

@@ -164,18 +164,20 @@ def load(path: Path) -> Chain:
     workdir = tempfile.TemporaryDirectory(prefix="cvfmu_chain_")
     fmpy.extract(str(path), workdir.name)
     problems = []
-    components = {}
+    components, refused = {}, set()  # refused: components already reported, not checked on
     for element in ssd.system.elements:
         fmu = Path(workdir.name) / element.source
         if not fmu.is_file():
             problems.append(f"{path}: component {element.name}: source {element.source!r} "
                             f"is not in the archive")
+            refused.add(element.name)
             continue
         model = fmpy.read_model_description(str(fmu))
         if model.fmiVersion != "2.0":
             problems.append(f"{path}: component {element.name}: {element.source} is an FMI "
                             f"{model.fmiVersion} FMU; chains take FMI 2.0 FMUs (libcosim "
                             f"crashed on FMI 3.0 ones here)")
+            refused.add(element.name)
             continue
         variables = {v.name: v for v in model.modelVariables}
         bindings, sets = {}, set()
@@ -210,6 +212,8 @@ def load(path: Path) -> Chain:
         where = f"{path}: connection {conn}"
         ends = []
         problems_before = len(problems)
+        if {conn.start[0], conn.end[0]} & refused:
+            continue
         for (element, name), role in ((conn.start, "output"), (conn.end, "input")):
             comp = components.get(element)
             if comp is None:
