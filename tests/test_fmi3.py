@@ -52,6 +52,22 @@ def test_fmi3_and_fmi2_fmus_give_the_same_outputs(fmus, fmus3, model):
         assert np.max(np.abs(r3[name] - r2[name])) <= 1e-12 * scale, name
 
 
+@pytest.mark.parametrize("model", ["FourBar", "SpeedController"])
+def test_the_time_variable_follows_the_steps(fmus3, model):
+    md = fmpy.read_model_description(str(fmus3[model]))
+    assert next(v for v in md.modelVariables if v.name == "time").causality == "independent"
+    slave, vr = _slave(fmus3[model])
+    try:
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        for k in range(4):
+            slave.doStep(0.25 * k, 0.25)
+        assert slave.getFloat64([vr["time"]]) == [pytest.approx(1.0, abs=1e-12)]
+    finally:
+        slave.terminate()
+        slave.freeInstance()
+
+
 def test_array_outputs_hold_the_coordinates_and_speeds(fmus3):
     r = fmpy.simulate_fmu(str(fmus3["FourBar"]), stop_time=1.0, output_interval=0.1,
                           start_values={"q_0": [1.2, 0.0, -math.pi / 3]},

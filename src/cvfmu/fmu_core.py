@@ -166,6 +166,9 @@ class MechanismCore(UnitCore):
             self._add("t_event", float, 0.0, "time of the end event [s] (0 before it)", "s",
                       OUTPUT)
 
+    def current_time(self) -> float:
+        return 0.0 if self.sim is None else float(self.sim.t)
+
     def _declare_start_values(self, probe):
         """One scalar parameter ``<s>_0`` per coordinate and speed (FMI 3 uses arrays)."""
         for s in probe.coordinates + probe.speeds:
@@ -278,6 +281,7 @@ class PartnerCore(UnitCore):
         cls = partner_class(self.partner)
         self.partner_class = cls
         self.block = None
+        self.t_reached = 0.0  # the end of the last step taken
         for field in dataclasses.fields(cls.Parameters):
             meta = field.metadata
             unit = f" [{meta['unit']}]" if meta["unit"] else ""
@@ -306,10 +310,14 @@ class PartnerCore(UnitCore):
             block.input_values[s.name] = float(self.values[s.name])
         block.step(step_size)
         self.values.update(block.output_values)
+        self.t_reached = current_time + step_size
         return True
 
+    def current_time(self) -> float:
+        return self.t_reached
+
     def get_unit_state(self):
-        return {"values": dict(self.values),
+        return {"values": dict(self.values), "t": self.t_reached,
                 "block": None if self.block is None else self.block.get_state()}
 
     def set_unit_state(self, state):
@@ -317,6 +325,7 @@ class PartnerCore(UnitCore):
             if state["block"] is not None:
                 self.block.set_state(state["block"])
             self.values.update(state["values"])
+            self.t_reached = float(state["t"])
         except (AttributeError, KeyError, TypeError, ValueError) as exc:
             self.log_error(f"{self.modelName}: saved state not restored ({exc!r}); the state "
                            f"is what it was")

@@ -46,13 +46,10 @@ class Fmi3Binding(Fmi3Slave):
         self.register_variable(Float64("time", causality=Fmi3Causality.independent,
                                        variability=Fmi3Variability.continuous,
                                        description="simulation time [s]", unit="s",
-                                       getter=self._time))
+                                       getter=lambda: self.current_time()))
         self._setup()
         self.register_units([Unit(u) for u in sorted({u for u in self.unit_of.values() if u}
                                                      | {"s"})])
-
-    def _time(self):
-        return 0.0
 
     def _roles(self, kind, role):
         if role == OUTPUT:
@@ -114,9 +111,6 @@ class MechanismSlave3(MechanismCore, Fmi3Binding):
                 self.declare_array(array, [s.start for s in signals],
                                    f"{', '.join(s.name for s in signals)} as one array",
                                    _common_unit(signals), OUTPUT)
-
-    def _time(self):
-        return 0.0 if self.sim is None else float(self.sim.t)
 
     def _declare_start_values(self, probe):
         for array, signals in (("q_0", probe.coordinates), ("u_0", probe.speeds)):
