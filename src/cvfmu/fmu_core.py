@@ -96,11 +96,33 @@ class UnitCore:
             self.values[name] = value
         return set_input
 
+    def _declare_parameters(self, parameters_class):
+        """One FMI parameter per field of a parameter dataclass, with its unit."""
+        for field in dataclasses.fields(parameters_class):
+            meta = field.metadata
+            unit = f" [{meta['unit']}]" if meta["unit"] else ""
+            self._add(field.name, _kind(meta), field.default, meta["description"] + unit,
+                      meta["unit"], PARAMETER)
+
+    def _declare_signals(self, signals, role):
+        for s in signals:
+            self._add(s.name, float, s.start, f"{s.description} [{s.unit}]", s.unit, role)
+
+    def _parameters(self, parameters_class):
+        """The parameter dataclass filled from the FMU's parameter values."""
+        return make_parameters(parameters_class, {f.name: self.values[f.name]
+                                                  for f in dataclasses.fields(parameters_class)})
+
+    def _refuse_all_steps(self, exc):
+        self.init_error = f"{self.modelName}: {exc}"
+        self.log_error(f"{self.init_error}; every step will be refused")
+
     def _add_refusal_count(self):
         self._add("n_refused", int, 0, "communication steps refused or failed so far (for "
                   "hosts that do not act on the FMI status)", "", OUTPUT)
 
-    def step_counted(self, current_time: float, step_size: float) -> bool:
+    # -- the hooks pythonfmu and pythonfmu3 both call, under the same names --------------------
+    def do_step(self, current_time: float, step_size: float) -> bool:
         """:meth:`step_unit`, counting refusals in the output ``n_refused``."""
         ok = self.step_unit(current_time, step_size)
         if not ok:
@@ -124,16 +146,13 @@ class MechanismCore(UnitCore):
         self._setup_values()
         cls = mechanism_class(self.mechanism)
         self.mech_class = cls
+        self.description = describe(cls)
         self.sim: Simulation | None = None
         # the mechanism with every effect on has every variable any configuration can have
         switches = {f.name: True for f in dataclasses.fields(cls.Parameters)
                     if f.metadata.get("effect") and f.metadata.get("boolean")}
         self.probe = probe = cls(make_parameters(cls.Parameters, switches))
-        for field in dataclasses.fields(cls.Parameters):
-            meta = field.metadata
-            unit = f" [{meta['unit']}]" if meta["unit"] else ""
-            self._add(field.name, _kind(meta), field.default, meta["description"] + unit,
-                      meta["unit"], PARAMETER)
+        self._declare_parameters(cls.Parameters)
         for name, kind, default, text in OPTIONS:
             self._add(name, kind, default, text, "1" if name.endswith("tol") else "", PARAMETER)
         for v in probe.violations:
@@ -144,11 +163,9 @@ class MechanismCore(UnitCore):
         self._declare_start_values(probe)
         self._add("consistent_start", bool, cls.consistent_start_default,
                   "complete the dependent q and u from the independent ones", "", PARAMETER)
-        for s in cls.inputs:
-            self._add(s.name, float, s.start, f"{s.description} [{s.unit}]", s.unit, INPUT)
-        for s in (probe.coordinates + probe.speeds + probe.violations + probe.extra_outputs
-                  + probe.quadratures):
-            self._add(s.name, float, s.start, f"{s.description} [{s.unit}]", s.unit, OUTPUT)
+        self._declare_signals(cls.inputs, INPUT)
+        self._declare_signals(probe.coordinates + probe.speeds + probe.violations
+                              + probe.extra_outputs + probe.quadratures, OUTPUT)
         self._add("n_steps", int, 0, "accepted integration steps so far", "", OUTPUT)
         self._add("n_rhs", int, 0, "right-hand-side evaluations so far", "", OUTPUT)
         self._add("max_abs_V", float, 0.0, "largest |V_k| after any accepted step so far", "",
@@ -188,13 +205,10 @@ class MechanismCore(UnitCore):
             if self.sim.stiffness_note:
                 self.log_warning(f"{self.modelName}: {self.sim.stiffness_note}")
         except CvfmuError as exc:
-            self.init_error = f"{self.modelName}: {exc}"
-            self.log_error(f"{self.init_error}; every step will be refused")
+            self._refuse_all_steps(exc)
 
     def _make_simulation(self) -> Simulation:
-        cls = self.mech_class
-        fields = [f.name for f in dataclasses.fields(cls.Parameters)]
-        mech = cls(make_parameters(cls.Parameters, {k: self.values[k] for k in fields}))
+        mech = self.mech_class(self._parameters(self.mech_class.Parameters))
         indices = [v.name[1:] for v in mech.violations]
         wanted = [n for n in str(self.values["outputs"]).replace(",", " ").split()]
         return Simulation(
@@ -254,11 +268,11 @@ class MechanismCore(UnitCore):
         return True
 
     # -- saved states: plain numbers, serialized as JSON by the exporter -----------------------
-    def get_unit_state(self):
+    def _get_fmu_state(self):
         return {"values": dict(self.values),
                 "simulation": None if self.sim is None else self.sim.get_state()}
 
-    def set_unit_state(self, state):
+    def _set_fmu_state(self, state):
         try:
             simulation = state["simulation"]
             if simulation is not None:
@@ -280,27 +294,19 @@ class PartnerCore(UnitCore):
         self._setup_values()
         cls = partner_class(self.partner)
         self.partner_class = cls
+        self.description = describe(cls)
         self.block = None
         self.t_reached = 0.0  # the end of the last step taken
-        for field in dataclasses.fields(cls.Parameters):
-            meta = field.metadata
-            unit = f" [{meta['unit']}]" if meta["unit"] else ""
-            self._add(field.name, _kind(meta), field.default, meta["description"] + unit,
-                      meta["unit"], PARAMETER)
-        for s in cls.inputs:
-            self._add(s.name, float, s.start, f"{s.description} [{s.unit}]", s.unit, INPUT)
-        for s in cls.outputs:
-            self._add(s.name, float, s.start, f"{s.description} [{s.unit}]", s.unit, OUTPUT)
+        self._declare_parameters(cls.Parameters)
+        self._declare_signals(cls.inputs, INPUT)
+        self._declare_signals(cls.outputs, OUTPUT)
         self._add_refusal_count()
 
     def exit_initialization_mode(self):
-        cls = self.partner_class
-        fields = [f.name for f in dataclasses.fields(cls.Parameters)]
         try:
-            self.block = cls(make_parameters(cls.Parameters, {k: self.values[k] for k in fields}))
+            self.block = self.partner_class(self._parameters(self.partner_class.Parameters))
         except CvfmuError as exc:
-            self.init_error = f"{self.modelName}: {exc}"
-            self.log_error(f"{self.init_error}; every step will be refused")
+            self._refuse_all_steps(exc)
 
     def step_unit(self, current_time: float, step_size: float) -> bool:
         if self._refusal(current_time):
@@ -316,11 +322,11 @@ class PartnerCore(UnitCore):
     def current_time(self) -> float:
         return self.t_reached
 
-    def get_unit_state(self):
+    def _get_fmu_state(self):
         return {"values": dict(self.values), "t": self.t_reached,
                 "block": None if self.block is None else self.block.get_state()}
 
-    def set_unit_state(self, state):
+    def _set_fmu_state(self, state):
         try:
             if state["block"] is not None:
                 self.block.set_state(state["block"])

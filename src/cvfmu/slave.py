@@ -14,7 +14,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
 from pythonfmu.enums import Fmi2Status
 from pythonfmu.variables import Boolean, Integer, Real, String
 
-from .fmu_core import INPUT, OUTPUT, MechanismCore, PartnerCore, describe
+from .fmu_core import INPUT, OUTPUT, MechanismCore, PartnerCore
 
 TYPES = {float: Real, int: Integer, bool: Boolean, str: String}
 
@@ -69,27 +69,10 @@ class Fmi2Binding(Fmi2Slave):
     def log_warning(self, message):
         self.log(message, Fmi2Status.warning)
 
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        return self.step_counted(current_time, step_size)
-
-    def _get_fmu_state(self):
-        return self.get_unit_state()
-
-    def _set_fmu_state(self, state):
-        self.set_unit_state(state)
-
 
 class MechanismSlave(MechanismCore, Fmi2Binding):
     """FMI 2.0 co-simulation slave for the mechanism named by :attr:`mechanism`."""
 
-    def _setup(self):
-        super()._setup()
-        self.description = describe(self.mech_class)
-
 
 class PartnerSlave(PartnerCore, Fmi2Binding):
     """FMI 2.0 co-simulation slave for the partner block named by :attr:`partner`."""
-
-    def _setup(self):
-        super()._setup()
-        self.description = describe(self.partner_class)

@@ -17,7 +17,7 @@ import numpy as np
 from pythonfmu3 import (Boolean, Dimension, Fmi3Causality, Fmi3Slave, Fmi3Status,
                         Fmi3Variability, Float64, Int32, String, Unit)
 
-from .fmu_core import INPUT, OUTPUT, PARAMETER, MechanismCore, PartnerCore, describe
+from .fmu_core import INPUT, OUTPUT, PARAMETER, MechanismCore, PartnerCore
 from .slave import _balance_entry_module_refcount
 
 TYPES = {float: Float64, int: Int32, bool: Boolean, str: String}
@@ -89,59 +89,43 @@ class Fmi3Binding(Fmi3Slave):
     def log_warning(self, message):
         self.log(message, Fmi3Status.warning)
 
-    def do_step(self, current_time: float, step_size: float) -> bool:
-        return self.step_counted(current_time, step_size)
-
-    def _get_fmu_state(self):
-        return self.get_unit_state()
-
-    def _set_fmu_state(self, state):
-        self.set_unit_state(state)
 
 
 class MechanismSlave3(MechanismCore, Fmi3Binding):
     """FMI 3.0 co-simulation slave for the mechanism named by :attr:`mechanism`."""
 
+    def _arrays(self, suffix=""):
+        """(array name, its signals) for q and u, where the mechanism has any."""
+        probe = self.probe
+        return [(name + suffix, signals) for name, signals
+                in (("q", probe.coordinates), ("u", probe.speeds)) if signals]
+
     def _setup(self):
         super()._setup()
-        self.description = describe(self.mech_class)
-        probe = self.probe
-        for array, signals in (("q", probe.coordinates), ("u", probe.speeds)):
-            if signals:
-                self.declare_array(array, [s.start for s in signals],
-                                   f"{', '.join(s.name for s in signals)} as one array",
-                                   _common_unit(signals), OUTPUT)
+        for array, signals in self._arrays():
+            self.declare_array(array, [s.start for s in signals],
+                               f"{', '.join(s.name for s in signals)} as one array",
+                               _common_unit(signals), OUTPUT)
 
     def _declare_start_values(self, probe):
-        for array, signals in (("q_0", probe.coordinates), ("u_0", probe.speeds)):
-            if signals:
-                self.declare_array(array, [s.start for s in signals],
-                                   f"start values of {', '.join(s.name for s in signals)}",
-                                   _common_unit(signals), PARAMETER)
+        for array, signals in self._arrays("_0"):
+            self.declare_array(array, [s.start for s in signals],
+                               f"start values of {', '.join(s.name for s in signals)}",
+                               _common_unit(signals), PARAMETER)
 
     def start_values(self, mech):
-        probe = self.probe
-        start = {}
-        for array, signals in (("q_0", probe.coordinates), ("u_0", probe.speeds)):
-            for s, value in zip(signals, self.values.get(array, [])):
-                start[s.name] = value
         present = {s.name for s in mech.coordinates + mech.speeds}
-        return {k: v for k, v in start.items() if k in present}
+        return {s.name: value for array, signals in self._arrays("_0")
+                for s, value in zip(signals, self.values[array]) if s.name in present}
 
     def _publish(self):
         super()._publish()
-        probe = self.probe
-        for array, signals in (("q", probe.coordinates), ("u", probe.speeds)):
-            if signals:
-                self.values[array] = [float(self.values[s.name]) for s in signals]
+        for array, signals in self._arrays():
+            self.values[array] = [float(self.values[s.name]) for s in signals]
 
 
 class PartnerSlave3(PartnerCore, Fmi3Binding):
     """FMI 3.0 co-simulation slave for the partner block named by :attr:`partner`."""
-
-    def _setup(self):
-        super()._setup()
-        self.description = describe(self.partner_class)
 
 
 def _common_unit(signals) -> str:
