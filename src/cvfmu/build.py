@@ -38,16 +38,20 @@ def slave_class(script: Path) -> type:
     return found[0]
 
 
+def clean_package(folder) -> Path:
+    """A copy of the cvfmu package in ``folder``: no caches or stray files in the FMU."""
+    package = Path(folder) / "cvfmu"
+    shutil.copytree(PACKAGE_DIR, package, ignore=shutil.ignore_patterns("__pycache__"))
+    return package
+
+
 def build_fmu(script: Path, dest: Path) -> Path:
     """Build one FMU from ``script`` into the folder ``dest``; returns the FMU's path."""
     script, dest = Path(script).resolve(), Path(dest).resolve()
     dest.mkdir(parents=True, exist_ok=True)
     units = slave_class(script)(instance_name="probe").unit_of
     with tempfile.TemporaryDirectory(prefix="cvfmu_build_") as tmp:
-        # a clean copy of the package: no caches or stray files in the FMU
-        package = Path(tmp) / "cvfmu"
-        shutil.copytree(PACKAGE_DIR, package, ignore=shutil.ignore_patterns("__pycache__"))
-        fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=[package],
+        fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=[clean_package(tmp)],
                                         **CAPABILITIES))
     complete_model_description(fmu, units)
     return fmu
@@ -85,9 +89,7 @@ def build_fmu3(script: Path, dest: Path) -> Path:
                                            kind=kind, target=getattr(cls, kind),
                                            start=exp.start_time, stop=exp.stop_time,
                                            step=exp.step_size))
-        package = Path(tmp) / "cvfmu"
-        shutil.copytree(PACKAGE_DIR, package, ignore=shutil.ignore_patterns("__pycache__"))
-        return Path(Fmu3Builder.build_FMU(entry, dest=dest, project_files=[package],
+        return Path(Fmu3Builder.build_FMU(entry, dest=dest, project_files=[clean_package(tmp)],
                                           **CAPABILITIES3))
 
 

@@ -241,11 +241,11 @@ def _run_libcosim(chain, h, n, recorded):
     if execution is None:
         raise EngineError(f"{chain.path}: libcosim could not load the chain")
     index = {s.name.decode(): s.index for s in execution.slave_infos()}
+    references = {e: {x.name.decode(): x.reference for x in execution.slave_variables(i)}
+                  for e, i in index.items()}
     refs = {}
     for e, v in recorded:
-        refs.setdefault(e, [])
-        variables = {x.name.decode(): x.reference for x in execution.slave_variables(index[e])}
-        refs[e].append(variables[v])
+        refs.setdefault(e, []).append(references[e][v])
     observer = CosimObserver.create_last_value()
     execution.add_observer(observer=observer)
     for k in range(n):

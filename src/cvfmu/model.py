@@ -49,6 +49,15 @@ def switch(default: bool, description: str, *, effect: str | None = None) -> Any
                                                         "boolean": True, "effect": effect})
 
 
+def registered(registry: dict, what: str, name: str):
+    """``registry[name]``, or a ParameterError naming ``what``, the name and the choices."""
+    try:
+        return registry[name]
+    except (KeyError, TypeError):
+        raise ParameterError(f"`{what}` must be one of {', '.join(registry)}, "
+                             f"got {name!r}") from None
+
+
 def effects(parameters_class: type) -> dict[str, str]:
     """The physical effects of a parameter dataclass: effect name -> field name."""
     return {f.metadata["effect"]: f.name for f in dataclasses.fields(parameters_class)

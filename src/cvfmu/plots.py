@@ -13,6 +13,16 @@ import numpy as np  # noqa: E402
 FLOOR = 1e-20  # |V| of exactly 0 drawn at this level on the log axis
 
 
+def _finish_panels(fig, axes, title: str, path: Path) -> None:
+    """Title and legend on the top panel, time on the bottom one; write the PNG."""
+    axes[0, 0].set_title(title)
+    axes[0, 0].legend(fontsize=8)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def violation_columns(result) -> list[str]:
     return [n for n in result.dtype.names if re.fullmatch(r"V\d+", n)]
 
@@ -56,12 +66,7 @@ def invariant_plot(runs: dict, invariants: dict, path: Path, title: str = "") ->
             ax.semilogy(r["time"], np.maximum(np.abs(err), FLOOR), label=variant)
         ax.set_ylabel(f"|{label}|")
         ax.grid(True, which="both", alpha=0.3)
-    axes[0, 0].set_title(f"{title}: invariant errors")
-    axes[0, 0].legend(fontsize=8)
-    axes[-1, 0].set_xlabel("time [s]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _finish_panels(fig, axes, f"{title}: invariant errors", path)
 
 
 def output_plot(runs: dict, outputs: list, path: Path, title: str = "", log: bool = False):
@@ -74,12 +79,7 @@ def output_plot(runs: dict, outputs: list, path: Path, title: str = "", log: boo
             (ax.semilogy if log else ax.plot)(r["time"], y, label=variant)
         ax.set_ylabel(f"|{name}|" if log else name)
         ax.grid(True, which="both", alpha=0.3)
-    axes[0, 0].set_title(title)
-    axes[0, 0].legend(fontsize=8)
-    axes[-1, 0].set_xlabel("time [s]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _finish_panels(fig, axes, title, path)
 
 
 def work_precision_plot(rows: list[dict], path: Path, title: str = "") -> None:
@@ -121,9 +121,4 @@ def chain_plot(results: dict, signals: list[str], path: Path, title: str = "") -
                 ax.plot(r.time, r[signal], style, label=engine)
         ax.set_ylabel(signal, fontsize=8)
         ax.grid(True, alpha=0.3)
-    axes[0, 0].set_title(f"{title}: the signals between the FMUs, per engine")
-    axes[0, 0].legend(fontsize=8)
-    axes[-1, 0].set_xlabel("time [s]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _finish_panels(fig, axes, f"{title}: the signals between the FMUs, per engine", path)

@@ -1,5 +1,5 @@
 """The mechanisms of the paper, one module of physics each, by registry name."""
-from ..errors import ParameterError
+from ..model import registered
 from .beam import Beam
 from .fourbar import FourBar
 from .tricycle import Tricycle
@@ -9,8 +9,4 @@ MECHANISMS = {cls.name: cls for cls in (FourBar, Tricycle, Beam)}
 
 def mechanism_class(name: str):
     """The mechanism class registered under ``name``."""
-    try:
-        return MECHANISMS[name]
-    except (KeyError, TypeError):
-        raise ParameterError(f"`mechanism` must be one of {', '.join(MECHANISMS)}, "
-                             f"got {name!r}") from None
+    return registered(MECHANISMS, "mechanism", name)

@@ -5,7 +5,7 @@ A partner is a discrete-time block: parameters, inputs and outputs as :class:`Si
 outputs at its end. Outputs never depend on the inputs of the same instant (no direct
 feedthrough), so any master's ordering (Jacobi or Gauss-Seidel) sees the same values.
 """
-from ..errors import ParameterError
+from ..model import registered
 from .path_driver import PathDriver
 from .speed_controller import SpeedController
 
@@ -14,8 +14,4 @@ PARTNERS = {cls.name: cls for cls in (SpeedController, PathDriver)}
 
 def partner_class(name: str):
     """The partner class registered under ``name``."""
-    try:
-        return PARTNERS[name]
-    except (KeyError, TypeError):
-        raise ParameterError(f"`partner` must be one of {', '.join(PARTNERS)}, "
-                             f"got {name!r}") from None
+    return registered(PARTNERS, "partner", name)
