@@ -148,15 +148,13 @@ class Method:
     # integration ---------------------------------------------------------------------------
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         q, u = self.split(t, y)
-        mech = self.mech
-        G, _ = mech.constraints(t, q)
-        udot = constrained_accelerations(mech.mass_matrix(t, q), mech.forces(t, q, u), G,
-                                         self.acceleration_target(t, q, u, y))
-        return np.concatenate([mech.qdot(t, q, u), udot, self.own_rate(t, q, u),
+        qdot, M, f, G, gamma = self.mech.dynamics(t, q, u)
+        udot = constrained_accelerations(M, f, G, self.acceleration_target(t, q, u, y, gamma))
+        return np.concatenate([qdot, udot, self.own_rate(t, q, u),
                                self.quadrature_rates(t, q, u)])
 
-    def acceleration_target(self, t, q, u, y) -> np.ndarray:
-        return self.mech.gamma(t, q, u)
+    def acceleration_target(self, t, q, u, y, gamma) -> np.ndarray:
+        return gamma
 
     def own_rate(self, t, q, u) -> np.ndarray:
         return np.zeros(0)
@@ -193,9 +191,9 @@ class Baumgarte(Method):
     def n_own(self) -> int:
         return self.m if self._integral else 0
 
-    def acceleration_target(self, t, q, u, y):
+    def acceleration_target(self, t, q, u, y, gamma):
         G, g = self.mech.constraints(t, q)
-        target = self.mech.gamma(t, q, u) - 2.0 * self.alpha * (G @ u - g)
+        target = gamma - 2.0 * self.alpha * (G @ u - g)
         if self._integral:
             target = target - self.beta ** 2 * y[self.nq + self.n:self.nq + self.n + self.m]
         return target
@@ -239,14 +237,20 @@ class Reimpose(Method):
         return np.concatenate([q, u_new, y[self.nq + self.n:]])
 
     def project_coordinates(self, t: float, q: np.ndarray) -> np.ndarray:
-        """q+ = q - M^-1 Phi_q^T (Phi_q M^-1 Phi_q^T)^+ Phi, iterated to |Phi| <= tol."""
+        """q+ = q - A M^-1 G_h^T (G_h M^-1 G_h^T)^+ Phi with G_h = Phi_q A, iterated to
+        |Phi| <= tol: the position step is the image of a speed-space step in the mass
+        metric (with q' = u simply M^-1 Phi_q^T ...)."""
         mech = self.mech
         M = mech.mass_matrix(t, q)  # metric frozen at the step's end
+        A = mech.speed_map(t, q)
         for _ in range(self.max_newton):
             Phi, Phi_q = mech.holonomic(t, q)
             if np.max(np.abs(Phi)) <= self.position_tol:
                 return q
-            q = q - MassMetric(M, Phi_q).correction(Phi)
+            if A is None:
+                q = q - MassMetric(M, Phi_q).correction(Phi)
+            else:
+                q = q - A @ MassMetric(M, Phi_q @ A).correction(Phi)
         Phi, _ = mech.holonomic(t, q)
         if np.max(np.abs(Phi)) <= 100 * self.position_tol:
             return q

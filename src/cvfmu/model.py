@@ -178,10 +178,23 @@ class Mechanism(abc.ABC):
     def holonomic(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """(Phi, Phi_q) for holonomic constraints Phi(q, t) = 0, or None if there are none.
 
-        Where present, q' = u (A = I) and Phi_q = G, so the kinetic-energy metric M
-        also serves as the metric for the position projection.
+        Phi_q is (h, nq); with q' = A u + b its rows in speed space are Phi_q A
+        (:meth:`speed_map`), the first h rows of G.
         """
         return None
+
+    def speed_map(self, t: float, q: np.ndarray) -> np.ndarray | None:
+        """A of q' = A u + b (nq, n), or None where A = I (q' = u)."""
+        return None
+
+    def dynamics(self, t: float, q: np.ndarray, u: np.ndarray):
+        """(q', M, f, G, gamma) at one state: what one right-hand side needs.
+
+        Generated mechanisms evaluate these in one call that shares subexpressions.
+        """
+        G, _ = self.constraints(t, q)
+        return (self.qdot(t, q, u), self.mass_matrix(t, q), self.forces(t, q, u), G,
+                self.gamma(t, q, u))
 
     def outputs(self, t: float, q: np.ndarray, u: np.ndarray,
                 wanted: set[str] | None = None) -> dict[str, float]:

@@ -1,5 +1,7 @@
-"""The mechanisms of the paper, one module of physics each, by registry name."""
-from ..model import registered
+"""The mechanisms: the paper's three built in, by registry name, and any symbolic model."""
+from pathlib import Path
+
+from ..model import Mechanism, registered
 from .beam import Beam
 from .fourbar import FourBar
 from .tricycle import Tricycle
@@ -7,6 +9,16 @@ from .tricycle import Tricycle
 MECHANISMS = {cls.name: cls for cls in (FourBar, Tricycle, Beam)}
 
 
-def mechanism_class(name: str):
-    """The mechanism class registered under ``name``."""
-    return registered(MECHANISMS, "mechanism", name)
+def mechanism_class(spec) -> type:
+    """The mechanism class for ``spec``: a built-in name (``fourbar``), a Mechanism
+    subclass, a :class:`cvfmu.symbolic.Model` or the path of a model file (``*.py``)."""
+    if isinstance(spec, type) and issubclass(spec, Mechanism):
+        return spec
+    if isinstance(spec, str) and spec in MECHANISMS:
+        return MECHANISMS[spec]
+    if isinstance(spec, Path) or (isinstance(spec, str) and spec.endswith(".py")) \
+            or type(spec).__name__ == "Model":
+        from ..symbolic import compile_model  # sympy is needed only here, to derive
+
+        return compile_model(spec)[0]
+    return registered(MECHANISMS, "mechanism", spec)

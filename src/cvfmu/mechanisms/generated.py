@@ -1,0 +1,199 @@
+"""A mechanism whose equations are generated code: what a symbolic model becomes.
+
+:mod:`cvfmu.symbolic` derives a model once and prints it as a module of plain functions
+(numpy and math only) with its layout as data (``LAYOUT``). This module turns such a module
+into a :class:`~cvfmu.model.Mechanism` class; it never imports sympy, so an FMU that
+carries a generated module runs wherever numpy and scipy do.
+"""
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import root
+
+from ..errors import ParameterError
+from ..model import Mechanism, Signal, parameter, switch
+
+#: the functions of a generated module, each with a ``<name>_constants(p)``
+FUNCTIONS = ("qdot", "speed_map", "mass_matrix", "forces", "constraints", "gamma",
+             "holonomic", "outputs", "dynamics")
+
+
+def load_generated(path) -> type:
+    """The mechanism class of the generated module at ``path``, loaded under a module name
+    unique to its contents (two versions of one model can live in one process)."""
+    path = Path(path)
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+    module_name = f"_cvfmu_generated_{path.stem}_{digest}"
+    module = sys.modules.get(module_name)
+    if module is None:
+        spec = importlib.util.spec_from_file_location(module_name, path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        sys.modules[module_name] = module
+    return mechanism_class_from_module(module)
+
+
+_CLASSES: dict[str, type] = {}
+
+
+def mechanism_class_from_module(module) -> type:
+    """A Mechanism subclass (with its parameter dataclass) for a generated module."""
+    key = module.__name__
+    if key not in _CLASSES:
+        _CLASSES[key] = _make_class(module)
+    return _CLASSES[key]
+
+
+def _make_class(module) -> type:
+    layout = module.LAYOUT
+    fields = [(p["name"], float, parameter(p["default"], p["unit"], p["description"],
+                                           positive=p["positive"], minimum=p["minimum"],
+                                           maximum=p["maximum"]))
+              for p in layout["parameters"]]
+    fields += [(e["name"], bool, switch(e["default"], f"effect {e['name']}: "
+                                        f"{e['description']}", effect=e["name"]))
+               for e in layout["effects"]]
+    params = dataclasses.make_dataclass(f"{layout['name']}Parameters", fields)
+    params.__doc__ = f"Parameters and effects of the symbolic model {layout['name']}."
+
+    def signals(key):
+        return tuple(Signal(s["name"], s["unit"], s["description"], s.get("start", 0.0))
+                     for s in layout[key])
+
+    return type(layout["name"], (GeneratedMechanism,), {
+        "__doc__": layout["description"], "name": layout["name"], "Parameters": params,
+        "code": module, "layout": layout, "inputs": signals("inputs"),
+        "coordinates": signals("coordinates"), "speeds": signals("speeds"),
+        "violations": signals("violations"), "extra_outputs": signals("outputs"),
+        "dependent": tuple(layout["dependent_speeds"]),
+        "consistent_start_default": layout["consistent_start"]})
+
+
+class GeneratedMechanism(Mechanism):
+    """A mechanism whose M, f, G, g, gamma, Phi come from a generated module (:attr:`code`)."""
+
+    code = None
+    layout: dict = {}
+
+    def __init__(self, params=None):
+        super().__init__(params)
+        self.input_values = {s.name: s.start for s in self.inputs}
+        p = self.params
+        values = tuple(float(getattr(p, d["name"])) for d in self.layout["parameters"])
+        self.on = tuple(bool(getattr(p, e["name"])) for e in self.layout["effects"])
+        code = self.code
+        self.k = {name: getattr(code, f"{name}_constants")(values) for name in FUNCTIONS}
+        self.n_holonomic = self.layout["n_holonomic"]
+
+    def _w(self):
+        return tuple(self.input_values[s.name] for s in self.inputs)
+
+    # -- physics: each a call of the generated code ---------------------------------------------
+    def mass_matrix(self, t, q):
+        return self.code.mass_matrix(t, q, self._w(), self.k["mass_matrix"])
+
+    def forces(self, t, q, u):
+        return self.code.forces(t, q, u, self._w(), self.on, self.k["forces"])
+
+    def qdot(self, t, q, u):
+        return self.code.qdot(t, q, u, self._w(), self.k["qdot"])
+
+    def speed_map(self, t, q):
+        return self.code.speed_map(t, q, self._w(), self.k["speed_map"])
+
+    def constraints(self, t, q):
+        return self.code.constraints(t, q, self._w(), self.k["constraints"])
+
+    def gamma(self, t, q, u):
+        return self.code.gamma(t, q, u, self._w(), self.k["gamma"])
+
+    def dynamics(self, t, q, u):
+        return self.code.dynamics(t, q, u, self._w(), self.on, self.k["dynamics"])
+
+    def holonomic(self, t, q):
+        if not self.n_holonomic:
+            return None
+        return self.code.holonomic(t, q, self._w(), self.k["holonomic"])
+
+    def outputs(self, t, q, u, wanted=None):
+        values = self.code.outputs(t, q, u, self._w(), self.on, self.k["outputs"])
+        return {s.name: float(v) for s, v in zip(self.extra_outputs, values)
+                if wanted is None or s.name in wanted}
+
+    # -- inputs --------------------------------------------------------------------------------
+    def active_inputs(self):
+        rules = self.layout["input_effects"]
+        return tuple(s for s, needs in zip(self.inputs, rules)
+                     if needs is None or any(self.on[k] for k in needs))
+
+    def check_inputs(self):
+        super().check_inputs()
+        for spec in self.layout["inputs"]:
+            value = self.input_values[spec["name"]]
+            low, high = spec["minimum"], spec["maximum"]
+            if (low is not None and value < low) or (high is not None and value > high):
+                raise ParameterError(f"input `{spec['name']}` must lie in "
+                                     f"[{low}, {high}] {spec['unit']}, got {value:g}")
+
+    # -- start -----------------------------------------------------------------------------------
+    def consistent_start(self, q, u):
+        """Close the holonomic constraints in the dependent coordinates (Newton's method from
+        the given values), then solve the constraint rows for the dependent speeds."""
+        q, u = np.array(q, dtype=float), np.array(u, dtype=float)
+        dep_q = list(self.layout["dependent_coordinates"])
+        names = [self.coordinates[i].name for i in dep_q]
+        if self.n_holonomic and dep_q:
+            def closure(x):
+                trial = q.copy()
+                trial[dep_q] = x
+                return self.holonomic(0.0, trial)[0]
+
+            def jacobian(x):
+                trial = q.copy()
+                trial[dep_q] = x
+                return self.holonomic(0.0, trial)[1][:, dep_q]
+
+            sol = root(closure, q[dep_q], jac=jacobian, tol=1e-14)
+            residual = float(np.max(np.abs(closure(sol.x))))
+            if not residual <= 1e-10:
+                fixed = ", ".join(f"{s.name} = {v:.6g}" for i, (s, v) in
+                                  enumerate(zip(self.coordinates, q)) if i not in dep_q)
+                raise ParameterError(
+                    f"{self.name}: the holonomic constraints cannot be closed in "
+                    f"{', '.join(names)} with {fixed} (largest |Phi| = {residual:.3g} after "
+                    f"Newton's method); change the start values or the parameters")
+            q[dep_q] = sol.x
+        dep_u = list(self.dependent)
+        if dep_u:
+            G, g = self.constraints(0.0, q)
+            ind = [i for i in range(len(u)) if i not in dep_u]
+            G_D = G[:, dep_u]
+            if not np.linalg.matrix_rank(G_D) == len(dep_u):
+                raise ParameterError(
+                    f"{self.name}: the constraints cannot be solved for the dependent speeds "
+                    f"{', '.join(self.speeds[i].name for i in dep_u)} at the start (their "
+                    f"columns of G are singular there); start elsewhere or choose other "
+                    f"dependent speeds")
+            u[dep_u] = np.linalg.solve(G_D, g - G[:, ind] @ u[ind])
+        return q, u
+
+    def check_start(self, q) -> None:
+        """Raise ParameterError if M is not positive definite at q (a singular model)."""
+        M = self.mass_matrix(0.0, q)
+        if not np.all(np.isfinite(M)) or not np.allclose(M, M.T, rtol=1e-10, atol=1e-14 *
+                                                         max(1.0, float(np.abs(M).max()))):
+            raise ParameterError(f"{self.name}: the mass matrix at the start is not finite "
+                                 f"and symmetric")
+        eig = np.linalg.eigvalsh(M)
+        if not eig.min() > 1e-12 * max(eig.max(), math.ulp(1.0)):
+            raise ParameterError(f"{self.name}: the mass matrix is singular at the start "
+                                 f"(eigenvalues {', '.join(f'{e:.3g}' for e in eig)}); every "
+                                 f"speed needs inertia (a massless body or a speed that moves "
+                                 f"nothing?)")

@@ -1,0 +1,35 @@
+"""Derive and generate a model once: the generated module is cached under its content key.
+
+The key hashes everything the derivation reads (:meth:`Model.content_key`) and the
+generator's version, so an unchanged model is never derived again and a changed one always
+is. The cache lives in ``$CVFMU_CACHE`` or ``~/.cache/cvfmu/models``.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
+from .codegen import GENERATOR_VERSION, generate
+from .model import Model
+
+
+def cache_dir() -> Path:
+    folder = os.environ.get("CVFMU_CACHE") or Path.home() / ".cache" / "cvfmu" / "models"
+    return Path(folder)
+
+
+def generated_path(model: Model) -> tuple[Path, bool]:
+    """(the generated module of ``model``, whether it was derived now)."""
+    key = hashlib.sha256(f"{GENERATOR_VERSION}:{model.content_key()}".encode()).hexdigest()
+    path = cache_dir() / f"{model.name}_{key[:20]}.py"
+    if path.exists():
+        return path, False
+    source = generate(model, key)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    # written beside and renamed: two builds at once never read half a file
+    with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".tmp", delete=False) as tmp:
+        tmp.write(source)
+    os.replace(tmp.name, path)
+    return path, True
