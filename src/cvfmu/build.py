@@ -45,13 +45,15 @@ def clean_package(folder) -> Path:
     return package
 
 
-def build_fmu(script: Path, dest: Path) -> Path:
-    """Build one FMU from ``script`` into the folder ``dest``; returns the FMU's path."""
+def build_fmu(script: Path, dest: Path, extra_files=()) -> Path:
+    """Build one FMU from ``script`` into the folder ``dest``; returns the FMU's path.
+    ``extra_files`` go into resources/ beside the script and the package."""
     script, dest = Path(script).resolve(), Path(dest).resolve()
     dest.mkdir(parents=True, exist_ok=True)
     units = slave_class(script)(instance_name="probe").unit_of
     with tempfile.TemporaryDirectory(prefix="cvfmu_build_") as tmp:
-        fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=[clean_package(tmp)],
+        fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=[clean_package(tmp),
+                                                                          *extra_files],
                                         **CAPABILITIES))
     complete_model_description(fmu, units)
     return fmu
@@ -91,6 +93,47 @@ def build_fmu3(script: Path, dest: Path) -> Path:
                                            step=exp.step_size))
         return Path(Fmu3Builder.build_FMU(entry, dest=dest, project_files=[clean_package(tmp)],
                                           **CAPABILITIES3))
+
+
+MODEL_ENTRY = '''"""FMU entry script written by cvfmu for the symbolic model {name} ({origin})."""
+from pathlib import Path
+
+from pythonfmu.default_experiment import DefaultExperiment
+
+from cvfmu.mechanisms.generated import load_generated
+from cvfmu.slave import MechanismSlave
+
+
+class {name}(MechanismSlave):
+    # the generated code travels beside this script in the FMU's resources/
+    mechanism = load_generated(Path(__file__).with_name({module!r}))
+    default_experiment = DefaultExperiment(start_time={start!r}, stop_time={stop!r},
+                                           step_size={step!r})
+'''
+
+
+def build_model_fmu(model, dest: Path) -> Path:
+    """Build ``<ModelName>.fmu`` into ``dest`` from a symbolic model or a model file.
+
+    The model is derived and generated (or taken from the cache), checked at its start,
+    and packed as the generated module plus a written entry script: no sympy in the FMU.
+    """
+    from .symbolic import compile_model, load_model_file
+
+    origin = str(model) if not hasattr(model, "derive") else "a Model object"
+    if not hasattr(model, "derive"):
+        model = load_model_file(model)
+    cls, generated = compile_model(model)
+    start, stop, step = model.default_experiment
+    with tempfile.TemporaryDirectory(prefix="cvfmu_model_") as tmp:
+        script = Path(tmp) / f"{model.name}.py"
+        module = Path(tmp) / generated.name
+        shutil.copyfile(generated, module)
+        script.write_text(MODEL_ENTRY.format(name=model.name, origin=origin,
+                                             module=generated.name, start=start, stop=stop,
+                                             step=step))
+        del cls
+        return build_fmu(script, Path(dest), extra_files=[module])
 
 
 def build_all(source: Path = Path("fmus"), dest: Path | None = None,

@@ -9,8 +9,14 @@ from .errors import ScenarioError
 
 
 def _build(args) -> int:
-    from .build import build_all
+    from .build import build_all, build_model_fmu
     from .chains import pack_all
+
+    if args.models:  # model files: one FMU each, from its generated code
+        dest = Path(args.dest or ".")
+        for model in args.models:
+            print(f"built {build_model_fmu(Path(model), dest)}")
+        return 0
 
     built = build_all(Path(args.source), Path(args.dest) if args.dest else None,
                       fmi_version=args.fmi)
@@ -150,7 +156,10 @@ def _report(args) -> int:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="cvfmu", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("build", help="build the FMUs from the entry scripts in fmus/")
+    p = sub.add_parser("build", help="build the FMUs from the entry scripts in fmus/, or from "
+                                     "model files")
+    p.add_argument("models", nargs="*", help="symbolic model files (*.py defining `model`); "
+                   "each becomes <ModelName>.fmu in --dest (default: the current folder)")
     p.add_argument("--source", default="fmus", help="folder of entry scripts (default fmus)")
     p.add_argument("--dest", default=None, help="where the .fmu files go (default: --source)")
     p.add_argument("--fmi", type=int, default=2, choices=(2, 3),

@@ -1,7 +1,7 @@
 """Derive and generate a model once: the generated module is cached under its content key.
 
 The key hashes everything the derivation reads (:meth:`Model.content_key`) and the
-generator's version, so an unchanged model is never derived again and a changed one always
+generator's version and code, so an unchanged model is never derived again and a changed one always
 is. The cache lives in ``$CVFMU_CACHE`` or ``~/.cache/cvfmu/models``.
 """
 from __future__ import annotations
@@ -20,9 +20,17 @@ def cache_dir() -> Path:
     return Path(folder)
 
 
+def _generator_key() -> str:
+    """The generator's own version: its version number and the text of its code, so a
+    change to how models are derived or printed never reuses an old module."""
+    here = Path(__file__).parent
+    text = "".join((here / f).read_text() for f in ("model.py", "codegen.py"))
+    return f"{GENERATOR_VERSION}:{hashlib.sha256(text.encode()).hexdigest()}"
+
+
 def generated_path(model: Model) -> tuple[Path, bool]:
     """(the generated module of ``model``, whether it was derived now)."""
-    key = hashlib.sha256(f"{GENERATOR_VERSION}:{model.content_key()}".encode()).hexdigest()
+    key = hashlib.sha256(f"{_generator_key()}:{model.content_key()}".encode()).hexdigest()
     path = cache_dir() / f"{model.name}_{key[:20]}.py"
     if path.exists():
         return path, False

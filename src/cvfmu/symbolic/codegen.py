@@ -45,7 +45,8 @@ def generate(model: Model, key: str) -> str:
     eq = model.derive()
     layout = model.layout()
     layout["input_effects"] = _input_effects(eq, len(model.inputs))
-    emit = _Emitter(len(model.parameters), len(model.q), len(model.u), len(model.inputs)).function
+    emit = _Emitter(len(model.parameters), len(model.q), len(model.u), len(model.inputs),
+                    len(model.effects)).function
     effects = list(enumerate(eq.effect_forces))
     outputs = sm.Matrix(eq.outputs) if eq.outputs else sm.zeros(0, 1)
     code = [_HEADER.format(name=model.name, key=key, version=GENERATOR_VERSION,
@@ -81,10 +82,11 @@ def _input_effects(eq: Equations, n_inputs: int) -> list:
 class _Emitter:
     """Prints one function and its ``_constants``: parameter-only subexpressions hoisted."""
 
-    def __init__(self, n_parameters: int, nq: int, n: int, n_inputs: int):
+    def __init__(self, n_parameters: int, nq: int, n: int, n_inputs: int, n_effects: int):
         self.parameters = [sm.Symbol(f"_p{i}") for i in range(n_parameters)]
         self.state = {"q": [f"_q{i}" for i in range(nq)], "u": [f"_u{i}" for i in range(n)],
-                      "w": [f"_w{i}" for i in range(n_inputs)]}
+                      "w": [f"_w{i}" for i in range(n_inputs)],
+                      "on": [f"_e{i}" for i in range(n_effects)]}
         self.printer = _Printer({"fully_qualified_modules": True})
 
     def expr(self, e) -> str:
@@ -123,9 +125,9 @@ class _Emitter:
             lines.append(f"    {self._names(kept)} = k")
         argnames = [a.strip() for a in args.split(",")]
         lines += ["    _t = t"] if "t" in argnames else []
-        for a in ("q", "u", "w"):
+        for a in ("q", "u", "w", "on"):
             if a in argnames and self.state[a]:
-                source = f"{a}.tolist()" if a != "w" else a
+                source = f"{a}.tolist()" if a in ("q", "u") else a
                 lines.append(f"    {self._names(self.state[a])} = {source}")
         lines += body
         for label, mat in results:

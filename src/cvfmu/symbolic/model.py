@@ -83,6 +83,11 @@ class Model:
         Unit and meaning of each coordinate and speed (shown in the FMU).
     description : str
         One line about the model.
+    consistent_start : bool, optional
+        Whether the FMU completes the dependent q and u by default (default: where there
+        are constraints).
+    default_experiment : (start, stop, step)
+        The FMU's default experiment [s].
     """
 
     def __init__(self, name: str, *, q, u, kinematics, M=None, f=None, system=None,
@@ -91,7 +96,8 @@ class Model:
                  effects: Sequence[Effect] = (), start: Mapping | None = None,
                  dependent_speeds=(), dependent_coordinates=(), units: Mapping | None = None,
                  descriptions: Mapping | None = None, description: str = "",
-                 consistent_start: bool | None = None):
+                 consistent_start: bool | None = None,
+                 default_experiment: tuple[float, float, float] = (0.0, 10.0, 0.01)):
         self.name = name
         self.q, self.u = list(q), list(u)
         self.kinematics = kinematics  # q' as expressions in u (dynamicsymbols)
@@ -105,6 +111,7 @@ class Model:
         self.dependent_coordinates = list(dependent_coordinates)
         self.units, self.descriptions = dict(units or {}), dict(descriptions or {})
         self.description = description or f"symbolic model {name}"
+        self.default_experiment = tuple(float(v) for v in default_experiment)
         n_constraints = len(self.holonomic) + len(self.nonholonomic)
         self.consistent_start = (n_constraints > 0 if consistent_start is None
                                  else consistent_start)
@@ -229,7 +236,8 @@ class Model:
         Phi = self.holonomic.subs(qd)
         Phi_q = Phi.jacobian(self.q) if len(Phi) else sm.zeros(0, len(self.q))
         G_h = Phi_q * A if len(Phi) else sm.zeros(0, len(self.u))
-        g_h = (-(Phi_q * b + _explicit_time_derivative(Phi, self.q)) if len(Phi)
+        held = self.q + [i.symbol for i in self.inputs]  # inputs: constant over a step
+        g_h = (-(Phi_q * b + _explicit_time_derivative(Phi, held)) if len(Phi)
                else sm.zeros(0, 1))
         nh = self.nonholonomic.subs(qd)
         G_n = nh.jacobian(self.u) if len(nh) else sm.zeros(0, len(self.u))
@@ -272,7 +280,8 @@ class Model:
         """d/dt along q' = A u + b, explicit time included; inputs constant over a step."""
         qd = self.kinematics
         rate = sum((sm.diff(expr, s) * qd[s.diff(t)] for s in self.q), sm.S.Zero)
-        return rate + _explicit_time_derivative(sm.Matrix([expr]), self.q)[0]
+        held = self.q + [i.symbol for i in self.inputs]
+        return rate + _explicit_time_derivative(sm.Matrix([expr]), held)[0]
 
     def _check_linear(self, nh, G_n):
         for i in range(G_n.rows):
@@ -387,7 +396,7 @@ def _solve_kinematics(name, kdes: sm.Matrix, q) -> dict:
 
 
 def _explicit_time_derivative(Phi: sm.Matrix, q) -> sm.Matrix:
-    """d/dt of Phi(q(t), t) holding q fixed (the rheonomic part Phi_t)."""
+    """d/dt of Phi(q(t), t) holding the functions q fixed (the rheonomic part Phi_t)."""
     frozen = {s: sm.Symbol(f"_frozen_{i}") for i, s in enumerate(q)}
     back = {v: k for k, v in frozen.items()}
     return Phi.xreplace(frozen).diff(t).xreplace(back)
