@@ -8,7 +8,6 @@ carries a generated module runs wherever numpy and scipy do.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import importlib.util
 import math
 import sys
@@ -27,10 +26,12 @@ FUNCTIONS = ("qdot", "speed_map", "mass_matrix", "forces", "constraints", "gamma
 
 def load_generated(path) -> type:
     """The mechanism class of the generated module at ``path``, loaded under a module name
-    unique to its contents (two versions of one model can live in one process)."""
+    unique to its contents: the file is named by its content key, so two versions of one
+    model live side by side in one process, and a module already loaded is not read again
+    (pythonfmu runs an entry script again at every instantiation, when the folder the
+    first instance was unpacked to may be gone)."""
     path = Path(path)
-    digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16]
-    module_name = f"_cvfmu_generated_{path.stem}_{digest}"
+    module_name = f"_cvfmu_generated_{path.stem}"
     module = sys.modules.get(module_name)
     if module is None:
         spec = importlib.util.spec_from_file_location(module_name, path)

@@ -317,8 +317,8 @@ class Model:
                 raise self.problem(f"{what} contains the derivative {d}: write q' through "
                                    f"the kinematics and u' nowhere")
             for f in expr.atoms(sm.core.function.AppliedUndef):
-                raise self.problem(f"{what} uses {f}, which is neither a coordinate, speed, "
-                                   f"input nor parameter of the model")
+                raise self.problem(f"{what} uses the dynamicsymbol {_name(f)}(t), which is "
+                                   f"neither a coordinate, speed nor input of the model")
             unknown = expr.free_symbols - allowed
             if unknown:
                 s = sorted(map(str, unknown))[0]

@@ -1,0 +1,277 @@
+"""Symbolic models: derived once, equal to the hand-written mechanisms, built into FMUs that
+meet independent references through fmpy, with every bad model refused before a build."""
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sm
+import sympy.physics.mechanics as me
+from fmpy import read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
+
+import cvfmu
+import reference_rolling_disk as disk_reference
+import reference_slider_crank as crank_reference
+from cvfmu.mechanisms import FourBar, Tricycle
+from cvfmu.simulation import make_parameters
+from cvfmu.symbolic import Model, ModelError, Output, Parameter, compile_model, load_model_file
+from cvfmu.symbolic.cache import generated_path
+
+ROOT = Path(__file__).resolve().parent.parent
+MODELS = ROOT / "models"
+CRANK = dict(theta0=0.3, omega0=10.0, r=0.1, l=0.4, m1=1.0, m2=2.0, m3=0.5)
+TIGHT = {"integrator": "DOP853", "rtol": 1e-12, "atol": 1e-14}
+
+
+@pytest.fixture(scope="module")
+def model_fmus(tmp_path_factory, fmus):
+    """models/*.py built by the command line into a fresh folder, with a fresh cache."""
+    dest = tmp_path_factory.mktemp("model_fmus")
+    files = sorted(str(p) for p in MODELS.glob("*.py"))
+    subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", *files, "--dest", str(dest)],
+                   check=True, env=_env(tmp_path_factory.mktemp("cache")))
+    return {p.stem: p for p in dest.glob("*.fmu")}
+
+
+def _env(cache):
+    import os
+
+    return {**os.environ, "CVFMU_CACHE": str(cache)}
+
+
+# -- the generated equations against the hand-written ones ------------------------------------
+def test_fourbar_rederived_equals_the_hand_written_one_at_20_states():
+    cls, _ = compile_model(MODELS / "fourbar.py")
+    on = dict(gravity=True, joint_damping=True, crank_torque=True)
+    hand, generated = (c(make_parameters(c.Parameters, on)) for c in (FourBar, cls))
+    rng = np.random.default_rng(20)
+    for _ in range(20):
+        q, u, torque = rng.uniform(-np.pi, np.pi, 3), rng.normal(size=3), rng.normal()
+        hand.input_values["torque"] = generated.input_values["torque"] = torque
+        for a, b in ((hand.mass_matrix(0, q), generated.mass_matrix(0, q)),
+                     (hand.forces(0, q, u), generated.forces(0, q, u)),
+                     (hand.constraints(0, q)[0], generated.constraints(0, q)[0]),
+                     (hand.constraints(0, q)[1], generated.constraints(0, q)[1]),
+                     (hand.gamma(0, q, u), generated.gamma(0, q, u)),
+                     (hand.holonomic(0, q)[0], generated.holonomic(0, q)[0]),
+                     (hand.holonomic(0, q)[1], generated.holonomic(0, q)[1])):
+            np.testing.assert_allclose(b, a, rtol=0, atol=1e-12)
+        mine = generated.outputs(0, q, u)
+        for name, value in hand.outputs(0, q, u).items():
+            assert mine[name] == pytest.approx(value, abs=1e-12)
+
+
+def test_tricycle_rederived_equals_the_hand_written_one_at_20_states():
+    """The no-slip rows are other multiples of the same constraints: compared in the
+    paper's form G_D^-1 [G g] = [-C I | D], which is what the imposition sees."""
+    cls, _ = compile_model(MODELS / "tricycle.py")
+    hand = Tricycle(make_parameters(Tricycle.Parameters, {"track_position": True}))
+    generated = cls()
+    rng = np.random.default_rng(21)
+
+    def paper_form(G, g):
+        return np.linalg.solve(G[:, [1, 2]], np.column_stack([G, g]))
+
+    for _ in range(20):
+        q, u = rng.uniform(-3, 3, 3), 5 * rng.normal(size=3)
+        inputs = {"F": rng.normal(), "q4": rng.uniform(-1.4, 1.4)}
+        hand.input_values.update(inputs)
+        generated.input_values.update(inputs)
+        for a, b in ((hand.mass_matrix(0, q), generated.mass_matrix(0, q)),
+                     (hand.forces(0, q, u), generated.forces(0, q, u)),
+                     (hand.qdot(0, q, u), generated.qdot(0, q, u)),
+                     (paper_form(*hand.constraints(0, q)), paper_form(*generated.constraints(0, q))),
+                     (hand.gamma(0, q, u), generated.gamma(0, q, u))):
+            np.testing.assert_allclose(b, a, rtol=0, atol=1e-12)
+
+
+# -- FMUs --------------------------------------------------------------------------------------
+@pytest.mark.integration
+def test_slider_crank_fmu_meets_an_independent_reference(model_fmus):
+    path = str(model_fmus["SliderCrank"])
+    assert validate_fmu(path) == []
+    r = simulate_fmu(path, stop_time=10.0, output_interval=0.05,
+                     start_values={**TIGHT, "project_positions": True},
+                     output=["x_slider", "theta", "max_residual"])
+    x_ref = crank_reference.x_slider_history(r["time"], **CRANK)
+    assert np.max(np.abs(r["x_slider"] - x_ref)) < 1e-9
+    assert r["max_residual"][-1] < 1e-13
+
+
+@pytest.mark.integration
+def test_a_model_file_outside_the_repository_builds_the_same_fmu(tmp_path, model_fmus):
+    outside = tmp_path / "elsewhere" / "my_crank.py"
+    outside.parent.mkdir()
+    shutil.copyfile(MODELS / "slider_crank.py", outside)
+    subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", str(outside), "--dest",
+                    str(tmp_path / "out")], check=True, cwd=tmp_path,
+                   env=_env(tmp_path / "cache"))
+    fmu = tmp_path / "out" / "SliderCrank.fmu"
+    assert validate_fmu(str(fmu)) == []
+    # a process of its own: two FMUs with one model identifier cannot share one (pythonfmu
+    # keeps the first one's entry module)
+    script = ("import sys, fmpy; r = fmpy.simulate_fmu(sys.argv[1], stop_time=2.0, "
+              "output_interval=0.1, output=['x_slider']); print(repr(r['x_slider'].tolist()))")
+    outside_run = subprocess.run([sys.executable, "-c", script, str(fmu)], check=True,
+                                 capture_output=True, text=True)
+    b = simulate_fmu(str(model_fmus["SliderCrank"]), stop_time=2.0, output_interval=0.1,
+                     output=["x_slider"])
+    assert eval(outside_run.stdout) == b["x_slider"].tolist()
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("symbolic, built_in, start, stop", [
+    ("FourBarSym", "FourBar", {}, 100.0),
+    # coasting (F = 0) for 100 s, then the paper's drive F = 10 N for 1 s
+    ("TricycleSym", "Tricycle", {"track_position": True, "F": 0.0}, 100.0),
+    ("TricycleSym", "Tricycle", {"track_position": True}, 1.0)])
+def test_rederived_fmus_run_like_the_built_in_ones(model_fmus, fmus, symbolic, built_in, start,
+                                                   stop):
+    """Outputs equal to 1e-10 relative to the largest value of each (the tricycle's speed
+    reaches 1e3 m/s under the paper's drive)."""
+    names = ["u1", "u2", "u3"] + (["q1", "q2", "q3"] if built_in == "FourBar"
+                                  else ["x", "y", "heading"])
+    inputs = {k: v for k, v in start.items() if k == "F"}
+    runs = [simulate_fmu(str(path), stop_time=stop, output_interval=stop / 100, output=names,
+                         start_values={**TIGHT, **extra})
+            for path, extra in ((model_fmus[symbolic], inputs), (fmus[built_in], start))]
+    for name in names:
+        scale = max(1.0, np.max(np.abs(runs[1][name])))
+        np.testing.assert_allclose(runs[0][name], runs[1][name], rtol=0, atol=1e-10 * scale,
+                                   err_msg=name)
+
+
+@pytest.mark.integration
+def test_rolling_disk_holds_its_steady_turn_and_its_energy(model_fmus):
+    theta, Omega, r, g = 0.3, 2.0, 0.5, 9.81
+    turn = disk_reference.steady_turn(theta, Omega, r, g)
+    start = {f"{k}_0": turn[k] for k in ("q2", "u1", "u3")}
+    path = str(model_fmus["RollingDisk"])
+    run = simulate_fmu(path, stop_time=20.0, output_interval=0.1,
+                       start_values={**TIGHT, **start}, output=["lean", "u4", "u5"])
+    assert np.max(np.abs(run["lean"] - theta)) < 1e-8
+    assert run["u4"][0] == pytest.approx(turn["u4"], abs=1e-12)  # completed by rolling
+    long = simulate_fmu(path, stop_time=100.0, output_interval=1.0,
+                        start_values={**TIGHT, **start},
+                        output=["energy", "max_residual", "max_abs_V"])
+    energy0 = disk_reference.energy([0, theta, 0, 0, 0], [turn[f"u{i}"] for i in range(1, 6)],
+                                    1.0, r, g)
+    assert long["energy"][0] == pytest.approx(energy0, rel=1e-14)
+    assert np.max(np.abs(long["energy"] - energy0)) < 1e-10
+    assert long["max_residual"][-1] < 1e-14
+
+
+@pytest.mark.integration
+def test_effects_of_a_symbolic_model_switch_like_the_built_in_ones(model_fmus, fmus):
+    """Gravity and joint damping on the re-derived four-bar: the same motion as the built-in
+    one's, and with gravity alone the energy (kinetic + potential) is held."""
+    on = {"gravity": True, "joint_damping": True, **TIGHT}
+    a, b = (simulate_fmu(str(p), stop_time=5.0, output_interval=0.1, start_values=on,
+                         output=["q1", "energy"])
+            for p in (model_fmus["FourBarSym"], fmus["FourBar"]))
+    np.testing.assert_allclose(a["q1"], b["q1"], rtol=0, atol=1e-10)
+    assert a["energy"][-1] < a["energy"][0]  # damping takes energy out
+    held = simulate_fmu(str(model_fmus["FourBarSym"]), stop_time=5.0, output_interval=0.1,
+                        start_values={"gravity": True, **TIGHT}, output=["energy"])
+    assert np.max(np.abs(held["energy"] / held["energy"][0] - 1)) < 1e-9
+    md = read_model_description(str(model_fmus["FourBarSym"]))
+    assert {"gravity", "joint_damping", "crank_torque"} <= {v.name for v in md.modelVariables}
+
+
+@pytest.mark.integration
+def test_a_scenario_runs_a_model_fmu(model_fmus, tmp_path):
+    from conftest import run_scene
+
+    variants, csvs = run_scene("models", "slider_crank", model_fmus, tmp_path)
+    assert all(v["status"] == "ok" for v in variants.values())
+    assert all(c["passed"] for v in variants.values() for c in v.get("checks", []))
+
+
+# -- derivation once, then the cache ------------------------------------------------------------
+def test_an_unchanged_model_is_not_derived_again_and_a_changed_one_is(tmp_path, monkeypatch):
+    monkeypatch.setenv("CVFMU_CACHE", str(tmp_path))
+    model = load_model_file(MODELS / "slider_crank.py")
+    first, derived = generated_path(model)
+    assert derived
+    again, derived = generated_path(load_model_file(MODELS / "slider_crank.py"))
+    assert (again, derived) == (first, False)
+    changed = _pendulum(length_default=2.0)
+    other, derived = generated_path(changed)
+    assert derived and other != first
+    assert generated_path(_pendulum(length_default=2.0)) == (other, False)
+    assert generated_path(_pendulum(length_default=3.0))[0] != other
+
+
+def test_explicit_equations_give_the_pendulum_its_closed_form_period():
+    """A Cartesian pendulum (x, y, one holonomic constraint) from explicit M and f: the
+    small-amplitude period 2 pi sqrt(l/g) within the amplitude correction (1 + a^2/16)."""
+    model = _pendulum(length_default=1.0)
+    a = 0.05
+    r = cvfmu.simulate(model, 2 * np.pi * 2, integrator="DOP853", rtol=1e-11, atol=1e-13,
+                       start={"x": np.sin(a), "y": -np.cos(a)}, project_positions=True,
+                       output_interval=1e-3)
+    t, x = r["time"], r["x"]
+    down = np.flatnonzero((x[:-1] > 0) & (x[1:] <= 0))
+    crossings = t[down] + x[down] / (x[down] - x[down + 1]) * (t[down + 1] - t[down])
+    period = 2 * np.pi / np.sqrt(9.81) * (1 + a * a / 16)
+    assert crossings[1] - crossings[0] == pytest.approx(period, rel=1e-5)
+    assert r.info["max_residual"] < 1e-13
+
+
+def _pendulum(length_default):
+    x, y, vx, vy = me.dynamicsymbols("x y vx vy")
+    m, g, length = sm.symbols("m g length", positive=True)
+    return Model.from_equations(
+        "Pendulum2D", q=[x, y], u=[vx, vy], M=sm.diag(m, m), f=[0, -m * g],
+        holonomic=[x**2 + y**2 - length**2],
+        parameters=[Parameter(m, 1.0, "kg", positive=True), Parameter(g, 9.81, "m/s2"),
+                    Parameter(length, length_default, "m", positive=True)],
+        outputs=[Output("height", y, "m")], start={x: 0.0, y: -length_default},
+        dependent_coordinates=[y], dependent_speeds=[vy])
+
+
+# -- bad models: one clear error each, before anything is built ---------------------------------
+@pytest.mark.parametrize("case, expected", [
+    ("nonlinear", "is not linear in the speeds"),
+    ("unknown_symbol", "uses the symbol k, which is neither"),
+    ("unknown_function", r"uses the dynamicsymbol z\(t\), which is neither"),
+    ("singular_mass", "mass matrix is singular at the start"),
+    ("cannot_close", "cannot be closed in y"),
+    ("clash", "clashes with the FMU variable 'n_steps'"),
+])
+def test_bad_models_are_refused_with_one_clear_error(case, expected, tmp_path, monkeypatch):
+    monkeypatch.setenv("CVFMU_CACHE", str(tmp_path))
+    x, y, vx, vy = me.dynamicsymbols("x y vx vy")
+    z = me.dynamicsymbols("z")
+    m, g, k = sm.symbols("m g k", positive=True)
+    spec = dict(q=[x, y], u=[vx, vy], M=sm.diag(m, m), f=[0, -m * g], nonholonomic=[vx - vy],
+                parameters=[Parameter(m, 1.0, "kg", positive=True), Parameter(g, 9.81)],
+                dependent_speeds=[vy])
+    if case == "nonlinear":
+        spec["nonholonomic"] = [vx * vy - 1]
+    elif case == "unknown_symbol":
+        spec["f"] = [0, -m * g - k * vy]
+    elif case == "unknown_function":
+        spec["f"] = [0, -m * g * z]
+    elif case == "singular_mass":
+        spec["M"] = sm.diag(m, 0)
+    elif case == "cannot_close":
+        spec.update(nonholonomic=[], holonomic=[x**2 + y**2 + 1], dependent_coordinates=[y])
+    with pytest.raises(ModelError, match=expected) as info:
+        if case == "clash":
+            spec["outputs"] = [Output("n_steps", x)]
+        compile_model(Model.from_equations("Bad", **spec))
+    assert "'Bad'" in str(info.value)
+
+
+def test_a_model_file_without_a_model_is_refused(tmp_path):
+    path = tmp_path / "empty.py"
+    path.write_text("x = 1\n")
+    result = subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", str(path), "--dest",
+                             str(tmp_path)], capture_output=True, text=True)
+    assert result.returncode == 2
+    assert f"{path}: a model file must define `model = " in result.stderr
+    assert not list(tmp_path.glob("*.fmu"))
