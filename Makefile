@@ -15,9 +15,11 @@ $(STAMP): pyproject.toml
 fmus: $(STAMP)
 	$(BIN)/cvfmu build --cross-check results/cross-check
 	$(BIN)/cvfmu build --fmi 3
+	$(BIN)/cvfmu build models/*.py --dest fmus
 
 demo: fmus
 	$(BIN)/cvfmu run scenarios/paper/*.toml --results results
+	$(BIN)/cvfmu run scenarios/models/*.toml --results results
 	$(BIN)/cvfmu run scenarios/chains/*.ssp --engine all --results results
 	$(BIN)/cvfmu study scenarios/study/*.toml --results results
 	$(BIN)/cvfmu report --results results
