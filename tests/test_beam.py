@@ -115,9 +115,9 @@ def test_mass_matrix_and_forces_match_lagrange(n_modes, seed):
     oracle = LagrangeOracle(beam)
     rng = np.random.default_rng(seed)
     q, u = random_state(beam, rng)
-    M = beam.mass_matrix(0.0, q)
+    M = beam.mass_matrix(0.0, q, ())
     np.testing.assert_allclose(M, oracle.M(q[:-1]), rtol=0, atol=1e-8 * np.abs(M).max())
-    f = beam.forces(0.0, q, u)
+    f = beam.forces(0.0, q, u, ())
     f_oracle = oracle.f(q[:-1], u, q[-1])
     np.testing.assert_allclose(f, f_oracle, rtol=0, atol=1e-8 * np.abs(f_oracle).max())
 
@@ -151,11 +151,11 @@ def test_linearized_constraints_and_contact_kinematics_agree_to_second_order():
         qe, ue = q.copy(), u.copy()
         qe[:v] *= eps
         ue[:v] *= eps
-        G, _ = beam.constraints(0.0, qe)
+        G, _ = beam.constraints(0.0, qe, ())
         ue[v + 1], ue[v + 2] = 0.0, 0.0
         ue[[v + 1, v + 2]] = -G[:, :v + 1] @ ue[:v + 1]  # on the linearized constraints
         normal, xdot = exact_constraints(beam, qe, ue)
-        errors.append((np.max(np.abs(normal)), abs(beam.qdot(0.0, qe, ue)[-1] - xdot)))
+        errors.append((np.max(np.abs(normal)), abs(beam.qdot(0.0, qe, ue, ())[-1] - xdot)))
     ratios = np.array(errors[0]) / np.array(errors[1])
     assert np.all((ratios > 3.5) & (ratios < 4.5)), (errors, ratios)
 
@@ -164,10 +164,10 @@ def test_gamma_is_minus_gdot_u():
     beam = Beam(Beam.Parameters(n_modes=6))
     rng = np.random.default_rng(9)
     q, u = random_state(beam, rng)
-    qdot = beam.qdot(0.0, q, u)
+    qdot = beam.qdot(0.0, q, u, ())
     h = 1e-6
-    Gdot = (beam.constraints(0, q + h * qdot)[0] - beam.constraints(0, q - h * qdot)[0]) / (2 * h)
-    np.testing.assert_allclose(beam.gamma(0.0, q, u), -Gdot @ u, rtol=1e-7, atol=1e-9)
+    Gdot = (beam.constraints(0, q + h * qdot, ())[0] - beam.constraints(0, q - h * qdot, ())[0]) / (2 * h)
+    np.testing.assert_allclose(beam.gamma(0.0, q, u, ()), -Gdot @ u, rtol=1e-7, atol=1e-9)
 
 
 def test_static_start_of_a_rigid_beam_holds_its_weight_along_the_incline():

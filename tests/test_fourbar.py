@@ -13,6 +13,7 @@ L = 0.2
 RHO = 5.0
 J = RHO * L ** 3
 Q0 = np.radians([60.0, 0.0, -60.0])
+NO_TORQUE = (0.0,)  # the input values w: the crank torque
 
 
 def test_initial_kinetic_energy_is_seven_sixths_rho_l3_u1_squared():
@@ -24,7 +25,7 @@ def test_initial_kinetic_energy_is_seven_sixths_rho_l3_u1_squared():
 
 def test_paper_coefficients_at_start():
     fb = FourBar()
-    G, _ = fb.constraints(0.0, Q0)
+    G, _ = fb.constraints(0.0, Q0, NO_TORQUE)
     C = -np.linalg.solve(G[:, 1:], G[:, :1])
     assert C[0, 0] == pytest.approx(-0.5, abs=1e-14)  # C21, Eq. (27)
     assert C[1, 0] == pytest.approx(1.0, abs=1e-14)  # C31, Eq. (28)
@@ -62,11 +63,10 @@ def test_mass_matrix_and_forces_match_lagrange(lagrange_oracle, seed):
     torque = rng.normal()
     q, u = rng.uniform(-np.pi, np.pi, 3), rng.normal(size=3)
     fb = FourBar(FourBar.Parameters(*lengths, lD=1.0, rho=rho))
-    fb.input_values["torque"] = torque
     args = (q, u, lengths, rho, torque)
-    np.testing.assert_allclose(fb.mass_matrix(0.0, q), np.array(M_of(*args), float),
+    np.testing.assert_allclose(fb.mass_matrix(0.0, q, NO_TORQUE), np.array(M_of(*args), float),
                                rtol=1e-10, atol=1e-12)
-    np.testing.assert_allclose(fb.forces(0.0, q, u), np.array(f_of(*args), float).ravel(),
+    np.testing.assert_allclose(fb.forces(0.0, q, u, (torque,)), np.array(f_of(*args), float).ravel(),
                                rtol=1e-10, atol=1e-12)
 
 
@@ -76,8 +76,8 @@ def test_gamma_is_minus_gdot_u():
     fb = FourBar()
     q, u = rng.uniform(-np.pi, np.pi, 3), rng.normal(size=3)
     h = 1e-6
-    Gdot = (fb.constraints(0, q + h * u)[0] - fb.constraints(0, q - h * u)[0]) / (2 * h)
-    np.testing.assert_allclose(fb.gamma(0.0, q, u), -Gdot @ u, rtol=1e-8, atol=1e-10)
+    Gdot = (fb.constraints(0, q + h * u, NO_TORQUE)[0] - fb.constraints(0, q - h * u, NO_TORQUE)[0]) / (2 * h)
+    np.testing.assert_allclose(fb.gamma(0.0, q, u, NO_TORQUE), -Gdot @ u, rtol=1e-8, atol=1e-10)
 
 
 def eq30(fb, q, u):
@@ -86,7 +86,7 @@ def eq30(fb, q, u):
     p = fb.params
     c21 = -p.lA * s13 / (p.lB * s23)  # Eq. (27) for general lengths
     c31 = p.lA * s12 / (p.lC * s23)  # Eq. (28)
-    M = fb.mass_matrix(0.0, q)
+    M = fb.mass_matrix(0.0, q, NO_TORQUE)
     m_hat = M[0] + c21 * M[1] + c31 * M[2]
     u1 = m_hat @ u / (m_hat[0] + c21 * m_hat[1] + c31 * m_hat[2])
     return np.array([u1, c21 * u1, c31 * u1])
@@ -96,10 +96,11 @@ def eq30(fb, q, u):
 def test_g_form_reimposition_equals_eq30(seed):
     rng = np.random.default_rng(seed)
     fb = FourBar()
-    q, _ = fb.consistent_start(np.array([rng.uniform(0.3, 1.3), 0.2, -0.8]), np.zeros(3))
+    q, _ = fb.consistent_start(np.array([rng.uniform(0.3, 1.3), 0.2, -0.8]), np.zeros(3),
+                               NO_TORQUE)
     u = rng.normal(scale=0.1, size=3)
-    G, g = fb.constraints(0.0, q)
-    u_new = impose(fb.mass_matrix(0.0, q), G, g, u)
+    G, g = fb.constraints(0.0, q, NO_TORQUE)
+    u_new = impose(fb.mass_matrix(0.0, q, NO_TORQUE), G, g, u)
     np.testing.assert_allclose(u_new, eq30(fb, q, u), rtol=0, atol=1e-14)
 
 
@@ -107,12 +108,12 @@ def test_g_form_reimposition_is_finite_at_a_toggle_position():
     fb = FourBar()
     # q2 = q3: B and C collinear, so Eqs. (27)-(28) divide by zero; G keeps full rank
     q = np.array([math.pi / 3, 0.0, 0.0])
-    G, g = fb.constraints(0.0, q)
+    G, g = fb.constraints(0.0, q, NO_TORQUE)
     assert np.linalg.matrix_rank(G) == 2
     u = np.array([0.1, -0.05, 0.02])
     with pytest.raises(ZeroDivisionError):
         eq30(fb, q, u)
-    u_new = impose(fb.mass_matrix(0.0, q), G, g, u)
+    u_new = impose(fb.mass_matrix(0.0, q, NO_TORQUE), G, g, u)
     assert np.all(np.isfinite(u_new))
     assert np.max(np.abs(G @ u_new - g)) < 1e-16
 
@@ -123,7 +124,7 @@ def test_reimpose_1000s_holds_constraints_and_invariants(fourbar_reimpose_1000):
     fb = FourBar()
     q = np.column_stack([r["q1"], r["q2"], r["q3"]])
     u = np.column_stack([r["u1"], r["u2"], r["u3"]])
-    g_residual = np.array([np.max(np.abs(fb.constraints(0, qi)[0] @ ui)) for qi, ui in zip(q, u)])
+    g_residual = np.array([np.max(np.abs(fb.constraints(0, qi, NO_TORQUE)[0] @ ui)) for qi, ui in zip(q, u)])
     assert np.max(g_residual[1:]) <= 1e-15  # every step after the first
     # Eq. (13)'s V divides by sin(q2 - q3): bounded by rounding away from the toggles
     away = np.abs(np.sin(r["q2"] - r["q3"])) > 1e-2

@@ -59,7 +59,7 @@ def test_every_integrator_reimposes_after_every_step(integrator):
     r = run("fourbar", 60.0, integrator=integrator, rtol=1e-8, atol=1e-10)
     assert r.info["status"] == "ok", r.info["message"]
     fb = FourBar()
-    residual = [np.max(np.abs(fb.constraints(0, np.array([a, b, c]))[0] @ np.array([d, e, f])))
+    residual = [np.max(np.abs(fb.constraints(0, np.array([a, b, c]), (0.0,))[0] @ np.array([d, e, f])))
                 for a, b, c, d, e, f in zip(*(r[k] for k in ("q1", "q2", "q3", "u1", "u2", "u3")))]
     assert max(residual[1:]) < 1e-15
     assert abs(r["KE"][-1] / r["KE"][0] - 1) < 1e-5

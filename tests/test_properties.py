@@ -25,9 +25,9 @@ def watch(sim):
     method = sim.method
 
     def check(s):
-        q, u = method.split(s.t, s.y)
-        G, g = s.mech.constraints(s.t, q)
-        M = s.mech.mass_matrix(s.t, q)
+        q, u = method.split(s.t, s.y, s.w)
+        G, g = s.mech.constraints(s.t, q, s.w)
+        M = s.mech.mass_matrix(s.t, q, s.w)
         scale = np.max(np.abs(G), initial=1.0) * np.max(np.abs(u), initial=1.0)
         residual = np.max(np.abs(G @ u - g), initial=0.0) / scale
         sigma = np.linalg.svd(np.linalg.solve(np.linalg.cholesky(M), G.T), compute_uv=False)
@@ -54,7 +54,7 @@ def test_fourbar_reimpose_holds_constraints_and_never_adds_energy(lengths, q1, q
     assume(lD > 0.05)
     fb = FourBar(FourBar.Parameters(lA, lB, lC, lD, rho, gravity=gravity,
                                     joint_damping=damping))
-    G = fb.constraints(0.0, np.array([q1, q2, q3]))[0]
+    G = fb.constraints(0.0, np.array([q1, q2, q3]), (0.0,))[0]
     assume(abs(np.linalg.det(G[:, 1:])) > 1e-3 * lB * lC)  # C exists at the start
     sim = Simulation(fb, start={"q1": q1, "q2": q2, "q3": q3, "u1": u1})
     worst, check = watch(sim)
@@ -71,11 +71,11 @@ def test_fourbar_reimpose_holds_constraints_and_never_adds_energy(lengths, q1, q
        u=st.tuples(*[st.floats(-100.0, 100.0)] * 3))
 def test_tricycle_reimpose_lands_on_the_constraints_from_anywhere(mA, IA, L, q4, paper, u):
     tri = Tricycle(Tricycle.Parameters(mA=mA, IA=IA, L=L, paper_c31=paper))
-    tri.input_values["q4"] = q4
     sim = Simulation(tri, start=dict(zip(("u1", "u2", "u3"), u)))
+    sim.set_input("q4", q4)
     worst, check = watch(sim)
     sim.advance_to(0.5, on_step=check)
-    c21, c31 = tri.coefficients()
+    c21, c31 = tri.coefficients(sim.w)
     assert worst["residual"] <= 8 * EPS * (1 + abs(c21) + abs(c31))
     assert worst["gain"] <= 16 * EPS
 

@@ -50,17 +50,17 @@ def test_fourbar_rederived_equals_the_hand_written_one_at_20_states():
     rng = np.random.default_rng(20)
     for _ in range(20):
         q, u, torque = rng.uniform(-np.pi, np.pi, 3), rng.normal(size=3), rng.normal()
-        hand.input_values["torque"] = generated.input_values["torque"] = torque
-        for a, b in ((hand.mass_matrix(0, q), generated.mass_matrix(0, q)),
-                     (hand.forces(0, q, u), generated.forces(0, q, u)),
-                     (hand.constraints(0, q)[0], generated.constraints(0, q)[0]),
-                     (hand.constraints(0, q)[1], generated.constraints(0, q)[1]),
-                     (hand.gamma(0, q, u), generated.gamma(0, q, u)),
-                     (hand.holonomic(0, q)[0], generated.holonomic(0, q)[0]),
-                     (hand.holonomic(0, q)[1], generated.holonomic(0, q)[1])):
+        w = (torque,)
+        for a, b in ((hand.mass_matrix(0, q, w), generated.mass_matrix(0, q, w)),
+                     (hand.forces(0, q, u, w), generated.forces(0, q, u, w)),
+                     (hand.constraints(0, q, w)[0], generated.constraints(0, q, w)[0]),
+                     (hand.constraints(0, q, w)[1], generated.constraints(0, q, w)[1]),
+                     (hand.gamma(0, q, u, w), generated.gamma(0, q, u, w)),
+                     (hand.holonomic(0, q, w)[0], generated.holonomic(0, q, w)[0]),
+                     (hand.holonomic(0, q, w)[1], generated.holonomic(0, q, w)[1])):
             np.testing.assert_allclose(b, a, rtol=0, atol=1e-12)
-        mine = generated.outputs(0, q, u)
-        for name, value in hand.outputs(0, q, u).items():
+        mine = generated.outputs(0, q, u, w)
+        for name, value in hand.outputs(0, q, u, w).items():
             assert mine[name] == pytest.approx(value, abs=1e-12)
 
 
@@ -77,14 +77,13 @@ def test_tricycle_rederived_equals_the_hand_written_one_at_20_states():
 
     for _ in range(20):
         q, u = rng.uniform(-3, 3, 3), 5 * rng.normal(size=3)
-        inputs = {"F": rng.normal(), "q4": rng.uniform(-1.4, 1.4)}
-        hand.input_values.update(inputs)
-        generated.input_values.update(inputs)
-        for a, b in ((hand.mass_matrix(0, q), generated.mass_matrix(0, q)),
-                     (hand.forces(0, q, u), generated.forces(0, q, u)),
-                     (hand.qdot(0, q, u), generated.qdot(0, q, u)),
-                     (paper_form(*hand.constraints(0, q)), paper_form(*generated.constraints(0, q))),
-                     (hand.gamma(0, q, u), generated.gamma(0, q, u))):
+        w = (rng.normal(), rng.uniform(-1.4, 1.4))  # F, q4
+        for a, b in ((hand.mass_matrix(0, q, w), generated.mass_matrix(0, q, w)),
+                     (hand.forces(0, q, u, w), generated.forces(0, q, u, w)),
+                     (hand.qdot(0, q, u, w), generated.qdot(0, q, u, w)),
+                     (paper_form(*hand.constraints(0, q, w)),
+                      paper_form(*generated.constraints(0, q, w))),
+                     (hand.gamma(0, q, u, w), generated.gamma(0, q, u, w))):
             np.testing.assert_allclose(b, a, rtol=0, atol=1e-12)
 
 

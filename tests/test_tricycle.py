@@ -17,7 +17,7 @@ TOL = dict(rtol=1e-10, atol=1e-10)
 def test_geometric_coefficients_follow_from_the_wheel_positions():
     """No side slip at A-bar (x = -L/2) and at the steered A-hat (x = +L/2), solved by hand."""
     tri = Tricycle(Tricycle.Parameters(L=2.0))
-    G, _ = tri.constraints(0.0, np.zeros(0))
+    G, _ = tri.constraints(0.0, np.zeros(0), tri.input_start())
     u1 = 3.0
     u = np.array([u1, 0.5 * math.tan(Q4) * u1, math.tan(Q4) / 2.0 * u1])
     v_rear_a2 = u[1] - 1.0 * u[2]
@@ -45,11 +45,11 @@ def test_none_keeps_the_violation_constant():
 def test_corrected_eq34_is_the_imposition():
     tri = Tricycle(Tricycle.Parameters(paper_c31=True))
     p = tri.params
-    c21, c31 = tri.coefficients()
+    c21, c31 = tri.coefficients(tri.input_start())
     u1 = (p.mA * U0[0] + c21 * p.mA * U0[1] + c31 * p.IA * U0[2]) / (
         p.mA * (1 + c21 ** 2) + c31 ** 2 * p.IA)
-    G, g = tri.constraints(0.0, np.zeros(0))
-    u = impose(tri.mass_matrix(0.0, np.zeros(0)), G, g, U0)
+    G, g = tri.constraints(0.0, np.zeros(0), tri.input_start())
+    u = impose(tri.mass_matrix(0.0, np.zeros(0), tri.input_start()), G, g, U0)
     np.testing.assert_allclose(u, [u1, c21 * u1, c31 * u1], rtol=1e-14)
 
 
@@ -62,7 +62,7 @@ def test_reimpose_holds_the_constraints_and_the_exact_straight_line():
     assert np.all(np.max(np.abs(V[1:]), axis=1) <= bound[1:])
     # Kane's Eq. (8) with u2 = C21 u1, u3 = C31 u1: (mA (1 + C21^2) + IA C31^2) u1' = F
     tri = Tricycle(Tricycle.Parameters(paper_c31=True))
-    c21, c31 = tri.coefficients()
+    c21, c31 = tri.coefficients(tri.input_start())
     slope = 10.0 / (0.01 * (1 + c21 ** 2) + 0.25 * c31 ** 2)
     t, u1 = r["time"][1:], r["u1"][1:]
     # rounding: the gyroscopic forces mA u2 u3 (~1e6 N at the end) cancel to leave F = 10 N

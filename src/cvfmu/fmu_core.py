@@ -177,7 +177,7 @@ class MechanismCore(UnitCore):
         self._add_refusal_count()
         q0 = np.array([s.start for s in probe.coordinates])
         u0 = np.array([s.start for s in probe.speeds])
-        if probe.terminal_event(0.0, q0, u0) is not None:
+        if probe.terminal_event(0.0, q0, u0, probe.input_start()) is not None:
             self._add("stopped", bool, False, "the motion has reached its end event", "",
                       OUTPUT)
             self._add("t_event", float, 0.0, "time of the end event [s] (0 before it)", "s",

@@ -14,7 +14,8 @@ pseudo-inverse (a rank-revealing least-squares solve) keeps it defined where G i
 loses rank.
 
 A method object owns the layout of the integrated state y = [q, speeds, extra] and gives
-the integrator its right-hand side ``rhs(t, y)`` and its ``post_step(t, y)`` hook.
+the integrator its right-hand side ``rhs(t, y, w)`` and its ``post_step(t, y, w)`` hook, w
+the input values held over the step.
 """
 from __future__ import annotations
 
@@ -141,28 +142,29 @@ class Method:
     def quadratures(self, y: np.ndarray) -> np.ndarray:
         return y[self.size - self.n_quad:]
 
-    def split(self, t: float, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def split(self, t: float, y: np.ndarray, w: tuple) -> tuple[np.ndarray, np.ndarray]:
         """(q, u) with all n speeds, from the integrated state."""
         return y[:self.nq], y[self.nq:self.nq + self.n]
 
     # integration ---------------------------------------------------------------------------
-    def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
-        q, u = self.split(t, y)
-        qdot, M, f, G, gamma = self.mech.dynamics(t, q, u)
-        udot = constrained_accelerations(M, f, G, self.acceleration_target(t, q, u, y, gamma))
-        return np.concatenate([qdot, udot, self.own_rate(t, q, u),
-                               self.quadrature_rates(t, q, u)])
+    def rhs(self, t: float, y: np.ndarray, w: tuple) -> np.ndarray:
+        q, u = self.split(t, y, w)
+        qdot, M, f, G, gamma = self.mech.dynamics(t, q, u, w)
+        target = self.acceleration_target(t, q, u, y, gamma, w)
+        udot = constrained_accelerations(M, f, G, target)
+        return np.concatenate([qdot, udot, self.own_rate(t, q, u, w),
+                               self.quadrature_rates(t, q, u, w)])
 
-    def acceleration_target(self, t, q, u, y, gamma) -> np.ndarray:
+    def acceleration_target(self, t, q, u, y, gamma, w) -> np.ndarray:
         return gamma
 
-    def own_rate(self, t, q, u) -> np.ndarray:
+    def own_rate(self, t, q, u, w) -> np.ndarray:
         return np.zeros(0)
 
-    def quadrature_rates(self, t, q, u) -> np.ndarray:
-        return self.mech.quadrature_rates(t, q, u) if self.n_quad else np.zeros(0)
+    def quadrature_rates(self, t, q, u, w) -> np.ndarray:
+        return self.mech.quadrature_rates(t, q, u, w) if self.n_quad else np.zeros(0)
 
-    post_step: Callable[[float, np.ndarray], np.ndarray | None] | None = None
+    post_step: Callable[[float, np.ndarray, tuple], np.ndarray | None] | None = None
     energy_change = 0.0  # kinetic energy the last post_step removed [J]; only reimpose's moves
 
 
@@ -191,17 +193,17 @@ class Baumgarte(Method):
     def n_own(self) -> int:
         return self.m if self._integral else 0
 
-    def acceleration_target(self, t, q, u, y, gamma):
-        G, g = self.mech.constraints(t, q)
+    def acceleration_target(self, t, q, u, y, gamma, w):
+        G, g = self.mech.constraints(t, q, w)
         target = gamma - 2.0 * self.alpha * (G @ u - g)
         if self._integral:
             target = target - self.beta ** 2 * y[self.nq + self.n:self.nq + self.n + self.m]
         return target
 
-    def own_rate(self, t, q, u):
+    def own_rate(self, t, q, u, w):
         if not self._integral:
             return np.zeros(0)
-        G, g = self.mech.constraints(t, q)
+        G, g = self.mech.constraints(t, q, w)
         return G @ u - g
 
 
@@ -217,41 +219,42 @@ class Reimpose(Method):
     def __init__(self, mechanism: Mechanism, project_positions: bool = False,
                  position_tol: float = 1e-14, max_newton: int = 20):
         super().__init__(mechanism)
-        if project_positions and mechanism.holonomic(0.0, np.zeros(self.nq)) is None:
+        if project_positions and mechanism.holonomic(0.0, np.zeros(self.nq),
+                                                     mechanism.input_start()) is None:
             raise ParameterError(f"`project_positions` needs holonomic constraints; "
                                  f"mechanism {mechanism.name!r} has none")
         self.project_positions = project_positions
         self.position_tol = position_tol
         self.max_newton = max_newton
 
-    def post_step(self, t: float, y: np.ndarray) -> np.ndarray:
+    def post_step(self, t: float, y: np.ndarray, w: tuple) -> np.ndarray:
         mech = self.mech
-        q, u = self.split(t, y)
+        q, u = self.split(t, y, w)
         if self.project_positions:
-            q = self.project_coordinates(t, q)
-        G, g = mech.constraints(t, q)
-        M = mech.mass_matrix(t, q)
+            q = self.project_coordinates(t, q, w)
+        G, g = mech.constraints(t, q, w)
+        M = mech.mass_matrix(t, q, w)
         u_new = impose(M, G, g, u)
         # KE(u) - KE(u+) as 1/2 (u - u+)^T M (u + u+): no cancellation of two large terms
         self.energy_change = 0.5 * (u - u_new) @ M @ (u + u_new)
         return np.concatenate([q, u_new, y[self.nq + self.n:]])
 
-    def project_coordinates(self, t: float, q: np.ndarray) -> np.ndarray:
+    def project_coordinates(self, t: float, q: np.ndarray, w: tuple) -> np.ndarray:
         """q+ = q - A M^-1 G_h^T (G_h M^-1 G_h^T)^+ Phi with G_h = Phi_q A, iterated to
         |Phi| <= tol: the position step is the image of a speed-space step in the mass
         metric (with q' = u simply M^-1 Phi_q^T ...)."""
         mech = self.mech
-        M = mech.mass_matrix(t, q)  # metric frozen at the step's end
-        A = mech.speed_map(t, q)
+        M = mech.mass_matrix(t, q, w)  # metric frozen at the step's end
+        A = mech.speed_map(t, q, w)
         for _ in range(self.max_newton):
-            Phi, Phi_q = mech.holonomic(t, q)
+            Phi, Phi_q = mech.holonomic(t, q, w)
             if np.max(np.abs(Phi)) <= self.position_tol:
                 return q
             if A is None:
                 q = q - MassMetric(M, Phi_q).correction(Phi)
             else:
                 q = q - A @ MassMetric(M, Phi_q @ A).correction(Phi)
-        Phi, _ = mech.holonomic(t, q)
+        Phi, _ = mech.holonomic(t, q, w)
         if np.max(np.abs(Phi)) <= 100 * self.position_tol:
             return q
         raise StepFailure(f"position projection did not converge: max|Phi| = "
@@ -262,8 +265,8 @@ class Eliminate(Method):
     """The paper's first approach: only the independent speeds u_I are integrated.
 
     u_D = G_D^-1 (g - G_I u_I) (Eq. 11 with C = -G_D^-1 G_I, D = G_D^-1 g), and Kane's
-    constrained equations (8): (T^T M T) u_I' = T^T (f - M w), where T = du/du_I and
-    w = [0; G_D^-1 gamma] collects the terms of u' that do not depend on u_I'.
+    constrained equations (8): (T^T M T) u_I' = T^T (f - M s), where T = du/du_I and
+    s = [0; G_D^-1 gamma] collects the terms of u' that do not depend on u_I'.
     Undefined where G_D is singular (the four-bar's toggle positions): there the step
     fails with a message saying so.
     """
@@ -285,9 +288,9 @@ class Eliminate(Method):
     def initial_state(self, q, u):
         return np.concatenate([q, u[self.ind], np.zeros(self.n_quad)])
 
-    def _dependent_solve(self, t, q, rhs):
+    def _dependent_solve(self, t, q, w, rhs):
         """G_D^-1 rhs, or a StepFailure where G_D is singular (C does not exist)."""
-        G, g = self.mech.constraints(t, q)
+        G, g = self.mech.constraints(t, q, w)
         G_D = G[:, self.dep]
         ratio = abs(np.linalg.det(G_D)) / np.prod(np.linalg.norm(G_D, axis=0))
         if not ratio > self.singular_ratio:
@@ -296,30 +299,31 @@ class Eliminate(Method):
                               f"approach is undefined here, use method 'reimpose'")
         return G, g, np.linalg.solve(G_D, rhs(G, g))
 
-    def split(self, t, y):
+    def split(self, t, y, w):
         q = y[:self.nq]
         u_I = y[self.nq:self.nq + self.n_speeds]
-        G, g, u_D = self._dependent_solve(t, q, lambda G, g: g - G[:, self.ind] @ u_I)
+        G, g, u_D = self._dependent_solve(t, q, w, lambda G, g: g - G[:, self.ind] @ u_I)
         u = np.empty(self.n)
         u[self.ind], u[self.dep] = u_I, u_D
         return q, u
 
-    def rhs(self, t, y):
+    def rhs(self, t, y, w):
         mech = self.mech
-        q, u = self.split(t, y)
+        q, u = self.split(t, y, w)
         p = len(self.ind)
-        gamma = mech.gamma(t, q, u)
+        gamma = mech.gamma(t, q, u, w)
         # one solve gives C = -G_D^-1 G_I and the gamma part of u_D'
         _, _, X = self._dependent_solve(
-            t, q, lambda G, g: np.column_stack([G[:, self.ind], gamma]))
+            t, q, w, lambda G, g: np.column_stack([G[:, self.ind], gamma]))
         T = np.zeros((self.n, p))
         T[self.ind, range(p)] = 1.0
         T[self.dep] = -X[:, :p]
-        w = np.zeros(self.n)
-        w[self.dep] = X[:, p]
-        M = mech.mass_matrix(t, q)
-        uidot = np.linalg.solve(T.T @ M @ T, T.T @ (mech.forces(t, q, u) - M @ w))
-        return np.concatenate([mech.qdot(t, q, u), uidot, self.quadrature_rates(t, q, u)])
+        shift = np.zeros(self.n)
+        shift[self.dep] = X[:, p]
+        M = mech.mass_matrix(t, q, w)
+        uidot = np.linalg.solve(T.T @ M @ T, T.T @ (mech.forces(t, q, u, w) - M @ shift))
+        return np.concatenate([mech.qdot(t, q, u, w), uidot,
+                               self.quadrature_rates(t, q, u, w)])
 
 
 def _gains(name: str, values, m: int) -> np.ndarray:

@@ -15,7 +15,8 @@ holonomic constraints     Phi(q, t) = 0, Phi_q A = G (if any)
 ========================  ====================================  ==========
 
 A mechanism knows physics only; the methods in :mod:`cvfmu.methods` know
-this matrix form only.
+this matrix form only. Mechanisms hold no state: the input values ``w`` (a tuple in the
+order of :attr:`Mechanism.inputs`) are passed to every function that reads them.
 """
 from __future__ import annotations
 
@@ -131,7 +132,10 @@ class Mechanism(abc.ABC):
         params = self.Parameters() if params is None else params
         validate_parameters(params)
         self.params = params
-        self.input_values = {s.name: 0.0 for s in self.inputs}
+
+    def input_start(self) -> tuple[float, ...]:
+        """The inputs' start values, in the order of :attr:`inputs` (a ``w``)."""
+        return tuple(float(s.start) for s in self.inputs)
 
     # -- layout (class or instance attributes, or properties) ----------------------------------
     #: the generalized coordinates q, in order (nq,)
@@ -156,26 +160,27 @@ class Mechanism(abc.ABC):
 
     # -- physics --------------------------------------------------------------------------------
     @abc.abstractmethod
-    def mass_matrix(self, t: float, q: np.ndarray) -> np.ndarray:
+    def mass_matrix(self, t: float, q: np.ndarray, w: tuple) -> np.ndarray:
         """M : (n, n), symmetric positive definite, Eq. (7)."""
 
     @abc.abstractmethod
-    def forces(self, t: float, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def forces(self, t: float, q: np.ndarray, u: np.ndarray, w: tuple) -> np.ndarray:
         """f : (n,), so that M u' = f is Fr + Fr* = 0 of the unconstrained system, Eq. (1)."""
 
     @abc.abstractmethod
-    def qdot(self, t: float, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def qdot(self, t: float, q: np.ndarray, u: np.ndarray, w: tuple) -> np.ndarray:
         """q' = A u + b : (nq,), Eq. (10)."""
 
     @abc.abstractmethod
-    def constraints(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def constraints(self, t: float, q: np.ndarray, w: tuple) -> tuple[np.ndarray, np.ndarray]:
         """(G, g) : ((m, n), (m,)), velocity constraints G u = g, Eq. (2)."""
 
     @abc.abstractmethod
-    def gamma(self, t: float, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def gamma(self, t: float, q: np.ndarray, u: np.ndarray, w: tuple) -> np.ndarray:
         """gamma = g' - G' u : (m,), right side of the acceleration constraints, Eq. (12)."""
 
-    def holonomic(self, t: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    def holonomic(self, t: float, q: np.ndarray,
+                  w: tuple) -> tuple[np.ndarray, np.ndarray] | None:
         """(Phi, Phi_q) for holonomic constraints Phi(q, t) = 0, or None if there are none.
 
         Phi_q is (h, nq); with q' = A u + b its rows in speed space are Phi_q A
@@ -183,33 +188,35 @@ class Mechanism(abc.ABC):
         """
         return None
 
-    def speed_map(self, t: float, q: np.ndarray) -> np.ndarray | None:
+    def speed_map(self, t: float, q: np.ndarray, w: tuple) -> np.ndarray | None:
         """A of q' = A u + b (nq, n), or None where A = I (q' = u)."""
         return None
 
-    def dynamics(self, t: float, q: np.ndarray, u: np.ndarray):
+    def dynamics(self, t: float, q: np.ndarray, u: np.ndarray, w: tuple):
         """(q', M, f, G, gamma) at one state: what one right-hand side needs.
 
         Generated mechanisms evaluate these in one call that shares subexpressions.
         """
-        G, _ = self.constraints(t, q)
-        return (self.qdot(t, q, u), self.mass_matrix(t, q), self.forces(t, q, u), G,
-                self.gamma(t, q, u))
+        G, _ = self.constraints(t, q, w)
+        return (self.qdot(t, q, u, w), self.mass_matrix(t, q, w), self.forces(t, q, u, w), G,
+                self.gamma(t, q, u, w))
 
-    def outputs(self, t: float, q: np.ndarray, u: np.ndarray,
+    def outputs(self, t: float, q: np.ndarray, u: np.ndarray, w: tuple,
                 wanted: set[str] | None = None) -> dict[str, float]:
         """Values of :attr:`extra_outputs` at (t, q, u): those in ``wanted``, or all (None)."""
         return {}
 
-    def quadrature_rates(self, t: float, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def quadrature_rates(self, t: float, q: np.ndarray, u: np.ndarray, w: tuple) -> np.ndarray:
         """Time derivatives of the :attr:`quadratures` (len(quadratures),)."""
         return np.zeros(0)
 
-    def terminal_event(self, t: float, q: np.ndarray, u: np.ndarray) -> float | None:
+    def terminal_event(self, t: float, q: np.ndarray, u: np.ndarray,
+                       w: tuple) -> float | None:
         """A function whose crossing from positive to zero ends the motion, or None."""
         return None
 
-    def consistent_start(self, q: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def consistent_start(self, q: np.ndarray, u: np.ndarray,
+                         w: tuple) -> tuple[np.ndarray, np.ndarray]:
         """Complete the dependent q and u from the independent ones (default: as given)."""
         return q, u
 
@@ -217,25 +224,25 @@ class Mechanism(abc.ABC):
         """Inputs a host may change during the run (the others keep their start value)."""
         return self.inputs
 
-    def check_inputs(self) -> None:
-        """Raise :class:`ParameterError` if the current input values are out of range."""
-        for name, value in self.input_values.items():
+    def check_inputs(self, w: tuple) -> None:
+        """Raise :class:`ParameterError` if input values ``w`` are out of range."""
+        for name, value in zip(names(self.inputs), w):
             if not math.isfinite(value):
                 raise ParameterError(f"input `{name}` must be finite, got {value!r}")
 
     # -- the paper's measure ----------------------------------------------------------------
-    def violation(self, t: float, q: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def violation(self, t: float, q: np.ndarray, u: np.ndarray, w: tuple) -> np.ndarray:
         """V_k = u_k - sum_r C_kr u_r - D_k : (m,), Eq. (13).
 
         Computed from the G form as V = G_D^-1 (G u - g), with G_D the dependent columns:
         identical to Eq. (13) wherever C exists. Where G_D is singular (the four-bar's
         toggle positions) the least-squares value is returned, so V stays finite.
         """
-        return self.violation_and_residual(t, q, u)[0]
+        return self.violation_and_residual(t, q, u, w)[0]
 
-    def violation_and_residual(self, t, q, u) -> tuple[np.ndarray, np.ndarray]:
+    def violation_and_residual(self, t, q, u, w) -> tuple[np.ndarray, np.ndarray]:
         """(V of Eq. 13, G u - g in the constraints' own units): see :meth:`violation`."""
-        G, g = self.constraints(t, q)
+        G, g = self.constraints(t, q, w)
         residual = G @ u - g
         G_D = G[:, self.dependent]
         try:

@@ -74,6 +74,8 @@ class Simulation:
             raise ParameterError(f"`integrator` must be one of {', '.join(INTEGRATORS)}, "
                                  f"got {integrator!r}")
         self.mech = mechanism
+        self.inputs = {s.name: float(s.start) for s in mechanism.inputs}  # held over a step
+        self.w = tuple(self.inputs.values())
         self.integrator = integrator
         self.rtol = _positive("rtol", rtol)
         self.atol = _positive("atol", atol)
@@ -91,7 +93,7 @@ class Simulation:
         self.cpu_time = 0.0
         self.solver = None
         self._inputs_changed = False
-        self.has_event = mechanism.terminal_event(t0, q, u) is not None
+        self.has_event = mechanism.terminal_event(t0, q, u, self.w) is not None
         self.stopped = False
         self.t_event = math.nan
         every = (["time"] + names(mechanism.coordinates) + names(mechanism.speeds)
@@ -150,32 +152,34 @@ class Simulation:
         if consistent_start is None:
             consistent_start = mech.consistent_start_default
         if consistent_start:
-            q, u = mech.consistent_start(q, u)
+            q, u = mech.consistent_start(q, u, mech.input_start())
         return q, u
 
     # -- inputs ------------------------------------------------------------------------------
     def set_input(self, name: str, value: float) -> None:
-        if name not in self.mech.input_values:
+        if name not in self.inputs:
             raise ParameterError(f"unknown input {name!r} for {self.mech.name}; "
-                                 f"allowed: {', '.join(self.mech.input_values)}")
+                                 f"allowed: {', '.join(self.inputs)}")
         value = float(value)
         if not math.isfinite(value):
             raise ParameterError(f"input `{name}` must be finite, got {value!r}")
-        if value != self.mech.input_values[name]:
-            self.mech.input_values[name] = value
+        if value != self.inputs[name]:
+            self.inputs[name] = value
+            self.w = tuple(self.inputs.values())
             self._inputs_changed = True
 
     # -- stepping ----------------------------------------------------------------------------
     def _rhs(self, t, y):
         self.n_rhs += 1
-        return self.method.rhs(t, y)
+        return self.method.rhs(t, y, self.w)
 
     def _post_step(self, t, y):
-        y_new = y if self.method.post_step is None else self.method.post_step(t, y)
+        w = self.w
+        y_new = y if self.method.post_step is None else self.method.post_step(t, y, w)
         self.projection_energy += self.method.energy_change
         if self.track_violation:
-            q, u = self.method.split(t, y_new)
-            V, residual = self.mech.violation_and_residual(t, q, u)
+            q, u = self.method.split(t, y_new, w)
+            V, residual = self.mech.violation_and_residual(t, q, u, w)
             self.max_abs_V = max(self.max_abs_V, float(np.max(np.abs(V), initial=0.0)))
             self.max_residual = max(self.max_residual,
                                     float(np.max(np.abs(residual), initial=0.0)))
@@ -199,7 +203,7 @@ class Simulation:
         saved = self.get_state()
         started = time.process_time()
         try:
-            self.mech.check_inputs()
+            self.mech.check_inputs(self.w)
             solver = self._solver_towards(t_target)
             while solver.status == "running":
                 t_prev, y_prev = solver.t, solver.y.copy()
@@ -231,8 +235,8 @@ class Simulation:
         self.n_steps += 1
 
     def _event_value(self, t, y) -> float:
-        q, u = self.method.split(t, y)
-        return float(self.mech.terminal_event(t, q, u))
+        q, u = self.method.split(t, y, self.w)
+        return float(self.mech.terminal_event(t, q, u, self.w))
 
     def _land_on_event(self, solver, t_prev, y_prev) -> None:
         """Locate the terminal event in the last step and integrate exactly to it."""
@@ -266,14 +270,16 @@ class Simulation:
         mech, wanted = self.mech, self.wanted
         want = (lambda signals: True) if wanted is None else (
             lambda signals: any(s.name in wanted for s in signals))
-        q, u = self.method.split(self.t, self.y)
+        w = self.w
+        q, u = self.method.split(self.t, self.y, w)
         values = {"time": self.t}
         values.update(zip(names(mech.coordinates), q.tolist()))
         values.update(zip(names(mech.speeds), u.tolist()))
         if want(mech.violations):
-            values.update(zip(names(mech.violations), mech.violation(self.t, q, u).tolist()))
+            values.update(zip(names(mech.violations),
+                              mech.violation(self.t, q, u, w).tolist()))
         if want(mech.extra_outputs):
-            values.update(mech.outputs(self.t, q, u, wanted))
+            values.update(mech.outputs(self.t, q, u, w, wanted))
         values.update(zip(names(mech.quadratures), self.method.quadratures(self.y).tolist()))
         values.update(self._counters())
         if self.has_event:
@@ -287,7 +293,7 @@ class Simulation:
     def get_state(self) -> dict[str, Any]:
         """The whole numeric state as plain numbers (JSON-serializable, no pickle)."""
         return {"t": self.t, "y": [float(v) for v in self.y], "h": self.h, **self._counters(),
-                "inputs": dict(self.mech.input_values), "stopped": self.stopped,
+                "inputs": dict(self.inputs), "stopped": self.stopped,
                 "t_event": None if math.isnan(self.t_event) else self.t_event}
 
     def set_state(self, state: Mapping[str, Any]) -> None:
@@ -302,7 +308,8 @@ class Simulation:
         self.t, self.y, self.h = float(state["t"]), y, float(state["h"])
         for name in COUNTERS:
             setattr(self, name, type(getattr(self, name))(state[name]))
-        self.mech.input_values.update(state["inputs"])
+        self.inputs.update(state["inputs"])
+        self.w = tuple(self.inputs.values())
         self.stopped = bool(state["stopped"])
         self.t_event = math.nan if state["t_event"] is None else float(state["t_event"])
         self.solver = None

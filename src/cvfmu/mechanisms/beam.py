@@ -175,7 +175,7 @@ class Beam(Mechanism):
         Q, dQ = m.phi(x), m.dphi(x)
         return x, a, P, dP, Q, dQ, qm
 
-    def mass_matrix(self, t, q):
+    def mass_matrix(self, t, q, w=()):
         v, Mb, L = self.v, self.params.M, self.params.L
         m, qm = self.modes, q[:v]
         s, c = math.sin(q[self.ith]), math.cos(q[self.ith])
@@ -213,7 +213,7 @@ class Beam(Mechanism):
             f[v + 2] -= Mg * (p.L / 2 * c - s * (m.E @ qm))
         return f
 
-    def forces(self, t, q, u):
+    def forces(self, t, q, u, w=()):
         v, Mb, L = self.v, self.params.M, self.params.L
         m, qm, um = self.modes, q[:v], u[:v]
         s, c = math.sin(q[self.ith]), math.cos(q[self.ith])
@@ -228,7 +228,7 @@ class Beam(Mechanism):
         f[v + 2] += -2 * Mb * w * Z5
         return f
 
-    def qdot(self, t, q, u):
+    def qdot(self, t, q, u, w=()):
         x, a, P, dP, Q, dQ, qm = self._at(q)
         v = self.v
         s, c = math.sin(q[self.ith]), math.cos(q[self.ith])
@@ -237,7 +237,7 @@ class Beam(Mechanism):
                 + ((Q @ qm) - x * (dQ @ qm)) * u9)  # Eq. (48), q_{v+3} for q_{v+1}
         return np.concatenate([u, [xdot]])
 
-    def constraints(self, t, q):
+    def constraints(self, t, q, w=()):
         x, a, P, dP, Q, dQ, qm = self._at(q)
         v, D = self.v, self.params.D
         c = math.cos(q[self.ith])
@@ -251,7 +251,7 @@ class Beam(Mechanism):
         G[1, v + 2] = 1.0
         return G, np.zeros(2)
 
-    def gamma(self, t, q, u):
+    def gamma(self, t, q, u, w=()):
         """-G' u, with G' taken along q' = A u + b at the current u."""
         x, a, P, dP, Q, dQ, qm = self._at(q)
         v, D = self.v, self.params.D
@@ -281,7 +281,7 @@ class Beam(Mechanism):
                                + (self.modes.E @ qm) * math.cos(th)) if p.gravity else 0.0
         return gravity + 0.5 * self.stiffness @ (qm * qm)
 
-    def quadrature_rates(self, t, q, u):
+    def quadrature_rates(self, t, q, u, w=()):
         p, um = self.params, u[:self.v]
         rates = []
         if p.drive_force:
@@ -290,7 +290,7 @@ class Beam(Mechanism):
             rates.append(self.damping @ (um * um))
         return np.array(rates)
 
-    def outputs(self, t, q, u, wanted=None):
+    def outputs(self, t, q, u, w=(), wanted=None):
         p, qm = self.params, q[:self.v]
         th = q[self.ith]
         out = {}
@@ -309,11 +309,11 @@ class Beam(Mechanism):
             out["F0"] = self.static_start()[1]
         return out
 
-    def terminal_event(self, t, q, u) -> float:
+    def terminal_event(self, t, q, u, w=()) -> float:
         """x - D: zero when B-bar reaches N-bar-S, where the run ends."""
         return q[self.ix] - self.params.D
 
-    def consistent_start(self, q, u):
+    def consistent_start(self, q, u, w=()):
         return self.static_start()[0], np.zeros(self.v + 3)
 
     consistent_start_default = True

@@ -96,14 +96,14 @@ class FourBar(Mechanism):
         self.gravity_coefficients = p.g * self.lengths * (masses / 2 + outboard)
         self.damping_matrix = p.c_joint * self.PIN_RATES.T @ self.PIN_RATES
 
-    def mass_matrix(self, t, q):
+    def mass_matrix(self, t, q, w):
         return self.c * np.cos(q[:, None] - q[None, :])
 
-    def forces(self, t, q, u):
+    def forces(self, t, q, u, w):
         p = self.params
         f = -(self.c * np.sin(q[:, None] - q[None, :])) @ (u * u)
         if p.crank_torque:
-            f[0] += self.input_values["torque"]
+            f[0] += w[0]  # the torque
         if p.gravity:
             f -= self.gravity_coefficients * np.cos(q)
         if p.joint_damping:
@@ -113,44 +113,44 @@ class FourBar(Mechanism):
     def active_inputs(self):
         return self.inputs if self.params.crank_torque else ()
 
-    def qdot(self, t, q, u):
+    def qdot(self, t, q, u, w):
         return u
 
-    def constraints(self, t, q):
+    def constraints(self, t, q, w):
         G = np.vstack([-self.lengths * np.sin(q), self.lengths * np.cos(q)])
         return G, np.zeros(2)
 
-    def gamma(self, t, q, u):
+    def gamma(self, t, q, u, w):
         u2 = u * u
         return np.array([self.lengths @ (np.cos(q) * u2), self.lengths @ (np.sin(q) * u2)])
 
-    def holonomic(self, t, q):
+    def holonomic(self, t, q, w):
         Phi = np.array([self.lengths @ np.cos(q) - self.params.lD, self.lengths @ np.sin(q)])
-        return Phi, self.constraints(t, q)[0]
+        return Phi, self.constraints(t, q, w)[0]
 
-    def outputs(self, t, q, u, wanted=None):
+    def outputs(self, t, q, u, w, wanted=None):
         out = {}
         if wanted is None or "f1" in wanted:
             out["f1"] = float(self.lengths @ np.cos(q))
         if wanted is None or {"KE", "energy"} & wanted:
-            out["KE"] = float(0.5 * u @ self.mass_matrix(t, q) @ u)
+            out["KE"] = float(0.5 * u @ self.mass_matrix(t, q, w) @ u)
             height = self.gravity_coefficients @ np.sin(q) if self.params.gravity else 0.0
             out["energy"] = out["KE"] + float(height)
         return out
 
-    def consistent_start(self, q, u):
+    def consistent_start(self, q, u, w):
         """Close the loop from q1 (q2, q3 as the initial guess), then u2, u3 from u1."""
         q1 = q[0]
 
         def closure(q23):
-            return self.holonomic(0.0, np.array([q1, *q23]))[0]
+            return self.holonomic(0.0, np.array([q1, *q23]), w)[0]
 
         sol = root(closure, q[1:], tol=1e-14)
         if np.max(np.abs(closure(sol.x))) > 1e-12:
             raise ParameterError(f"the four-bar cannot close with q1_0 = {q1!r} rad and lengths "
                                  f"{dataclasses.asdict(self.params)}: {sol.message}")
         q = np.array([q1, *sol.x])
-        G, g = self.constraints(0.0, q)
+        G, g = self.constraints(0.0, q, w)
         u = u.copy()
         u[1:] = np.linalg.solve(G[:, 1:], g - G[:, 0] * u[0])
         return q, u

@@ -85,7 +85,6 @@ class GeneratedMechanism(Mechanism):
 
     def __init__(self, params=None):
         super().__init__(params)
-        self.input_values = {s.name: s.start for s in self.inputs}
         p = self.params
         values = tuple(float(getattr(p, d["name"])) for d in self.layout["parameters"])
         self.on = tuple(bool(getattr(p, e["name"])) for e in self.layout["effects"])
@@ -93,38 +92,35 @@ class GeneratedMechanism(Mechanism):
         self.k = {name: getattr(code, f"{name}_constants")(values) for name in FUNCTIONS}
         self.n_holonomic = self.layout["n_holonomic"]
 
-    def _w(self):
-        return tuple(self.input_values[s.name] for s in self.inputs)
-
     # -- physics: each a call of the generated code ---------------------------------------------
-    def mass_matrix(self, t, q):
-        return self.code.mass_matrix(t, q, self._w(), self.k["mass_matrix"])
+    def mass_matrix(self, t, q, w):
+        return self.code.mass_matrix(t, q, w, self.k["mass_matrix"])
 
-    def forces(self, t, q, u):
-        return self.code.forces(t, q, u, self._w(), self.on, self.k["forces"])
+    def forces(self, t, q, u, w):
+        return self.code.forces(t, q, u, w, self.on, self.k["forces"])
 
-    def qdot(self, t, q, u):
-        return self.code.qdot(t, q, u, self._w(), self.k["qdot"])
+    def qdot(self, t, q, u, w):
+        return self.code.qdot(t, q, u, w, self.k["qdot"])
 
-    def speed_map(self, t, q):
-        return self.code.speed_map(t, q, self._w(), self.k["speed_map"])
+    def speed_map(self, t, q, w):
+        return self.code.speed_map(t, q, w, self.k["speed_map"])
 
-    def constraints(self, t, q):
-        return self.code.constraints(t, q, self._w(), self.k["constraints"])
+    def constraints(self, t, q, w):
+        return self.code.constraints(t, q, w, self.k["constraints"])
 
-    def gamma(self, t, q, u):
-        return self.code.gamma(t, q, u, self._w(), self.k["gamma"])
+    def gamma(self, t, q, u, w):
+        return self.code.gamma(t, q, u, w, self.k["gamma"])
 
-    def dynamics(self, t, q, u):
-        return self.code.dynamics(t, q, u, self._w(), self.on, self.k["dynamics"])
+    def dynamics(self, t, q, u, w):
+        return self.code.dynamics(t, q, u, w, self.on, self.k["dynamics"])
 
-    def holonomic(self, t, q):
+    def holonomic(self, t, q, w):
         if not self.n_holonomic:
             return None
-        return self.code.holonomic(t, q, self._w(), self.k["holonomic"])
+        return self.code.holonomic(t, q, w, self.k["holonomic"])
 
-    def outputs(self, t, q, u, wanted=None):
-        values = self.code.outputs(t, q, u, self._w(), self.on, self.k["outputs"])
+    def outputs(self, t, q, u, w, wanted=None):
+        values = self.code.outputs(t, q, u, w, self.on, self.k["outputs"])
         return {s.name: float(v) for s, v in zip(self.extra_outputs, values)
                 if wanted is None or s.name in wanted}
 
@@ -134,17 +130,16 @@ class GeneratedMechanism(Mechanism):
         return tuple(s for s, needs in zip(self.inputs, rules)
                      if needs is None or any(self.on[k] for k in needs))
 
-    def check_inputs(self):
-        super().check_inputs()
-        for spec in self.layout["inputs"]:
-            value = self.input_values[spec["name"]]
+    def check_inputs(self, w):
+        super().check_inputs(w)
+        for spec, value in zip(self.layout["inputs"], w):
             low, high = spec["minimum"], spec["maximum"]
             if (low is not None and value < low) or (high is not None and value > high):
                 raise ParameterError(f"input `{spec['name']}` must lie in "
                                      f"[{low}, {high}] {spec['unit']}, got {value:g}")
 
     # -- start -----------------------------------------------------------------------------------
-    def consistent_start(self, q, u):
+    def consistent_start(self, q, u, w):
         """Close the holonomic constraints in the dependent coordinates (Newton's method from
         the given values), then solve the constraint rows for the dependent speeds."""
         q, u = np.array(q, dtype=float), np.array(u, dtype=float)
@@ -154,12 +149,12 @@ class GeneratedMechanism(Mechanism):
             def closure(x):
                 trial = q.copy()
                 trial[dep_q] = x
-                return self.holonomic(0.0, trial)[0]
+                return self.holonomic(0.0, trial, w)[0]
 
             def jacobian(x):
                 trial = q.copy()
                 trial[dep_q] = x
-                return self.holonomic(0.0, trial)[1][:, dep_q]
+                return self.holonomic(0.0, trial, w)[1][:, dep_q]
 
             sol = root(closure, q[dep_q], jac=jacobian, tol=1e-14)
             residual = float(np.max(np.abs(closure(sol.x))))
@@ -173,7 +168,7 @@ class GeneratedMechanism(Mechanism):
             q[dep_q] = sol.x
         dep_u = list(self.dependent)
         if dep_u:
-            G, g = self.constraints(0.0, q)
+            G, g = self.constraints(0.0, q, w)
             ind = [i for i in range(len(u)) if i not in dep_u]
             G_D = G[:, dep_u]
             if not np.linalg.matrix_rank(G_D) == len(dep_u):
@@ -185,9 +180,9 @@ class GeneratedMechanism(Mechanism):
             u[dep_u] = np.linalg.solve(G_D, g - G[:, ind] @ u[ind])
         return q, u
 
-    def check_start(self, q) -> None:
+    def check_start(self, q, w) -> None:
         """Raise ParameterError if M is not positive definite at q (a singular model)."""
-        M = self.mass_matrix(0.0, q)
+        M = self.mass_matrix(0.0, q, w)
         if not np.all(np.isfinite(M)) or not np.allclose(M, M.T, rtol=1e-10, atol=1e-14 *
                                                          max(1.0, float(np.abs(M).max()))):
             raise ParameterError(f"{self.name}: the mass matrix at the start is not finite "

@@ -60,7 +60,6 @@ class Tricycle(Mechanism):
 
     def __init__(self, params=None):
         super().__init__(params)
-        self.input_values = {s.name: s.start for s in self.inputs}
         self.M = np.diag([self.params.mA, self.params.mA, self.params.IA])
         self.zeros = np.zeros(2)
 
@@ -72,33 +71,33 @@ class Tricycle(Mechanism):
                 Signal("y", "m", "n2 coordinate of A* in N"),
                 Signal("heading", "rad", "angle from n1 to a1"))
 
-    def coefficients(self) -> tuple[float, float]:
-        """(C21, C31) of Eq. (33) at the current steering angle."""
-        tan_q4 = math.tan(self.input_values["q4"])
+    def coefficients(self, w) -> tuple[float, float]:
+        """(C21, C31) of Eq. (33) at the steering angle q4 = w[1]."""
+        tan_q4 = math.tan(w[1])
         c31 = (0.5 if self.params.paper_c31 else 1.0) * tan_q4 / self.params.L
         return 0.5 * tan_q4, c31
 
-    def mass_matrix(self, t, q):
+    def mass_matrix(self, t, q, w):
         return self.M
 
-    def forces(self, t, q, u):
+    def forces(self, t, q, u, w):
         mA = self.params.mA
         f = np.array([mA * u[1] * u[2], -mA * u[0] * u[2], 0.0])
         if self.params.drive_force:
-            f[0] += self.input_values["F"]
+            f[0] += w[0]  # F
         return f
 
-    def qdot(self, t, q, u):
+    def qdot(self, t, q, u, w):
         if not self.params.track_position:
             return q[:0]
         c, s = math.cos(q[2]), math.sin(q[2])
         return np.array([u[0] * c - u[1] * s, u[0] * s + u[1] * c, u[2]])
 
-    def constraints(self, t, q):
-        c21, c31 = self.coefficients()
+    def constraints(self, t, q, w):
+        c21, c31 = self.coefficients(w)
         return np.array([[-c21, 1.0, 0.0], [-c31, 0.0, 1.0]]), self.zeros
 
-    def gamma(self, t, q, u):
+    def gamma(self, t, q, u, w):
         return self.zeros
 
     def active_inputs(self):
@@ -106,9 +105,9 @@ class Tricycle(Mechanism):
         return ((drive,) if self.params.drive_force else ()) + (
             (steer,) if self.params.steer_input else ())
 
-    def check_inputs(self):
-        super().check_inputs()
-        q4 = self.input_values["q4"]
+    def check_inputs(self, w):
+        super().check_inputs(w)
+        q4 = w[1]
         if abs(q4) > self.params.q4_limit:
             raise ParameterError(f"input `q4` must satisfy |q4| <= q4_limit = "
                                  f"{self.params.q4_limit} rad (tan q4 is singular at pi/2), "

@@ -66,9 +66,10 @@ def check_start(cls) -> None:
         mech = cls()
         q = np.array([s.start for s in mech.coordinates], dtype=float)
         u = np.array([s.start for s in mech.speeds], dtype=float)
+        w = mech.input_start()
         if cls.consistent_start_default:
-            q, u = mech.consistent_start(q, u)
-        mech.check_start(q)
+            q, u = mech.consistent_start(q, u, w)
+        mech.check_start(q, w)
     except ModelError:
         raise
     except ParameterError as exc:
