@@ -40,11 +40,11 @@ def run_scene(folder, name, fmus, results):
     """Run scenarios/<folder>/<name>.toml through fmpy: (summary by variant, CSV by variant)."""
     from pathlib import Path
 
-    from cvfmu import scenario
+    from cvfmu import runner, scenario
 
     path = Path(__file__).resolve().parent.parent / "scenarios" / folder / f"{name}.toml"
     s = scenario.load(path, next(iter(fmus.values())).parent)
-    summary = scenario.run(s, results, progress=False)
+    summary = runner.run(s, results, progress=False)
     csvs = {v.name: np.genfromtxt(Path(results) / s.name / f"{v.name}.csv", delimiter=",",
                                   names=True) for v in s.variants}
     return {v["variant"]: v for v in summary["variants"]}, csvs

@@ -15,6 +15,8 @@ from xml.etree import ElementTree
 
 from pythonfmu import FmuBuilder
 
+from .annotation import annotate
+from .model import effects
 from .slave import Fmi2Binding, MechanismSlave, PartnerSlave
 
 PACKAGE_DIR = Path(__file__).resolve().parent
@@ -50,13 +52,21 @@ def build_fmu(script: Path, dest: Path, extra_files=()) -> Path:
     ``extra_files`` go into resources/ beside the script and the package."""
     script, dest = Path(script).resolve(), Path(dest).resolve()
     dest.mkdir(parents=True, exist_ok=True)
-    units = slave_class(script)(instance_name="probe").unit_of
+    probe = slave_class(script)(instance_name="probe")
     with tempfile.TemporaryDirectory(prefix="cvfmu_build_") as tmp:
         fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=[clean_package(tmp),
                                                                           *extra_files],
                                         **CAPABILITIES))
-    complete_model_description(fmu, units)
+    complete_model_description(fmu, probe.unit_of, *self_description(probe))
     return fmu
+
+
+def self_description(probe) -> tuple[dict[str, str], tuple]:
+    """(effects, violation measures) of a slave instance, for the cvfmu annotation."""
+    mech_class = getattr(probe, "mech_class", None)
+    if mech_class is None:  # a partner block
+        return {}, ()
+    return effects(mech_class.Parameters), probe.probe.violations
 
 
 FMI3_ENTRY = '''"""FMI 3.0 entry script written by cvfmu from {script}."""
@@ -154,8 +164,10 @@ def build_all(source: Path = Path("fmus"), dest: Path | None = None,
         sys.path.pop(0)
 
 
-def complete_model_description(fmu: Path, units: dict[str, str]) -> None:
-    """Add UnitDefinitions, unit attributes and InitialUnknowns to the FMU's XML."""
+def complete_model_description(fmu: Path, units: dict[str, str], effects_of=None,
+                               violations=()) -> None:
+    """Add UnitDefinitions, unit attributes, InitialUnknowns and the cvfmu annotation
+    (:mod:`cvfmu.annotation`) to the FMU's XML."""
     with zipfile.ZipFile(fmu) as archive:
         entries = {info.filename: archive.read(info) for info in archive.infolist()}
     root = ElementTree.fromstring(entries["modelDescription.xml"])
@@ -165,6 +177,7 @@ def complete_model_description(fmu: Path, units: dict[str, str]) -> None:
         ElementTree.SubElement(definitions, "Unit", name=unit)
     position = list(root).index(root.find("CoSimulation")) + 1
     root.insert(position, definitions)
+    annotate(root, effects_of or {}, violations)
     outputs = []
     for index, variable in enumerate(root.find("ModelVariables"), start=1):
         real = variable.find("Real")

@@ -71,7 +71,7 @@ def _run_chain(path, args) -> int:
     from .chains import ChainError, load
     from .engines import ENGINES, run_and_record
 
-    engines = ENGINES if args.engine == "all" else args.engine.split(",")
+    engines = list(ENGINES) if args.engine == "all" else args.engine.split(",")
     try:
         chain = load(path)
     except ChainError as exc:
@@ -87,7 +87,7 @@ def _run_chain(path, args) -> int:
 
 
 def _run(args) -> int:
-    from . import scenario
+    from . import runner
 
     failures = 0
     for path in args.scenarios:
@@ -102,7 +102,7 @@ def _run(args) -> int:
             for line in problems:
                 print(line, file=sys.stderr)
             return 2
-        summary = scenario.run(loaded[0], args.results, progress=not args.quiet)
+        summary = runner.run(loaded[0], args.results, progress=not args.quiet)
         for v in summary["variants"]:
             checks = v.get("checks", [])
             bad = [c["check"] for c in checks if not c["passed"]]

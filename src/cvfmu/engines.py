@@ -30,9 +30,6 @@ import numpy as np
 from .chains import Chain
 from .errors import CvfmuError
 
-ENGINES = ("fmpy", "libcosim", "ecos")
-
-
 class EngineError(CvfmuError, RuntimeError):
     """An engine could not run a chain (not installed, a failed step...)."""
 
@@ -79,8 +76,7 @@ def steps_of(chain: Chain, step: float | None, stop: float | None) -> tuple[floa
 def run(chain: Chain, engine: str, step: float | None = None,
         stop: float | None = None) -> ChainResult:
     """Run ``chain`` in ``engine``; a failed step ends the run with what was recorded."""
-    runners = {"fmpy": _run_fmpy, "libcosim": _run_libcosim, "ecos": _run_ecos}
-    if engine not in runners:
+    if engine not in ENGINES:
         raise EngineError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
     h, n = steps_of(chain, step, stop)
     recorded = chain.recorded()
@@ -88,7 +84,7 @@ def run(chain: Chain, engine: str, step: float | None = None,
     started = time.process_time()
     status = "ok"
     try:
-        for t, row in runners[engine](chain, h, n, recorded):
+        for t, row in ENGINES[engine](chain, h, n, recorded):
             times.append(t)
             rows.append(row)
     except _StepFailed as exc:
@@ -306,3 +302,7 @@ def _run_ecos(chain, h, n, recorded):
     finally:
         sim.terminate()
         sim.free()
+
+
+#: the engines by name: each runs a chain and yields (time, recorded values) per step
+ENGINES = {"fmpy": _run_fmpy, "libcosim": _run_libcosim, "ecos": _run_ecos}

@@ -32,6 +32,7 @@ from .errors import CvfmuError
 from .integrators import INTEGRATORS
 from .mechanisms import mechanism_class
 from .methods import METHODS
+from .model import gain_names
 from .partners import partner_class
 from .simulation import Simulation, make_parameters
 
@@ -156,10 +157,9 @@ class MechanismCore(UnitCore):
         for name, kind, default, text in OPTIONS:
             self._add(name, kind, default, text, "1" if name.endswith("tol") else "", PARAMETER)
         for v in probe.violations:
-            index = v.name[1:]
-            for gain in ("alpha", "beta"):
-                self._add(f"{gain}{index}", float, 0.0,
-                          f"Baumgarte gain {gain} for {v.name} [1/s]", "1/s", PARAMETER)
+            for kind, gain in zip(("alpha", "beta"), gain_names(v)):
+                self._add(gain, float, 0.0, f"Baumgarte gain {kind} for {v.name} [1/s]", "1/s",
+                          PARAMETER)
         self._declare_start_values(probe)
         self._add("consistent_start", bool, cls.consistent_start_default,
                   "complete the dependent q and u from the independent ones", "", PARAMETER)
@@ -209,7 +209,7 @@ class MechanismCore(UnitCore):
 
     def _make_simulation(self) -> Simulation:
         mech = self.mech_class(self._parameters(self.mech_class.Parameters))
-        indices = [v.name[1:] for v in mech.violations]
+        gains = [gain_names(v) for v in mech.violations]
         wanted = [n for n in str(self.values["outputs"]).replace(",", " ").split()]
         return Simulation(
             mech, outputs=(wanted + list(COUNTS)) if wanted else None,
@@ -218,8 +218,8 @@ class MechanismCore(UnitCore):
             rtol=self.values["rtol"], atol=self.values["atol"], start=self.start_values(mech),
             consistent_start=bool(self.values["consistent_start"]),
             project_positions=bool(self.values["project_positions"]),
-            alpha=[self.values[f"alpha{k}"] for k in indices],
-            beta=[self.values[f"beta{k}"] for k in indices])
+            alpha=[self.values[alpha] for alpha, _ in gains],
+            beta=[self.values[beta] for _, beta in gains])
 
     def _apply_inputs(self, signals):
         """Hand input values to the simulation; at start all, later the active ones only."""

@@ -18,6 +18,8 @@ from scipy.integrate._ivp.common import norm
 from scipy.integrate._ivp.rk import MAX_FACTOR, MIN_FACTOR, SAFETY, RungeKutta  # private:
 # the base of scipy's RK23/RK45 and its step-size controller constants, see tests
 
+from .model import registered
+
 
 class KuttaMerson(RungeKutta):
     """Kutta-Merson's five-stage RK4(3) pair, the paper's "Cutta-Merson" integrator.
@@ -150,7 +152,7 @@ def make_solver(name: str, fun, t0: float, y0: np.ndarray, t_bound: float, *, rt
     options = {"rtol": rtol, "atol": atol}
     if first_step is not None and first_step > 0:
         options["first_step"] = min(first_step, t_bound - t0)
-    solver = INTEGRATORS[name](fun, t0, y0, t_bound, **options)
+    solver = registered(INTEGRATORS, "integrator", name)(fun, t0, y0, t_bound, **options)
     solver.post_step = post_step
     return solver
 

@@ -26,9 +26,8 @@ import numpy as np
 from scipy.linalg.lapack import dpotrf, dpotrs
 
 from .errors import ParameterError, StepFailure
-from .model import Mechanism
+from .model import Mechanism, registered
 
-METHODS = ("none", "baumgarte", "reimpose", "eliminate")
 
 
 # Rank decisions. W = G M^-1 G^T is factored directly while its reciprocal condition
@@ -116,6 +115,12 @@ class Method:
 
     name = ""
 
+    @classmethod
+    def create(cls, mechanism: Mechanism, *, project_positions: bool, alpha, beta) -> "Method":
+        """The method for ``mechanism`` from the options every method is offered; each
+        takes the ones it uses (:func:`make_method` has already refused the others)."""
+        return cls(mechanism)
+
     def __init__(self, mechanism: Mechanism):
         self.mech = mechanism
         self.nq = len(mechanism.coordinates)
@@ -164,6 +169,11 @@ class Method:
     def quadrature_rates(self, t, q, u, w) -> np.ndarray:
         return self.mech.quadrature_rates(t, q, u, w) if self.n_quad else np.zeros(0)
 
+    def step_limit(self, integrator: str, stability_limit: float) -> tuple[float, str | None]:
+        """(the largest stable step of an explicit integrator with this method, a note):
+        no limit but the integrator's own, except where a method adds fast dynamics."""
+        return math.inf, None
+
     post_step: Callable[[float, np.ndarray, tuple], np.ndarray | None] | None = None
     energy_change = 0.0  # kinetic energy the last post_step removed [J]; only reimpose's moves
 
@@ -183,6 +193,10 @@ class Baumgarte(Method):
 
     name = "baumgarte"
 
+    @classmethod
+    def create(cls, mechanism, *, project_positions, alpha, beta):
+        return cls(mechanism, alpha, beta)
+
     def __init__(self, mechanism: Mechanism, alpha, beta):
         super().__init__(mechanism)
         self.alpha = _gains("alpha", alpha, self.m)
@@ -200,6 +214,20 @@ class Baumgarte(Method):
             target = target - self.beta ** 2 * y[self.nq + self.n:self.nq + self.n + self.m]
         return target
 
+    def step_limit(self, integrator, stability_limit):
+        """V' = -2 alpha V - beta^2 int V decays at the rates of s^2 + 2 alpha s + beta^2 = 0;
+        the fastest, k, limits an explicit step to about (its real stability limit) / k."""
+        a, b = np.abs(self.alpha), np.abs(self.beta)
+        rates = np.where(a * a >= b * b, a + np.sqrt(np.maximum(a * a - b * b, 0.0)), b)
+        k = float(np.max(rates, initial=0.0))
+        limit = stability_limit / k if k > 0 else math.inf
+        if not math.isfinite(limit):
+            return limit, None
+        return limit, (f"Baumgarte gains make the violation decay at {k:.3g} 1/s: the explicit "
+                       f"integrator {integrator} is stable only for steps up to about "
+                       f"{limit:.4g} s, so it needs at least {1 / limit:.4g} steps per second "
+                       f"of simulated time (Radau and BDF have no such limit)")
+
     def own_rate(self, t, q, u, w):
         if not self._integral:
             return np.zeros(0)
@@ -215,6 +243,10 @@ class Reimpose(Method):
     """
 
     name = "reimpose"
+
+    @classmethod
+    def create(cls, mechanism, *, project_positions, alpha, beta):
+        return cls(mechanism, project_positions)
 
     def __init__(self, mechanism: Mechanism, project_positions: bool = False,
                  position_tol: float = 1e-14, max_newton: int = 20):
@@ -341,15 +373,12 @@ def _gains(name: str, values, m: int) -> np.ndarray:
 def make_method(name: str, mechanism: Mechanism, *, project_positions: bool = False,
                 alpha=0.0, beta=0.0) -> Method:
     """The method object for ``name`` (one of :data:`METHODS`)."""
-    if name not in METHODS:
-        raise ParameterError(f"`method` must be one of {', '.join(METHODS)}, got {name!r}")
+    cls = registered(METHODS, "method", name)
     if project_positions and name != "reimpose":
         raise ParameterError(f"`project_positions` works with method 'reimpose' only, "
                              f"got method {name!r}")
-    if name == "none":
-        return NoSuppression(mechanism)
-    if name == "baumgarte":
-        return Baumgarte(mechanism, alpha, beta)
-    if name == "reimpose":
-        return Reimpose(mechanism, project_positions)
-    return Eliminate(mechanism)
+    return cls.create(mechanism, project_positions=project_positions, alpha=alpha, beta=beta)
+
+
+#: the methods by name
+METHODS = {cls.name: cls for cls in (NoSuppression, Baumgarte, Reimpose, Eliminate)}

@@ -99,12 +99,27 @@ def validate_parameters(params: Any) -> None:
 
 @dataclasses.dataclass(frozen=True)
 class Signal:
-    """A named quantity of a mechanism (coordinate, speed, input or output) with its unit."""
+    """A named quantity of a mechanism (coordinate, speed, input or output) with its unit.
+
+    A violation measure V_k also carries its paper number k (``number``), which names its
+    Baumgarte gains ``alpha<k>`` and ``beta<k>``.
+    """
 
     name: str
     unit: str
     description: str
     start: float = 0.0
+    number: int | None = None
+
+
+def violation_measure(number: int, unit: str, description: str) -> Signal:
+    """The violation measure number V_<number> of Eq. (13)."""
+    return Signal(f"V{number}", unit, description, number=number)
+
+
+def gain_names(violation: Signal) -> tuple[str, str]:
+    """The Baumgarte gains (alpha, beta) of one violation measure, Eq. (25)."""
+    return f"alpha{violation.number}", f"beta{violation.number}"
 
 
 class Mechanism(abc.ABC):

@@ -1,7 +1,6 @@
 """matplotlib figures written as PNG (no display needed)."""
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import matplotlib
@@ -23,15 +22,12 @@ def _finish_panels(fig, axes, title: str, path: Path) -> None:
     plt.close(fig)
 
 
-def violation_columns(result) -> list[str]:
-    return [n for n in result.dtype.names if re.fullmatch(r"V\d+", n)]
-
-
-def violation_plot(runs: dict, path: Path, title: str = "") -> None:
-    """max_k |V_k| against time, one line per variant, log scale."""
+def violation_plot(runs: dict, violations: list[str], path: Path, title: str = "") -> None:
+    """max_k |V_k| against time, one line per variant, log scale (``violations``: the FMU's
+    violation measures, as it declares them)."""
     fig, ax = plt.subplots(figsize=(7, 4))
     for name, r in runs.items():
-        cols = violation_columns(r)
+        cols = [c for c in violations if c in r.dtype.names]
         if not cols:
             continue
         v = np.max(np.abs(np.column_stack([r[c] for c in cols])), axis=1)

@@ -1,4 +1,4 @@
-"""Scenario files: load and validate a TOML scene, run it through fmpy, write the results.
+"""Scenario files: the schema of a TOML scene, loaded and validated (:mod:`.runner` runs it).
 
 A scenario names an FMU, a stop time, a communication step, parameters, inputs, the
 outputs to record, variants (one run each) and checks (bounds the runner evaluates)::
@@ -32,18 +32,16 @@ them, one line each, naming the file, the key, the value and what is expected.
 """
 from __future__ import annotations
 
-import csv
 import dataclasses
 import itertools
-import json
 import math
-import time
 import tomllib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from . import annotation
 from .errors import ScenarioError
 from .simulation import COUNTERS as SIMULATION_COUNTERS
 
@@ -310,7 +308,7 @@ def _check_against_fmu(s: Scenario) -> list[str]:
             problem = _type_problem(f"{where}: {label}", name, value, expected)
             if problem:
                 problems.append(f"{problem} ({var.type} parameter)")
-    available = fmu_effects(variables.values())
+    available = fmu_effects(s.fmu, variables)
     for v in s.variants:
         if v.effects is not None:
             try:
@@ -324,21 +322,17 @@ def _check_against_fmu(s: Scenario) -> list[str]:
                             f"inputs are {', '.join(by_causality('input')) or 'none'}")
             continue
         try:
-            _input_table(s, name, spec)
+            input_table(s, name, spec)
         except ValueError as exc:
             problems.append(f"{where}: inputs: {name!r}: {exc}")
     return problems
 
 
-def fmu_effects(variables) -> dict[str, Any]:
-    """The physical effects an FMU declares: effect name -> its parameter (the variable
-    whose description starts with "effect <name>:")."""
-    found = {}
-    for v in variables:
-        text = v.description or ""
-        if v.causality == "parameter" and text.startswith("effect ") and ":" in text:
-            found[text[len("effect "):text.index(":")]] = v
-    return found
+def fmu_effects(fmu: Path, variables: dict) -> dict[str, Any]:
+    """The physical effects an FMU declares (its cvfmu annotation): effect name -> the
+    model variable of its parameter."""
+    return {effect: variables[parameter]
+            for effect, parameter in annotation.read(fmu)["effects"].items()}
 
 
 def effect_values(spec: list, available: dict) -> dict[str, Any]:
@@ -370,7 +364,7 @@ def effect_values(spec: list, available: dict) -> dict[str, Any]:
     return values
 
 
-def _input_table(s: Scenario, name: str, spec) -> tuple[np.ndarray, np.ndarray]:
+def input_table(s: Scenario, name: str, spec) -> tuple[np.ndarray, np.ndarray]:
     """(time, values) of one input from a constant, an inline table or a CSV file."""
     if isinstance(spec, (int, float)) and not isinstance(spec, bool):
         return np.array([0.0, s.stop_time]), np.array([float(spec)] * 2)
@@ -392,137 +386,3 @@ def _input_table(s: Scenario, name: str, spec) -> tuple[np.ndarray, np.ndarray]:
     if np.any(np.diff(t) < 0) or not np.all(np.isfinite(t)):
         raise ValueError("time must be finite and non-decreasing")
     return t, x
-
-
-def _input_signal(s: Scenario, md) -> np.ndarray | None:
-    """The inputs as fmpy wants them: one structured array, time first; inputs the
-    scenario leaves out hold their start values from the model description ``md``."""
-    if not s.inputs:
-        return None
-    tables = {n: _input_table(s, n, spec) for n, spec in s.inputs.items()}
-    for v in md.modelVariables:
-        if v.causality == "input" and v.name not in tables:
-            tables[v.name] = _input_table(s, v.name, float(v.start))
-    times = np.unique(np.concatenate([t for t, _ in tables.values()]))
-    signal = np.zeros(times.size, dtype=[("time", float)] + [(n, float) for n in tables])
-    signal["time"] = times
-    for n, (t, x) in tables.items():
-        signal[n] = np.interp(times, t, x)
-    return signal
-
-
-def simulate_scene(s: Scenario, start_values: dict, md, **options) -> np.ndarray:
-    """One fmpy run of a scene with these start values (``md``: the FMU's model description).
-
-    Records the scene's outputs, the counters and, where the FMU has them, its end-event
-    outputs, and tells the FMU to compute only those. fmpy records the row of a discarded
-    step twice; the copy is dropped.
-    """
-    import fmpy
-
-    variables = {v.name for v in md.modelVariables}
-    recorded = list(dict.fromkeys(s.outputs + COUNTERS
-                                  + [n for n in EVENT_OUTPUTS if n in variables]))
-    if "outputs" in variables:
-        start_values = {**start_values, "outputs": " ".join(recorded)}
-    result = fmpy.simulate_fmu(str(s.fmu), stop_time=s.stop_time, output_interval=s.step,
-                               start_values=start_values, input=_input_signal(s, md),
-                               output=recorded, **options)
-    if len(result) > 1 and result["time"][-1] == result["time"][-2]:
-        result = result[:-1]
-    return result
-
-
-def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[np.ndarray, dict]:
-    """Simulate one variant through fmpy; returns (result, summary)."""
-    import fmpy
-    from fmpy.fmi1 import FMICallException
-    from tqdm import tqdm
-
-    md = fmpy.read_model_description(str(s.fmu))
-    effects = ({} if variant.effects is None
-               else effect_values(variant.effects, fmu_effects(md.modelVariables)))
-    start_values = {**effects, **s.parameters, **variant.parameters}
-    bar = tqdm(total=s.stop_time, desc=f"{s.name}/{variant.name}", unit="s",
-               disable=None if progress else True, leave=False)
-
-    def step_finished(t, recorder):
-        bar.update(t - bar.n)
-        return True
-
-    messages = []
-
-    def logger(component, instance, status, category, message):
-        messages.append(message.decode(errors="replace") if isinstance(message, bytes)
-                        else str(message))
-
-    started = time.process_time()
-    status, reason = "ok", ""
-    try:
-        result = simulate_scene(s, start_values, md, step_finished=step_finished,
-                                logger=logger, debug_logging=True)
-    except FMICallException as exc:
-        result, status, reason = None, "failed", f"{exc}; FMU log: {' | '.join(messages)}"
-    finally:
-        bar.close()
-    cpu = time.process_time() - started
-    ended_by_event = result is not None and "stopped" in result.dtype.names \
-        and bool(result["stopped"][-1])
-    if ended_by_event:
-        reason = f"ended by the FMU's event at t = {result['t_event'][-1]:.12g} s"
-    elif result is not None and result["time"][-1] < s.stop_time * (1 - 1e-12):
-        status = "failed"
-        reason = f"stopped at t = {result['time'][-1]:.9g} s: {' | '.join(messages)}"
-    summary = {"variant": variant.name, "parameters": start_values, "status": status,
-               "message": reason, "cpu_time": cpu, "log": messages[:20]}
-    if result is not None:
-        final = {n: _plain(result[n][-1]) for n in result.dtype.names}
-        summary["initial"] = {n: _plain(result[n][0]) for n in result.dtype.names}
-        summary.update(final=final, max_abs_V=final["max_abs_V"], n_steps=final["n_steps"],
-                       n_rhs=final["n_rhs"])
-        summary["checks"] = []
-        for check in variant.checks:
-            passed, worst = check.evaluate(result)
-            summary["checks"].append({"check": check.describe(), "passed": passed,
-                                      "worst": worst})
-    return result, summary
-
-
-def _plain(x):
-    x = x.item() if hasattr(x, "item") else x
-    return x if not isinstance(x, float) or math.isfinite(x) else str(x)
-
-
-def write_csv(result: np.ndarray, path: Path) -> None:
-    with open(path, "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(result.dtype.names)
-        writer.writerows(result.tolist())
-
-
-def run(s: Scenario, results: Path | str = "results", progress: bool = True) -> dict:
-    """Run every variant of a scenario; write CSVs, ``summary.json`` and plots as it goes."""
-    from . import plots
-
-    out = Path(results) / s.name
-    out.mkdir(parents=True, exist_ok=True)
-    summary = {"scenario": str(s.path), "description": s.description, "fmu": s.fmu.name,
-               "stop_time": s.stop_time, "step": s.step, "paper": s.paper,
-               "invariants": s.invariants, "variants": []}
-    runs = {}
-    for variant in s.variants:
-        result, entry = run_variant(s, variant, progress)
-        if result is not None:
-            write_csv(result, out / f"{variant.name}.csv")
-            runs[variant.name] = result
-        summary["variants"].append(entry)
-        (out / "summary.json").write_text(json.dumps(summary, indent=2))  # kept if later fail
-    if runs and any(plots.violation_columns(r) for r in runs.values()):
-        plots.violation_plot(runs, out / "violation.png", title=s.name)
-        if s.invariants:
-            plots.invariant_plot(runs, s.invariants, out / "invariants.png", title=s.name)
-        for plot in s.plots:
-            plots.output_plot(runs, plot["outputs"], out / f"{plot['name']}.png",
-                              title=plot.get("title", f"{s.name}: {plot['name']}"),
-                              log=plot.get("log", False))
-    return summary

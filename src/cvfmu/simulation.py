@@ -18,7 +18,7 @@ from .errors import CvfmuError, ParameterError, StepFailure
 from .integrators import INTEGRATORS, make_solver, real_stability_limit, retarget
 from .methods import make_method
 from .mechanisms import mechanism_class
-from .model import Mechanism, names
+from .model import Mechanism, names, registered
 
 COUNTERS = ("n_steps", "n_rhs", "max_abs_V", "max_residual", "projection_energy")
 DIAGNOSTICS = ("max_abs_V", "max_residual")  # cost a solve per step: kept only if asked
@@ -47,7 +47,9 @@ class Simulation:
 
     Parameters
     ----------
-    mechanism : Mechanism
+    mechanism : Mechanism, or what :func:`cvfmu.mechanisms.mechanism_class` takes
+        A mechanism instance, or a built-in name, a mechanism class, a symbolic model or a
+        model file (made with its default parameters).
     method : {'none', 'baumgarte', 'reimpose', 'eliminate'}
     integrator : one of :data:`cvfmu.integrators.INTEGRATORS`
     rtol, atol : float
@@ -70,9 +72,9 @@ class Simulation:
                  start: Mapping[str, float] | None = None, consistent_start: bool | None = None,
                  project_positions: bool = False, alpha=0.0, beta=0.0, t0: float = 0.0,
                  outputs=None, strict_outputs: bool = True):
-        if integrator not in INTEGRATORS:
-            raise ParameterError(f"`integrator` must be one of {', '.join(INTEGRATORS)}, "
-                                 f"got {integrator!r}")
+        registered(INTEGRATORS, "integrator", integrator)
+        if not isinstance(mechanism, Mechanism):
+            mechanism = mechanism_class(mechanism)()
         self.mech = mechanism
         self.inputs = {s.name: float(s.start) for s in mechanism.inputs}  # held over a step
         self.w = tuple(self.inputs.values())
@@ -111,27 +113,8 @@ class Simulation:
                                      f"outputs are {', '.join(every)}")
             self.output_names = [n for n in every if n in self.wanted]
         self.track_violation = self.wanted is None or bool(self.wanted & set(DIAGNOSTICS))
-        self.step_limit, self.stiffness_note = self._baumgarte_step_limit()
-
-    def _baumgarte_step_limit(self) -> tuple[float, str | None]:
-        """The step an explicit integrator can take with Baumgarte's terms, and a note.
-
-        V' = -2 alpha V - beta^2 int V decays at the rates of s^2 + 2 alpha s + beta^2 = 0;
-        the fastest, k, limits an explicit step to about (its real stability limit) / k.
-        """
-        method = self.method
-        if method.name != "baumgarte":
-            return math.inf, None
-        a, b = np.abs(method.alpha), np.abs(method.beta)
-        rates = np.where(a * a >= b * b, a + np.sqrt(np.maximum(a * a - b * b, 0.0)), b)
-        k = float(np.max(rates, initial=0.0))
-        limit = real_stability_limit(self.integrator) / k if k > 0 else math.inf
-        if not math.isfinite(limit):
-            return limit, None
-        return limit, (f"Baumgarte gains make the violation decay at {k:.3g} 1/s: the explicit "
-                       f"integrator {self.integrator} is stable only for steps up to about "
-                       f"{limit:.4g} s, so it needs at least {1 / limit:.4g} steps per second "
-                       f"of simulated time (Radau and BDF have no such limit)")
+        self.step_limit, self.stiffness_note = self.method.step_limit(
+            self.integrator, real_stability_limit(self.integrator))
 
     def _start_values(self, start, consistent_start):
         mech = self.mech

@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import runner
 from . import scenario as scenarios
 from .errors import ScenarioError
 
@@ -121,7 +122,7 @@ def _simulate(row: dict, start_values: dict) -> tuple[np.ndarray, float]:
                            inputs=row["inputs"], variants=[], invariants={}, paper={})
     md = read_model_description(row["fmu"])
     started = time.process_time()
-    result = scenarios.simulate_scene(s, start_values, md)
+    result = runner.simulate_scene(s, start_values, md)
     return result, time.process_time() - started
 
 
@@ -132,8 +133,6 @@ def reference(row: dict, spec_reference: dict, cache: Path) -> np.ndarray:
              and not k.startswith(("alpha", "beta"))}
     ref_start = {**start, **spec_reference,
                  "atol": spec_reference.get("atol", spec_reference["rtol"] * 1e-2)}
-    if "project_positions" not in spec_reference and row["scene"].startswith("fourbar"):
-        ref_start["project_positions"] = True
     identity = {"fmu_model": Path(row["fmu"]).stem, "stop_time": row["stop_time"],
                 "step": row["step"], "inputs": row["inputs"], "start_values": ref_start,
                 "outputs": row["outputs"]}

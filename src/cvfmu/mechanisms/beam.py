@@ -36,7 +36,7 @@ from scipy.integrate import quad
 from scipy.optimize import brentq, root
 
 from ..errors import ParameterError
-from ..model import Mechanism, Signal, parameter, switch
+from ..model import Mechanism, Signal, violation_measure, parameter, switch
 
 MAX_MODES = 6
 # lambda_j L of the clamped-free beam (roots of cos z cosh z = -1), the paper's table
@@ -129,8 +129,8 @@ class BeamParameters:
 class Beam(Mechanism):
     name = "beam"
     Parameters = BeamParameters
-    violations = (Signal("V8", "m/s", "u_{v+2} - C u, Eq. (45)"),
-                  Signal("V9", "rad/s", "u_{v+3} - C u, Eq. (46)"))
+    violations = (violation_measure(8, "m/s", "u_{v+2} - C u, Eq. (45)"),
+                  violation_measure(9, "rad/s", "u_{v+3} - C u, Eq. (46)"))
     extra_outputs = (Signal("z0", "m", "distance of B-bar from the supports' line U"),
                      Signal("zL", "m", "distance of B-hat from the supports' line U"),
                      Signal("energy", "J", "kinetic + gravity + strain energy"),

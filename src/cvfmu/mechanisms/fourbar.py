@@ -32,7 +32,7 @@ import numpy as np
 from scipy.optimize import root
 
 from ..errors import ParameterError
-from ..model import Mechanism, Signal, parameter, switch
+from ..model import Mechanism, Signal, violation_measure, parameter, switch
 
 
 @dataclasses.dataclass
@@ -68,8 +68,8 @@ class FourBar(Mechanism):
     speeds = (Signal("u1", "rad/s", "angular speed of A", -0.1),
               Signal("u2", "rad/s", "angular speed of B", 0.05),
               Signal("u3", "rad/s", "angular speed of C", -0.1))
-    violations = (Signal("V2", "rad/s", "u2 - C21 u1, Eq. (13)"),
-                  Signal("V3", "rad/s", "u3 - C31 u1, Eq. (13)"))
+    violations = (violation_measure(2, "rad/s", "u2 - C21 u1, Eq. (13)"),
+                  violation_measure(3, "rad/s", "u3 - C31 u1, Eq. (13)"))
     dependent = (1, 2)
     extra_outputs = (Signal("f1", "m", "lA cos q1 + lB cos q2 + lC cos q3 (equals lD)"),
                      Signal("KE", "N.m", "kinetic energy"),

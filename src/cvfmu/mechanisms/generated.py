@@ -65,8 +65,8 @@ def _make_class(module) -> type:
     params.__doc__ = f"Parameters and effects of the symbolic model {layout['name']}."
 
     def signals(key):
-        return tuple(Signal(s["name"], s["unit"], s["description"], s.get("start", 0.0))
-                     for s in layout[key])
+        return tuple(Signal(s["name"], s["unit"], s["description"], s.get("start", 0.0),
+                            s.get("number")) for s in layout[key])
 
     return type(layout["name"], (GeneratedMechanism,), {
         "__doc__": layout["description"], "name": layout["name"], "Parameters": params,

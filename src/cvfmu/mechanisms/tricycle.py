@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from ..errors import ParameterError
-from ..model import Mechanism, Signal, parameter, switch
+from ..model import Mechanism, Signal, violation_measure, parameter, switch
 
 
 @dataclasses.dataclass
@@ -54,8 +54,8 @@ class Tricycle(Mechanism):
     speeds = (Signal("u1", "m/s", "v^A* . a1", 59.70),
               Signal("u2", "m/s", "v^A* . a2", 6.1),
               Signal("u3", "rad/s", "w^A . n3", 6.1))
-    violations = (Signal("V2", "m/s", "u2 - C21 u1, Eq. (13)"),
-                  Signal("V3", "rad/s", "u3 - C31 u1, Eq. (13)"))
+    violations = (violation_measure(2, "m/s", "u2 - C21 u1, Eq. (13)"),
+                  violation_measure(3, "rad/s", "u3 - C31 u1, Eq. (13)"))
     dependent = (1, 2)
 
     def __init__(self, params=None):

@@ -20,7 +20,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import keyword
-from typing import Any, Mapping, Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 import sympy as sm
@@ -184,7 +184,8 @@ class Model:
                  + [e.name for e in self.effects])
         derived = (self.violation_names() + [f"{s}_0" for s in self.coordinate_names
                                              + self.speed_names]
-                   + [f"{g}{v[1:]}" for v in self.violation_names() for g in ("alpha", "beta")])
+                   + [f"{g}{self.u.index(s) + 1}" for s in self.dependent_speeds
+                      for g in ("alpha", "beta")])
         seen = set()
         for name in names:
             if not name.isidentifier():
@@ -354,7 +355,8 @@ class Model:
             "name": self.name, "description": self.description,
             "coordinates": [signal(s, i, "coordinate") for i, s in enumerate(self.q)],
             "speeds": [signal(s, i, "speed") for i, s in enumerate(self.u)],
-            "violations": [{"name": v, "unit": self.units.get(s, ""),
+            "violations": [{"name": v, "number": self.u.index(s) + 1,
+                            "unit": self.units.get(s, ""),
                             "description": f"violation measure of constraint {k + 1} "
                                            f"(dependent speed {_name(s)})"}
                            for k, (v, s) in enumerate(zip(self.violation_names(),
