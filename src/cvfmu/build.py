@@ -16,7 +16,6 @@ from xml.etree import ElementTree
 from pythonfmu import FmuBuilder
 
 from .annotation import annotate
-from .model import effects
 from .slave import Fmi2Binding, MechanismSlave, PartnerSlave
 
 PACKAGE_DIR = Path(__file__).resolve().parent
@@ -57,16 +56,9 @@ def build_fmu(script: Path, dest: Path, extra_files=()) -> Path:
         fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=[clean_package(tmp),
                                                                           *extra_files],
                                         **CAPABILITIES))
-    complete_model_description(fmu, probe.unit_of, *self_description(probe))
+    core = probe.core
+    complete_model_description(fmu, core.units, core.effects, core.violations)
     return fmu
-
-
-def self_description(probe) -> tuple[dict[str, str], tuple]:
-    """(effects, violation measures) of a slave instance, for the cvfmu annotation."""
-    mech_class = getattr(probe, "mech_class", None)
-    if mech_class is None:  # a partner block
-        return {}, ()
-    return effects(mech_class.Parameters), probe.probe.violations
 
 
 FMI3_ENTRY = '''"""FMI 3.0 entry script written by cvfmu from {script}."""

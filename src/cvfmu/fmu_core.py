@@ -1,10 +1,10 @@
 """What a cvfmu FMU does, independent of the FMI version and of the library that exports it.
 
 :class:`MechanismCore` serves any mechanism, :class:`PartnerCore` any partner block (a
-controller or a driver). Both declare their variables through one abstract call,
-``declare(name, kind, default, description, unit, role)``, which an FMI binding
-(:mod:`cvfmu.slave` for FMI 2.0, :mod:`cvfmu.slave3` for FMI 3.0) maps onto its exporter;
-values live in ``self.values`` by variable name.
+controller or a driver). Each declares its variables once, as data (:func:`mechanism_layout`,
+:func:`partner_layout`: a list of :class:`Variable`), and an FMI binding (:mod:`cvfmu.slave`
+for FMI 2.0, :mod:`cvfmu.slave3` for FMI 3.0) registers that table with its exporter and
+hands the FMI calls on to the core; values live in ``core.values`` by variable name.
 
 Variables of a mechanism (FMI names are part of the interface):
 
@@ -32,7 +32,7 @@ from .errors import CvfmuError
 from .integrators import INTEGRATORS
 from .mechanisms import mechanism_class
 from .methods import METHODS
-from .model import gain_names
+from .model import effects, gain_names
 from .partners import partner_class
 from .simulation import Simulation, make_parameters
 
@@ -49,6 +49,23 @@ OPTIONS = (
 COUNTS = ("n_steps", "n_rhs")
 
 
+@dataclasses.dataclass(frozen=True)
+class Variable:
+    """One FMU variable as every FMI binding registers it.
+
+    ``group`` ("q" or "u") marks the coordinates and speeds and their start values, which
+    FMI 3.0 also carries as the arrays ``q``, ``u``, ``q_0`` and ``u_0``.
+    """
+
+    name: str
+    kind: type          # float, int, bool or str
+    default: object
+    description: str
+    unit: str
+    role: str           # PARAMETER, INPUT or OUTPUT
+    group: str | None = None
+
+
 def describe(cls) -> str:
     """One line about a mechanism or partner class: its docstring's or its module's."""
     doc = cls.__doc__ or getattr(sys.modules.get(cls.__module__), "__doc__", None) or cls.name
@@ -59,55 +76,103 @@ def _kind(meta) -> type:
     return bool if meta.get("boolean") else int if meta.get("integer") else float
 
 
+def _parameter_rows(parameters_class) -> list[Variable]:
+    """One FMI parameter per field of a parameter dataclass, with its unit."""
+    rows = []
+    for field in dataclasses.fields(parameters_class):
+        meta = field.metadata
+        unit = f" [{meta['unit']}]" if meta["unit"] else ""
+        rows.append(Variable(field.name, _kind(meta), field.default,
+                             meta["description"] + unit, meta["unit"], PARAMETER))
+    return rows
+
+
+def _signal_rows(signals, role, group=None) -> list[Variable]:
+    return [Variable(s.name, float, s.start, f"{s.description} [{s.unit}]", s.unit, role, group)
+            for s in signals]
+
+
+REFUSALS = Variable("n_refused", int, 0, "communication steps refused or failed so far (for "
+                    "hosts that do not act on the FMI status)", "", OUTPUT)
+
+
+def mechanism_layout(cls, probe) -> list[Variable]:
+    """Every variable of a mechanism's FMU, in order; ``probe`` is the mechanism with every
+    effect on, which has every variable any configuration can have."""
+    rows = _parameter_rows(cls.Parameters)
+    rows += [Variable(name, kind, default, text, "1" if name.endswith("tol") else "", PARAMETER)
+             for name, kind, default, text in OPTIONS]
+    for v in probe.violations:
+        rows += [Variable(gain, float, 0.0, f"Baumgarte gain {kind} for {v.name} [1/s]", "1/s",
+                          PARAMETER) for kind, gain in zip(("alpha", "beta"), gain_names(v))]
+    for group, signals in (("q", probe.coordinates), ("u", probe.speeds)):
+        rows += [Variable(f"{s.name}_0", float, s.start, f"start value of {s.name}: "
+                          f"{s.description}", s.unit, PARAMETER, group) for s in signals]
+    rows.append(Variable("consistent_start", bool, cls.consistent_start_default,
+                         "complete the dependent q and u from the independent ones", "",
+                         PARAMETER))
+    rows += _signal_rows(cls.inputs, INPUT)
+    rows += _signal_rows(probe.coordinates, OUTPUT, "q") + _signal_rows(probe.speeds, OUTPUT, "u")
+    rows += _signal_rows(probe.violations + probe.extra_outputs + probe.quadratures, OUTPUT)
+    rows += [Variable("n_steps", int, 0, "accepted integration steps so far", "", OUTPUT),
+             Variable("n_rhs", int, 0, "right-hand-side evaluations so far", "", OUTPUT),
+             Variable("max_abs_V", float, 0.0, "largest |V_k| after any accepted step so far",
+                      "", OUTPUT),
+             Variable("max_residual", float, 0.0, "largest |G u - g| (the constraints' own "
+                      "units) after any accepted step so far", "", OUTPUT),
+             Variable("projection_energy", float, 0.0, "kinetic energy removed by the "
+                      "re-impositions so far [J]", "J", OUTPUT),
+             REFUSALS]
+    q0 = np.array([s.start for s in probe.coordinates])
+    u0 = np.array([s.start for s in probe.speeds])
+    if probe.terminal_event(0.0, q0, u0, probe.input_start()) is not None:
+        rows += [Variable("stopped", bool, False, "the motion has reached its end event", "",
+                          OUTPUT),
+                 Variable("t_event", float, 0.0, "time of the end event [s] (0 before it)", "s",
+                          OUTPUT)]
+    return rows
+
+
+def partner_layout(cls) -> list[Variable]:
+    return (_parameter_rows(cls.Parameters) + _signal_rows(cls.inputs, INPUT)
+            + _signal_rows(cls.outputs, OUTPUT) + [REFUSALS])
+
+
 class UnitCore:
-    """Shared plumbing: values by name, refusal of bad inputs, logging hooks."""
+    """What every cvfmu FMU does with its variables: values by name, refusal of bad input,
+    refused steps counted, messages through ``log(level, message)`` (level "error" or
+    "warning"), which the binding maps onto its exporter's statuses."""
 
-    # An FMI binding provides declare(name, kind, default, description, unit, role, setter),
-    # log_error(message) and log_warning(message); they are not stubbed here because the
-    # binding comes after this class in the method resolution order.
+    effects: dict = {}
+    violations: tuple = ()
 
-    def _setup_values(self):
-        self.values: dict[str, object] = {}
-        self.unit_of: dict[str, str] = {}  # variable name -> unit ("" for none)
-        self.output_names: list[str] = []
+    def __init__(self, model_name: str, layout: list[Variable], log):
+        self.model_name = model_name
+        self.layout = layout
+        self.values: dict[str, object] = {v.name: v.default for v in layout}
+        self.units = {v.name: v.unit for v in layout}
+        self.log = log
         self.init_error: str | None = None  # invalid parameters: every step is refused
         self.input_errors: dict[str, str] = {}  # refused input values, by input
 
-    def _add(self, name, kind, default, description, unit, role):
-        self.values[name] = default
-        self.unit_of[name] = unit
-        if role == OUTPUT:
-            self.output_names.append(name)
-            setter = None
-        elif role == INPUT:
-            setter = self._checked_setter(name)
-        else:
-            setter = lambda value, name=name: self.values.__setitem__(name, value)  # noqa: E731
-        self.declare(name, kind, default, description, unit, role, setter)
+    def setter(self, variable: Variable):
+        """The function that sets ``variable`` (None for an output): inputs are checked."""
+        if variable.role == OUTPUT:
+            return None
+        if variable.role == PARAMETER:
+            return lambda value, name=variable.name: self.values.__setitem__(name, value)
+        name = variable.name
 
-    def _checked_setter(self, name):
         def set_input(value):
             if not math.isfinite(value):
                 message = (f"input `{name}` must be finite, got {value!r}; value refused, "
                            f"the next step is refused until `{name}` is finite")
                 self.input_errors[name] = message
-                self.log_error(message)
+                self.log("error", message)
                 return
             self.input_errors.pop(name, None)
             self.values[name] = value
         return set_input
-
-    def _declare_parameters(self, parameters_class):
-        """One FMI parameter per field of a parameter dataclass, with its unit."""
-        for field in dataclasses.fields(parameters_class):
-            meta = field.metadata
-            unit = f" [{meta['unit']}]" if meta["unit"] else ""
-            self._add(field.name, _kind(meta), field.default, meta["description"] + unit,
-                      meta["unit"], PARAMETER)
-
-    def _declare_signals(self, signals, role):
-        for s in signals:
-            self._add(s.name, float, s.start, f"{s.description} [{s.unit}]", s.unit, role)
 
     def _parameters(self, parameters_class):
         """The parameter dataclass filled from the FMU's parameter values."""
@@ -115,14 +180,9 @@ class UnitCore:
                                                   for f in dataclasses.fields(parameters_class)})
 
     def _refuse_all_steps(self, exc):
-        self.init_error = f"{self.modelName}: {exc}"
-        self.log_error(f"{self.init_error}; every step will be refused")
+        self.init_error = f"{self.model_name}: {exc}"
+        self.log("error", f"{self.init_error}; every step will be refused")
 
-    def _add_refusal_count(self):
-        self._add("n_refused", int, 0, "communication steps refused or failed so far (for "
-                  "hosts that do not act on the FMI status)", "", OUTPUT)
-
-    # -- the hooks pythonfmu and pythonfmu3 both call, under the same names --------------------
     def do_step(self, current_time: float, step_size: float) -> bool:
         """:meth:`step_unit`, counting refusals in the output ``n_refused``."""
         ok = self.step_unit(current_time, step_size)
@@ -133,7 +193,7 @@ class UnitCore:
     def _refusal(self, current_time) -> bool:
         refusal = self.init_error or next(iter(self.input_errors.values()), None)
         if refusal is not None:
-            self.log_error(f"step at t = {current_time!r} s refused: {refusal}")
+            self.log("error", f"step at t = {current_time!r} s refused: {refusal}")
             return True
         return False
 
@@ -141,56 +201,22 @@ class UnitCore:
 class MechanismCore(UnitCore):
     """A mechanism integrated with one constraint method; one instance per FMU instance."""
 
-    mechanism = ""
-
-    def _setup(self):
-        self._setup_values()
-        cls = mechanism_class(self.mechanism)
+    def __init__(self, spec, model_name: str, log):
+        cls = mechanism_class(spec)
         self.mech_class = cls
         self.description = describe(cls)
-        self.sim: Simulation | None = None
         # the mechanism with every effect on has every variable any configuration can have
         switches = {f.name: True for f in dataclasses.fields(cls.Parameters)
                     if f.metadata.get("effect") and f.metadata.get("boolean")}
         self.probe = probe = cls(make_parameters(cls.Parameters, switches))
-        self._declare_parameters(cls.Parameters)
-        for name, kind, default, text in OPTIONS:
-            self._add(name, kind, default, text, "1" if name.endswith("tol") else "", PARAMETER)
-        for v in probe.violations:
-            for kind, gain in zip(("alpha", "beta"), gain_names(v)):
-                self._add(gain, float, 0.0, f"Baumgarte gain {kind} for {v.name} [1/s]", "1/s",
-                          PARAMETER)
-        self._declare_start_values(probe)
-        self._add("consistent_start", bool, cls.consistent_start_default,
-                  "complete the dependent q and u from the independent ones", "", PARAMETER)
-        self._declare_signals(cls.inputs, INPUT)
-        self._declare_signals(probe.coordinates + probe.speeds + probe.violations
-                              + probe.extra_outputs + probe.quadratures, OUTPUT)
-        self._add("n_steps", int, 0, "accepted integration steps so far", "", OUTPUT)
-        self._add("n_rhs", int, 0, "right-hand-side evaluations so far", "", OUTPUT)
-        self._add("max_abs_V", float, 0.0, "largest |V_k| after any accepted step so far", "",
-                  OUTPUT)
-        self._add("max_residual", float, 0.0, "largest |G u - g| (the constraints' own units) "
-                  "after any accepted step so far", "", OUTPUT)
-        self._add("projection_energy", float, 0.0, "kinetic energy removed by the "
-                  "re-impositions so far [J]", "J", OUTPUT)
-        self._add_refusal_count()
-        q0 = np.array([s.start for s in probe.coordinates])
-        u0 = np.array([s.start for s in probe.speeds])
-        if probe.terminal_event(0.0, q0, u0, probe.input_start()) is not None:
-            self._add("stopped", bool, False, "the motion has reached its end event", "",
-                      OUTPUT)
-            self._add("t_event", float, 0.0, "time of the end event [s] (0 before it)", "s",
-                      OUTPUT)
+        self.effects = effects(cls.Parameters)
+        self.violations = probe.violations
+        super().__init__(model_name, mechanism_layout(cls, probe), log)
+        self.output_names = [v.name for v in self.layout if v.role == OUTPUT]
+        self.sim: Simulation | None = None
 
     def current_time(self) -> float:
         return 0.0 if self.sim is None else float(self.sim.t)
-
-    def _declare_start_values(self, probe):
-        """One scalar parameter ``<s>_0`` per coordinate and speed (FMI 3 uses arrays)."""
-        for s in probe.coordinates + probe.speeds:
-            self._add(f"{s.name}_0", float, s.start, f"start value of {s.name}: "
-                      f"{s.description}", s.unit, PARAMETER)
 
     def start_values(self, mech) -> dict[str, float]:
         return {s.name: self.values[f"{s.name}_0"] for s in mech.coordinates + mech.speeds
@@ -203,7 +229,7 @@ class MechanismCore(UnitCore):
             self._apply_inputs(self.sim.mech.inputs)
             self._publish()
             if self.sim.stiffness_note:
-                self.log_warning(f"{self.modelName}: {self.sim.stiffness_note}")
+                self.log("warning", f"{self.model_name}: {self.sim.stiffness_note}")
         except CvfmuError as exc:
             self._refuse_all_steps(exc)
 
@@ -249,18 +275,18 @@ class MechanismCore(UnitCore):
         if self._refusal(current_time):
             return False
         if sim.stopped:
-            self.log_warning(f"{self.modelName}: the motion ended at t = {sim.t_event!r} s "
+            self.log("warning", f"{self.model_name}: the motion ended at t = {sim.t_event!r} s "
                              f"(stopped = true); no further steps")
             return False
         if not math.isclose(current_time, sim.t, rel_tol=1e-12, abs_tol=1e-12):
-            self.log_error(f"do_step from t = {current_time!r} s, but the FMU is at "
+            self.log("error", f"do_step from t = {current_time!r} s, but the FMU is at "
                            f"t = {sim.t!r} s")
             return False
         try:
             self._apply_inputs(sim.mech.active_inputs())
             sim.advance_to(current_time + step_size)
         except CvfmuError as exc:
-            self.log_warning(f"{self.modelName} step [{current_time!r}, "
+            self.log("warning", f"{self.model_name} step [{current_time!r}, "
                              f"{current_time + step_size!r}] failed; state kept at "
                              f"t = {sim.t!r} s: {exc}")
             return False
@@ -268,11 +294,11 @@ class MechanismCore(UnitCore):
         return True
 
     # -- saved states: plain numbers, serialized as JSON by the exporter -----------------------
-    def _get_fmu_state(self):
+    def get_state(self):
         return {"values": dict(self.values),
                 "simulation": None if self.sim is None else self.sim.get_state()}
 
-    def _set_fmu_state(self, state):
+    def set_state(self, state):
         try:
             simulation = state["simulation"]
             if simulation is not None:
@@ -281,26 +307,20 @@ class MechanismCore(UnitCore):
                 self.sim = sim
             self.values.update(state["values"])
         except (CvfmuError, KeyError, TypeError, ValueError) as exc:
-            self.log_error(f"{self.modelName}: saved state not restored ({exc!r}); the state "
-                           f"is what it was")
+            self.log("error", f"{self.model_name}: saved state not restored ({exc!r}); the "
+                              f"state is what it was")
 
 
 class PartnerCore(UnitCore):
     """A partner block (controller, driver) of :mod:`cvfmu.partners`."""
 
-    partner = ""
-
-    def _setup(self):
-        self._setup_values()
-        cls = partner_class(self.partner)
+    def __init__(self, name: str, model_name: str, log):
+        cls = partner_class(name)
         self.partner_class = cls
         self.description = describe(cls)
         self.block = None
         self.t_reached = 0.0  # the end of the last step taken
-        self._declare_parameters(cls.Parameters)
-        self._declare_signals(cls.inputs, INPUT)
-        self._declare_signals(cls.outputs, OUTPUT)
-        self._add_refusal_count()
+        super().__init__(model_name, partner_layout(cls), log)
 
     def exit_initialization_mode(self):
         try:
@@ -322,16 +342,16 @@ class PartnerCore(UnitCore):
     def current_time(self) -> float:
         return self.t_reached
 
-    def _get_fmu_state(self):
+    def get_state(self):
         return {"values": dict(self.values), "t": self.t_reached,
                 "block": None if self.block is None else self.block.get_state()}
 
-    def _set_fmu_state(self, state):
+    def set_state(self, state):
         try:
             if state["block"] is not None:
                 self.block.set_state(state["block"])
             self.values.update(state["values"])
             self.t_reached = float(state["t"])
         except (AttributeError, KeyError, TypeError, ValueError) as exc:
-            self.log_error(f"{self.modelName}: saved state not restored ({exc!r}); the state "
-                           f"is what it was")
+            self.log("error", f"{self.model_name}: saved state not restored ({exc!r}); the "
+                              f"state is what it was")

@@ -1,9 +1,10 @@
 """FMI 2.0 co-simulation slaves (pythonfmu) for cvfmu's mechanisms and partner blocks.
 
 An entry script in ``fmus/`` subclasses :class:`MechanismSlave` (naming the mechanism) or
-:class:`PartnerSlave` (naming the partner); what the FMU does lives in
+:class:`PartnerSlave` (naming the partner); what the FMU does lives in a core of
 :mod:`cvfmu.fmu_core`, shared with the FMI 3.0 slaves of :mod:`cvfmu.slave3`. This module
-maps it onto pythonfmu: variable types, causalities, log statuses.
+registers the core's variable table with pythonfmu (types, causalities) and maps its
+messages onto log statuses.
 """
 from __future__ import annotations
 
@@ -14,9 +15,16 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
 from pythonfmu.enums import Fmi2Status
 from pythonfmu.variables import Boolean, Integer, Real, String
 
-from .fmu_core import INPUT, OUTPUT, MechanismCore, PartnerCore
+from .fmu_core import INPUT, OUTPUT, PARAMETER, MechanismCore, PartnerCore
 
 TYPES = {float: Real, int: Integer, bool: Boolean, str: String}
+ROLES = {  # role -> kind -> (causality, variability)
+    OUTPUT: lambda kind: (Fmi2Causality.output, Fmi2Variability.continuous if kind is float
+                          else Fmi2Variability.discrete),
+    INPUT: lambda kind: (Fmi2Causality.input, Fmi2Variability.continuous),
+    PARAMETER: lambda kind: (Fmi2Causality.parameter, Fmi2Variability.fixed),
+}
+STATUSES = {"error": Fmi2Status.error, "warning": Fmi2Status.warning}
 
 
 def _balance_entry_module_refcount(cls: type) -> None:
@@ -37,7 +45,7 @@ def _balance_entry_module_refcount(cls: type) -> None:
 
 
 class Fmi2Binding(Fmi2Slave):
-    """Declares cvfmu's variables and log messages through pythonfmu."""
+    """Registers a core's variable table through pythonfmu and hands it the FMI calls."""
 
     author = "cvfmu"
     license = "MIT"
@@ -48,31 +56,49 @@ class Fmi2Binding(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self._setup()
+        self.core = self.make_core(self.modelName, self._log)
+        self.description = self.core.description
+        for v in self.core.layout:
+            causality, variability = ROLES[v.role](v.kind)
+            self.register_variable(TYPES[v.kind](
+                v.name, causality=causality, variability=variability,
+                description=v.description, setter=self.core.setter(v),
+                getter=lambda name=v.name: self.core.values[name]))
 
-    def declare(self, name, kind, default, description, unit, role, setter=None):
-        if role == OUTPUT:
-            causality = Fmi2Causality.output
-            variability = (Fmi2Variability.continuous if kind is float
-                           else Fmi2Variability.discrete)
-        elif role == INPUT:
-            causality, variability = Fmi2Causality.input, Fmi2Variability.continuous
-        else:
-            causality, variability = Fmi2Causality.parameter, Fmi2Variability.fixed
-        self.register_variable(TYPES[kind](name, causality=causality, variability=variability,
-                                           description=description, setter=setter,
-                                           getter=lambda name=name: self.values[name]))
+    def make_core(self, model_name, log):
+        raise NotImplementedError  # MechanismSlave and PartnerSlave say which core
 
-    def log_error(self, message):
-        self.log(message, Fmi2Status.error)
+    def _log(self, level, message):
+        self.log(message, STATUSES[level])
 
-    def log_warning(self, message):
-        self.log(message, Fmi2Status.warning)
+    # -- the FMI calls, handed to the core -----------------------------------------------------
+    def exit_initialization_mode(self):
+        self.core.exit_initialization_mode()
 
+    def do_step(self, current_time, step_size):
+        return self.core.do_step(current_time, step_size)
 
-class MechanismSlave(MechanismCore, Fmi2Binding):
-    """FMI 2.0 co-simulation slave for the mechanism named by :attr:`mechanism`."""
+    def _get_fmu_state(self):
+        return self.core.get_state()
+
+    def _set_fmu_state(self, state):
+        self.core.set_state(state)
 
 
-class PartnerSlave(PartnerCore, Fmi2Binding):
+class MechanismSlave(Fmi2Binding):
+    """FMI 2.0 co-simulation slave for the mechanism named by :attr:`mechanism` (a built-in
+    name, a mechanism class, a symbolic model or a model file)."""
+
+    mechanism = ""
+
+    def make_core(self, model_name, log):
+        return MechanismCore(self.mechanism, model_name, log)
+
+
+class PartnerSlave(Fmi2Binding):
     """FMI 2.0 co-simulation slave for the partner block named by :attr:`partner`."""
+
+    partner = ""
+
+    def make_core(self, model_name, log):
+        return PartnerCore(self.partner, model_name, log)

@@ -7,9 +7,10 @@ those of the FMI 2.0 FMUs, with three differences FMI 3.0 allows or requires:
 * start values as arrays, ``q_0`` and ``u_0``, in place of the scalars ``<q>_0``/``<u>_0``;
 * the coordinates and speeds also as the array outputs ``q`` and ``u``.
 
-Array setters are cvfmu's own (:func:`_array_setter`): pythonfmu3 0.3.4's default array
-setter calls ``np.reshape(v, newshape=...)``, a keyword numpy 2.4 removed, so setting an
-array start value through it fails with a fatal status.
+The arrays read and write the scalar values of the core, so the core is the same for both
+FMI versions. Array setters are cvfmu's own: pythonfmu3 0.3.4's default array setter calls
+``np.reshape(v, newshape=...)``, a keyword numpy 2.4 removed, so setting an array start value
+through it fails with a fatal status.
 """
 from __future__ import annotations
 
@@ -21,17 +22,17 @@ from .fmu_core import INPUT, OUTPUT, PARAMETER, MechanismCore, PartnerCore
 from .slave import _balance_entry_module_refcount
 
 TYPES = {float: Float64, int: Int32, bool: Boolean, str: String}
-
-
-def _array_setter(values: dict, name: str, size: int):
-    """Store an array variable as a list of ``size`` floats (no np.reshape(newshape=))."""
-    def set_array(value):
-        values[name] = [float(v) for v in np.asarray(value, dtype=float).reshape(size)]
-    return set_array
+ROLES = {  # role -> kind -> (causality, variability)
+    OUTPUT: lambda kind: (Fmi3Causality.output, Fmi3Variability.continuous if kind is float
+                          else Fmi3Variability.discrete),
+    INPUT: lambda kind: (Fmi3Causality.input, Fmi3Variability.continuous),
+    PARAMETER: lambda kind: (Fmi3Causality.parameter, Fmi3Variability.fixed),
+}
+STATUSES = {"error": Fmi3Status.error, "warning": Fmi3Status.warning}
 
 
 class Fmi3Binding(Fmi3Slave):
-    """Declares cvfmu's variables and log messages through pythonfmu3."""
+    """Registers a core's variable table through pythonfmu3 and hands it the FMI calls."""
 
     author = "cvfmu"
     license = "MIT"
@@ -46,88 +47,88 @@ class Fmi3Binding(Fmi3Slave):
         self.register_variable(Float64("time", causality=Fmi3Causality.independent,
                                        variability=Fmi3Variability.continuous,
                                        description="simulation time [s]", unit="s",
-                                       getter=lambda: self.current_time()))
-        self._setup()
-        self.register_units([Unit(u) for u in sorted({u for u in self.unit_of.values() if u}
+                                       getter=lambda: self.core.current_time()))
+        self.core = core = self.make_core(self.modelName, self._log)
+        self.description = core.description
+        for v in core.layout:
+            if v.group is None or v.role != PARAMETER:
+                self._register_scalar(v)
+            elif v is self._rows(v.group, PARAMETER)[0]:  # the start values as one array
+                self._register_array(f"{v.group}_0", v.group, PARAMETER)
+        for group in ("q", "u"):
+            if self._rows(group, OUTPUT):
+                self._register_array(group, group, OUTPUT)
+        self.register_units([Unit(u) for u in sorted({u for u in core.units.values() if u}
                                                      | {"s"})])
 
-    def _roles(self, kind, role):
-        if role == OUTPUT:
-            return Fmi3Causality.output, (Fmi3Variability.continuous if kind is float
-                                          else Fmi3Variability.discrete)
-        if role == INPUT:
-            return Fmi3Causality.input, Fmi3Variability.continuous
-        return Fmi3Causality.parameter, Fmi3Variability.fixed
+    def make_core(self, model_name, log):
+        raise NotImplementedError  # MechanismSlave3 and PartnerSlave3 say which core
 
-    def declare(self, name, kind, default, description, unit, role, setter=None):
-        causality, variability = self._roles(kind, role)
-        extra = {"unit": unit} if kind is float and unit else {}
+    def _register_scalar(self, v):
+        causality, variability = ROLES[v.role](v.kind)
+        extra = {"unit": v.unit} if v.kind is float and v.unit else {}
         # outputs are "calculated" in FMI 3.0 and carry no start value
-        self.register_variable(TYPES[kind](name, causality=causality, variability=variability,
-                                           description=description,
-                                           start=None if role == OUTPUT else default,
-                                           setter=setter, **extra,
-                                           getter=lambda name=name: self.values[name]))
+        self.register_variable(TYPES[v.kind](
+            v.name, causality=causality, variability=variability, description=v.description,
+            start=None if v.role == OUTPUT else v.default, setter=self.core.setter(v),
+            getter=lambda name=v.name: self.core.values[name], **extra))
 
-    def declare_array(self, name, defaults, description, unit, role):
-        """A Float64 array variable of len(defaults) entries."""
-        causality, variability = self._roles(float, role)
-        self.values[name] = [float(v) for v in defaults]
-        self.unit_of[name] = unit
-        setter = None if role == OUTPUT else _array_setter(self.values, name, len(defaults))
-        extra = {"unit": unit} if unit else {}
-        self.register_variable(Float64(name, causality=causality, variability=variability,
-                                       description=description,
-                                       start=None if role == OUTPUT else list(defaults),
-                                       dimensions=[Dimension(start=str(len(defaults)))],
-                                       setter=setter, **extra,
-                                       getter=lambda name=name: list(self.values[name])))
+    def _rows(self, group, role):
+        return [v for v in self.core.layout if v.group == group and v.role == role]
 
-    def log_error(self, message):
-        self.log(message, Fmi3Status.error)
+    def _register_array(self, name, group, role):
+        """A Float64 array over the scalar rows of one group (q or u): it reads and writes
+        those scalars, so the core sees the same values whatever the FMI version."""
+        rows = self._rows(group, role)
+        causality, variability = ROLES[role](float)
+        units = {v.unit for v in rows}
+        extra = {"unit": units.pop()} if len(units) == 1 and "" not in units else {}
+        what = "start values of " if role == PARAMETER else ""
+        self.register_variable(Float64(
+            name, causality=causality, variability=variability,
+            description=f"{what}{', '.join(v.name.removesuffix('_0') for v in rows)} as one "
+                        f"array", start=None if role == OUTPUT else [v.default for v in rows],
+            dimensions=[Dimension(start=str(len(rows)))],
+            setter=None if role == OUTPUT else self._array_setter(rows), **extra,
+            getter=lambda: [float(self.core.values[v.name]) for v in rows]))
 
-    def log_warning(self, message):
-        self.log(message, Fmi3Status.warning)
+    def _array_setter(self, rows):
+        """cvfmu's own: pythonfmu3's default calls np.reshape(newshape=), gone in numpy 2.4."""
+        def set_array(value):
+            for v, x in zip(rows, np.asarray(value, dtype=float).reshape(len(rows))):
+                self.core.setter(v)(float(x))
+        return set_array
+
+    def _log(self, level, message):
+        self.log(message, STATUSES[level])
+
+    # -- the FMI calls, handed to the core -----------------------------------------------------
+    def exit_initialization_mode(self):
+        self.core.exit_initialization_mode()
+
+    def do_step(self, current_time, step_size):
+        return self.core.do_step(current_time, step_size)
+
+    def _get_fmu_state(self):
+        return self.core.get_state()
+
+    def _set_fmu_state(self, state):
+        self.core.set_state(state)
 
 
-
-class MechanismSlave3(MechanismCore, Fmi3Binding):
+class MechanismSlave3(Fmi3Binding):
     """FMI 3.0 co-simulation slave for the mechanism named by :attr:`mechanism`."""
 
-    def _arrays(self, suffix=""):
-        """(array name, its signals) for q and u, where the mechanism has any."""
-        probe = self.probe
-        return [(name + suffix, signals) for name, signals
-                in (("q", probe.coordinates), ("u", probe.speeds)) if signals]
+    mechanism = ""
 
-    def _setup(self):
-        super()._setup()
-        for array, signals in self._arrays():
-            self.declare_array(array, [s.start for s in signals],
-                               f"{', '.join(s.name for s in signals)} as one array",
-                               _common_unit(signals), OUTPUT)
-
-    def _declare_start_values(self, probe):
-        for array, signals in self._arrays("_0"):
-            self.declare_array(array, [s.start for s in signals],
-                               f"start values of {', '.join(s.name for s in signals)}",
-                               _common_unit(signals), PARAMETER)
-
-    def start_values(self, mech):
-        present = {s.name for s in mech.coordinates + mech.speeds}
-        return {s.name: value for array, signals in self._arrays("_0")
-                for s, value in zip(signals, self.values[array]) if s.name in present}
-
-    def _publish(self):
-        super()._publish()
-        for array, signals in self._arrays():
-            self.values[array] = [float(self.values[s.name]) for s in signals]
+    def make_core(self, model_name, log):
+        return MechanismCore(self.mechanism, model_name, log)
 
 
-class PartnerSlave3(PartnerCore, Fmi3Binding):
+class PartnerSlave3(Fmi3Binding):
     """FMI 3.0 co-simulation slave for the partner block named by :attr:`partner`."""
 
+    partner = ""
 
-def _common_unit(signals) -> str:
-    units = {s.unit for s in signals}
-    return units.pop() if len(units) == 1 else ""
+    def make_core(self, model_name, log):
+        return PartnerCore(self.partner, model_name, log)
