@@ -3,8 +3,8 @@ from .errors import CvfmuError, ParameterError, ScenarioError, StepFailure
 from .mechanisms import MECHANISMS
 from .methods import METHODS
 from .integrators import INTEGRATORS
-from .simulation import Simulation, SimulationResult, simulate
+from .simulation import Options, Simulation, SimulationResult, simulate
 
-__all__ = ["simulate", "Simulation", "SimulationResult", "MECHANISMS", "METHODS",
+__all__ = ["simulate", "Simulation", "Options", "SimulationResult", "MECHANISMS", "METHODS",
            "INTEGRATORS", "CvfmuError", "ParameterError", "ScenarioError", "StepFailure"]
 __version__ = "0.1.0"

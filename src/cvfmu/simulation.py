@@ -16,7 +16,7 @@ from scipy.optimize import brentq
 
 from .errors import CvfmuError, ParameterError, StepFailure
 from .integrators import INTEGRATORS, make_solver, real_stability_limit, retarget
-from .methods import make_method
+from .methods import METHODS, make_method
 from .mechanisms import mechanism_class
 from .model import Mechanism, names, registered
 
@@ -42,6 +42,41 @@ def _positive(name: str, value) -> float:
     return float(value)
 
 
+@dataclasses.dataclass(frozen=True)
+class Options:
+    """How a mechanism is integrated; checked when made (a ParameterError names the option).
+
+    Parameters
+    ----------
+    method : {'none', 'baumgarte', 'reimpose', 'eliminate'}
+    integrator : one of :data:`cvfmu.integrators.INTEGRATORS`
+    rtol, atol : float
+        Tolerances handed to the integrator.
+    project_positions : bool
+        With ``reimpose``, also project q onto Phi(q) = 0 (holonomic constraints only).
+    alpha, beta : float or one per constraint
+        Baumgarte's gains (Eq. 25).
+    consistent_start : bool, optional
+        Complete the dependent q and u from the independent ones
+        (default: the mechanism's own choice, as the paper starts it).
+    """
+
+    method: str = "reimpose"
+    integrator: str = "kutta_merson"
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    project_positions: bool = False
+    alpha: Any = 0.0
+    beta: Any = 0.0
+    consistent_start: bool | None = None
+
+    def __post_init__(self):
+        registered(METHODS, "method", self.method)
+        registered(INTEGRATORS, "integrator", self.integrator)
+        object.__setattr__(self, "rtol", _positive("rtol", self.rtol))
+        object.__setattr__(self, "atol", _positive("atol", self.atol))
+
+
 class Simulation:
     """A mechanism integrated with one method and one integrator.
 
@@ -50,40 +85,40 @@ class Simulation:
     mechanism : Mechanism, or what :func:`cvfmu.mechanisms.mechanism_class` takes
         A mechanism instance, or a built-in name, a mechanism class, a symbolic model or a
         model file (made with its default parameters).
-    method : {'none', 'baumgarte', 'reimpose', 'eliminate'}
-    integrator : one of :data:`cvfmu.integrators.INTEGRATORS`
-    rtol, atol : float
-        Tolerances handed to the integrator.
+    options : Options, optional
+        How to integrate it; or give its fields as keywords (``method="none"``...).
     start : mapping of coordinate/speed name to value, optional
         Start values; unnamed ones take the mechanism's defaults (the paper's).
-    consistent_start : bool, optional
-        Complete the dependent q and u from the independent ones
-        (default: the mechanism's own choice, as the paper starts it).
-    project_positions, alpha, beta :
-        Options of the methods (see :mod:`cvfmu.methods`).
     outputs : iterable of output names, optional
         Compute only these outputs (``time`` always); the per-step diagnostics
         ``max_abs_V`` and ``max_residual`` are tracked only if named. None: all.
         Names this configuration does not have raise, unless ``strict_outputs`` is False.
     """
 
-    def __init__(self, mechanism: Mechanism, *, method: str = "reimpose",
-                 integrator: str = "kutta_merson", rtol: float = 1e-8, atol: float = 1e-10,
-                 start: Mapping[str, float] | None = None, consistent_start: bool | None = None,
-                 project_positions: bool = False, alpha=0.0, beta=0.0, t0: float = 0.0,
-                 outputs=None, strict_outputs: bool = True):
-        registered(INTEGRATORS, "integrator", integrator)
+    def __init__(self, mechanism, options: Options | None = None, *,
+                 start: Mapping[str, float] | None = None, t0: float = 0.0, outputs=None,
+                 strict_outputs: bool = True, **option_values):
+        known = [f.name for f in dataclasses.fields(Options)]
+        unknown = sorted(set(option_values) - set(known))
+        if unknown:
+            raise ParameterError(f"unknown option {unknown[0]!r} of Simulation; options are "
+                                 f"{', '.join(known)}")
+        if options is None:
+            options = Options(**option_values)
+        elif option_values:
+            options = dataclasses.replace(options, **option_values)
         if not isinstance(mechanism, Mechanism):
             mechanism = mechanism_class(mechanism)()
+        self.options = options
         self.mech = mechanism
         self.inputs = {s.name: float(s.start) for s in mechanism.inputs}  # held over a step
         self.w = tuple(self.inputs.values())
-        self.integrator = integrator
-        self.rtol = _positive("rtol", rtol)
-        self.atol = _positive("atol", atol)
-        self.method = make_method(method, mechanism, project_positions=project_positions,
-                                  alpha=alpha, beta=beta)
-        q, u = self._start_values(start, consistent_start)
+        self.integrator = options.integrator
+        self.rtol, self.atol = options.rtol, options.atol
+        self.method = make_method(options.method, mechanism,
+                                  project_positions=options.project_positions,
+                                  alpha=options.alpha, beta=options.beta)
+        q, u = self._start_values(start, options.consistent_start)
         self.t = float(t0)
         self.y = self.method.initial_state(q, u)
         self.h = 0.0  # the integrator's next step size; 0 lets it choose
