@@ -44,7 +44,24 @@ def _balance_entry_module_refcount(cls: type) -> None:
         ctypes.pythonapi.Py_IncRef(ctypes.py_object(vars(module)))
 
 
-class Fmi2Binding(Fmi2Slave):
+class CoreCalls:
+    """The calls pythonfmu and pythonfmu3 both make, under the same names, handed to the
+    binding's core."""
+
+    def exit_initialization_mode(self):
+        self.core.exit_initialization_mode()
+
+    def do_step(self, current_time, step_size):
+        return self.core.do_step(current_time, step_size)
+
+    def _get_fmu_state(self):
+        return self.core.get_state()
+
+    def _set_fmu_state(self, state):
+        self.core.set_state(state)
+
+
+class Fmi2Binding(CoreCalls, Fmi2Slave):
     """Registers a core's variable table through pythonfmu and hands it the FMI calls."""
 
     author = "cvfmu"
@@ -70,20 +87,6 @@ class Fmi2Binding(Fmi2Slave):
 
     def _log(self, level, message):
         self.log(message, STATUSES[level])
-
-    # -- the FMI calls, handed to the core -----------------------------------------------------
-    def exit_initialization_mode(self):
-        self.core.exit_initialization_mode()
-
-    def do_step(self, current_time, step_size):
-        return self.core.do_step(current_time, step_size)
-
-    def _get_fmu_state(self):
-        return self.core.get_state()
-
-    def _set_fmu_state(self, state):
-        self.core.set_state(state)
-
 
 class MechanismSlave(Fmi2Binding):
     """FMI 2.0 co-simulation slave for the mechanism named by :attr:`mechanism` (a built-in

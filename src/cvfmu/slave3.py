@@ -19,7 +19,7 @@ from pythonfmu3 import (Boolean, Dimension, Fmi3Causality, Fmi3Slave, Fmi3Status
                         Fmi3Variability, Float64, Int32, String, Unit)
 
 from .fmu_core import INPUT, OUTPUT, PARAMETER, MechanismCore, PartnerCore
-from .slave import _balance_entry_module_refcount
+from .slave import CoreCalls, _balance_entry_module_refcount
 
 TYPES = {float: Float64, int: Int32, bool: Boolean, str: String}
 ROLES = {  # role -> kind -> (causality, variability)
@@ -31,7 +31,7 @@ ROLES = {  # role -> kind -> (causality, variability)
 STATUSES = {"error": Fmi3Status.error, "warning": Fmi3Status.warning}
 
 
-class Fmi3Binding(Fmi3Slave):
+class Fmi3Binding(CoreCalls, Fmi3Slave):
     """Registers a core's variable table through pythonfmu3 and hands it the FMI calls."""
 
     author = "cvfmu"
@@ -101,19 +101,6 @@ class Fmi3Binding(Fmi3Slave):
 
     def _log(self, level, message):
         self.log(message, STATUSES[level])
-
-    # -- the FMI calls, handed to the core -----------------------------------------------------
-    def exit_initialization_mode(self):
-        self.core.exit_initialization_mode()
-
-    def do_step(self, current_time, step_size):
-        return self.core.do_step(current_time, step_size)
-
-    def _get_fmu_state(self):
-        return self.core.get_state()
-
-    def _set_fmu_state(self, state):
-        self.core.set_state(state)
 
 
 class MechanismSlave3(Fmi3Binding):
