@@ -122,6 +122,23 @@ def test_a_model_file_outside_the_repository_builds_the_same_fmu(tmp_path, model
 
 
 @pytest.mark.integration
+def test_a_model_file_builds_an_fmi3_fmu_with_the_same_motion(tmp_path, model_fmus):
+    subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", str(MODELS / "slider_crank.py"),
+                    "--fmi", "3", "--dest", str(tmp_path)], check=True,
+                   env=_env(tmp_path / "cache"))
+    fmu = tmp_path / "SliderCrank.fmu"
+    assert validate_fmu(str(fmu)) == []
+    assert read_model_description(str(fmu)).fmiVersion == "3.0"
+    script = ("import sys, fmpy; r = fmpy.simulate_fmu(sys.argv[1], stop_time=2.0, "
+              "output_interval=0.1, output=['x_slider']); print(repr(r['x_slider'].tolist()))")
+    fmi3 = subprocess.run([sys.executable, "-c", script, str(fmu)], check=True,
+                          capture_output=True, text=True)
+    fmi2 = simulate_fmu(str(model_fmus["SliderCrank"]), stop_time=2.0, output_interval=0.1,
+                        output=["x_slider"])
+    np.testing.assert_allclose(eval(fmi3.stdout), fmi2["x_slider"], rtol=0, atol=1e-12)
+
+
+@pytest.mark.integration
 @pytest.mark.parametrize("symbolic, built_in, start, stop", [
     ("FourBarSym", "FourBar", {}, 100.0),
     # coasting (F = 0) for 100 s, then the paper's drive F = 10 N for 1 s

@@ -114,12 +114,33 @@ class {name}(MechanismSlave):
 '''
 
 
-def build_model_fmu(model, dest: Path) -> Path:
-    """Build ``<ModelName>.fmu`` into ``dest`` from a symbolic model or a model file.
+MODEL_ENTRY3 = '''"""FMI 3.0 entry script written by cvfmu for the symbolic model {name} ({origin})."""
+from pathlib import Path
+
+from pythonfmu3 import DefaultExperiment, Fmi3Slave
+
+from cvfmu.mechanisms.generated import load_generated
+from cvfmu.slave3 import MechanismSlave3
+
+
+# pythonfmu3's builder finds the slave class by the name Fmi3Slave among its bases
+class {name}(MechanismSlave3, Fmi3Slave):
+    # the generated code travels beside this script in the FMU's resources/
+    mechanism = load_generated(Path(__file__).with_name({module!r}))
+    default_experiment = DefaultExperiment(start_time={start!r}, stop_time={stop!r},
+                                           step_size={step!r})
+'''
+
+
+def build_model_fmu(model, dest: Path, fmi_version: int = 2) -> Path:
+    """Build ``<ModelName>.fmu`` (FMI 2.0, or 3.0 with ``fmi_version=3``) into ``dest`` from a
+    symbolic model or a model file.
 
     The model is derived and generated (or taken from the cache), checked at its start,
     and packed as the generated module plus a written entry script: no sympy in the FMU.
     """
+    if fmi_version not in (2, 3):
+        raise ValueError(f"--fmi must be 2 or 3, got {fmi_version!r}")
     from .symbolic import compile_model, load_model_file
 
     origin = str(model) if not hasattr(model, "derive") else "a Model object"
@@ -127,15 +148,25 @@ def build_model_fmu(model, dest: Path) -> Path:
         model = load_model_file(model)
     cls, generated = compile_model(model)
     start, stop, step = model.default_experiment
+    del cls
     with tempfile.TemporaryDirectory(prefix="cvfmu_model_") as tmp:
-        script = Path(tmp) / f"{model.name}.py"
+        # a module name of its own for FMI 3.0: both builds can load in one process
+        script = Path(tmp) / (f"{model.name}.py" if fmi_version == 2 else
+                              f"{model.name}_fmi3.py")
         module = Path(tmp) / generated.name
         shutil.copyfile(generated, module)
-        script.write_text(MODEL_ENTRY.format(name=model.name, origin=origin,
-                                             module=generated.name, start=start, stop=stop,
-                                             step=step))
-        del cls
-        return build_fmu(script, Path(dest), extra_files=[module])
+        entry = MODEL_ENTRY if fmi_version == 2 else MODEL_ENTRY3
+        script.write_text(entry.format(name=model.name, origin=origin, module=generated.name,
+                                       start=start, stop=stop, step=step))
+        if fmi_version == 2:
+            return build_fmu(script, Path(dest), extra_files=[module])
+        from pythonfmu3 import FmuBuilder as Fmu3Builder
+
+        dest = Path(dest).resolve()
+        dest.mkdir(parents=True, exist_ok=True)
+        return Path(Fmu3Builder.build_FMU(script, dest=dest,
+                                          project_files=[clean_package(tmp), module],
+                                          **CAPABILITIES3))
 
 
 def build_all(source: Path = Path("fmus"), dest: Path | None = None,

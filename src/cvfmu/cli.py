@@ -15,7 +15,7 @@ def _build(args) -> int:
     if args.models:  # model files: one FMU each, from its generated code
         dest = Path(args.dest or ".")
         for model in args.models:
-            print(f"built {build_model_fmu(Path(model), dest)}")
+            print(f"built {build_model_fmu(Path(model), dest, fmi_version=args.fmi)}")
         return 0
 
     built = build_all(Path(args.source), Path(args.dest) if args.dest else None,
