@@ -26,13 +26,10 @@ def fourbar_reimpose_1000():
 
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory):
-    """The FMUs built from fmus/*.py into a fresh folder, by name (FourBar, Tricycle...)."""
-    from pathlib import Path
-
+    """The built-in FMUs built into a fresh folder, by name (FourBar, Tricycle...)."""
     from cvfmu.build import build_all
 
-    source = Path(__file__).resolve().parent.parent / "fmus"
-    built = build_all(source, tmp_path_factory.mktemp("fmus"))
+    built = build_all(tmp_path_factory.mktemp("fmus"))
     return {p.stem: p for p in built}
 
 

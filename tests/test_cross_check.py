@@ -20,8 +20,8 @@ MODELS = ["Beam", "FourBar", "PathDriver", "SpeedController", "Tricycle"]
 @pytest.fixture(scope="module")
 def cross_check_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("cross_check")
-    done = subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", "--source",
-                           str(ROOT / "fmus"), "--dest", str(out / "built"), "--chains", "",
+    done = subprocess.run([sys.executable, "-m", "cvfmu.cli", "build",
+                           "--dest", str(out / "built"), "--chains", "",
                            "--cross-check", str(out / "xc")],
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]

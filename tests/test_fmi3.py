@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 @pytest.fixture(scope="module")
 def fmus3(tmp_path_factory):
-    built = build_all(ROOT / "fmus", tmp_path_factory.mktemp("fmi3"), fmi_version=3)
+    built = build_all(tmp_path_factory.mktemp("fmi3"), fmi_version=3)
     return {p.stem: p for p in built}
 
 

@@ -1,13 +1,16 @@
-"""Build the FMUs: pythonfmu packs each entry script with the cvfmu package in resources/,
-then the model description is completed with what pythonfmu leaves out (units and
-InitialUnknowns), so that ``fmpy validate`` finds no problems.
+"""Build the FMUs: the built-in ones (:data:`BUILT_IN`) and those of symbolic model files.
+
+Each FMU is sealed: it carries its own copy of cvfmu under a package name unique to that
+copy's contents (``cvfmu_<digest>``) and an entry script written for it under a module name
+unique to the script, so FMUs of different builds never share code in one host process,
+whatever it loaded before. pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0) packs them; the FMI 2.0
+model description is then completed with what pythonfmu leaves out (units, InitialUnknowns,
+the cvfmu annotation), so that ``fmpy validate`` finds no problems.
 """
 from __future__ import annotations
 
-import importlib.util
-import inspect
+import hashlib
 import shutil
-import sys
 import tempfile
 import zipfile
 from pathlib import Path
@@ -16,7 +19,7 @@ from xml.etree import ElementTree
 from pythonfmu import FmuBuilder
 
 from .annotation import annotate
-from .slave import Fmi2Binding, MechanismSlave, PartnerSlave
+from .fmu_core import MechanismCore, PartnerCore
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 CAPABILITIES = dict(canHandleVariableCommunicationStepSize=True, canGetAndSetFMUstate=True,
@@ -24,112 +27,96 @@ CAPABILITIES = dict(canHandleVariableCommunicationStepSize=True, canGetAndSetFMU
 CAPABILITIES3 = dict(canHandleVariableCommunicationStepSize=True, canGetAndSetFMUState=True,
                      canSerializeFMUState=True)
 
+#: the built-in FMUs: name -> (kind, registry name, default experiment (start, stop, step))
+BUILT_IN = {
+    "FourBar": ("mechanism", "fourbar", (0.0, 100.0, 0.1)),
+    "Tricycle": ("mechanism", "tricycle", (0.0, 120.0, 1.0)),
+    "Beam": ("mechanism", "beam", (0.0, 0.2, 0.001)),
+    "SpeedController": ("partner", "speed_controller", (0.0, 10.0, 0.01)),
+    "PathDriver": ("partner", "path_driver", (0.0, 10.0, 0.01)),
+}
 
-def slave_class(script: Path) -> type:
-    """The slave class (a mechanism or a partner) defined in an entry script."""
-    spec = importlib.util.spec_from_file_location(f"_cvfmu_entry_{script.stem}", script)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    found = [obj for obj in vars(module).values() if inspect.isclass(obj)
-             and issubclass(obj, Fmi2Binding)
-             and obj not in (Fmi2Binding, MechanismSlave, PartnerSlave)]
-    if len(found) != 1:
-        raise ValueError(f"{script}: expected one MechanismSlave or PartnerSlave subclass, found "
-                         f"{[c.__name__ for c in found]}")
-    return found[0]
+ENTRY = '''"""FMU entry script written by cvfmu: {what}."""
+{imports}
+
+from {package}.{binding} import {base}
 
 
-def clean_package(folder) -> Path:
-    """A copy of the cvfmu package in ``folder``: no caches or stray files in the FMU."""
-    package = Path(folder) / "cvfmu"
+class {name}({bases}):
+    {kind} = {target}
+    default_experiment = DefaultExperiment(start_time={start!r}, stop_time={stop!r},
+                                           step_size={step!r})
+'''
+BINDINGS = {  # FMI version -> (imports, binding module, base class by kind, extra bases)
+    2: ("from pythonfmu.default_experiment import DefaultExperiment", "slave",
+        {"mechanism": "MechanismSlave", "partner": "PartnerSlave"}, ""),
+    # pythonfmu3's builder finds the slave class by the name Fmi3Slave among its bases
+    3: ("from pythonfmu3 import DefaultExperiment, Fmi3Slave", "slave3",
+        {"mechanism": "MechanismSlave3", "partner": "PartnerSlave3"}, ", Fmi3Slave"),
+}
+GENERATED_TARGET = "load_generated(Path(__file__).with_name({module!r}))"  # beside the script
+GENERATED_IMPORTS = ("from pathlib import Path\n\n"
+                     "from {package}.mechanisms.generated import load_generated\n")
+
+
+def package_digest(fmi_version: int) -> str:
+    """A digest of the cvfmu package's files (and the FMI version it is packed for)."""
+    digest = hashlib.sha256(f"fmi{fmi_version}".encode())
+    for path in sorted(PACKAGE_DIR.rglob("*")):
+        if path.is_file() and "__pycache__" not in path.parts:
+            digest.update(str(path.relative_to(PACKAGE_DIR)).encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()[:12]
+
+
+def clean_package(folder, name: str) -> Path:
+    """A copy of the cvfmu package named ``name`` in ``folder``: no caches or stray files.
+    cvfmu imports itself relatively throughout, so the copy runs under any name."""
+    package = Path(folder) / name
     shutil.copytree(PACKAGE_DIR, package, ignore=shutil.ignore_patterns("__pycache__"))
     return package
 
 
-def build_fmu(script: Path, dest: Path, extra_files=()) -> Path:
-    """Build one FMU from ``script`` into the folder ``dest``; returns the FMU's path.
-    ``extra_files`` go into resources/ beside the script and the package."""
-    script, dest = Path(script).resolve(), Path(dest).resolve()
+def build_unit(name: str, kind: str, target, experiment, dest: Path, fmi_version: int = 2,
+               what: str = "", generated: Path | None = None) -> Path:
+    """Build one sealed FMU ``dest/<name>.fmu`` for a mechanism or partner (``kind``).
+
+    ``target`` is a registry name, or with ``generated`` the mechanism class of that generated
+    module, which the FMU then carries beside its entry script.
+    """
+    if fmi_version not in BINDINGS:
+        raise ValueError(f"--fmi must be 2 or 3, got {fmi_version!r}")
+    imports, binding, bases, extra_bases = BINDINGS[fmi_version]
+    package = f"cvfmu_{package_digest(fmi_version)}"
+    if generated is not None:
+        imports += "\n" + GENERATED_IMPORTS.format(package=package)
+    start, stop, step = experiment
+    text = ENTRY.format(
+        what=what or f"the {kind} {target!r}", imports=imports, package=package,
+        binding=binding, base=bases[kind], name=name, bases=bases[kind] + extra_bases,
+        kind=kind, start=start, stop=stop, step=step,
+        target=(GENERATED_TARGET.format(module=generated.name) if generated is not None
+                else repr(target)))
+    entry_module = f"{name}_{hashlib.sha256(text.encode()).hexdigest()[:12]}"
+    dest = Path(dest).resolve()
     dest.mkdir(parents=True, exist_ok=True)
-    probe = slave_class(script)(instance_name="probe")
+    core = (MechanismCore if kind == "mechanism" else PartnerCore)(target, name,
+                                                                   lambda *_: None)
     with tempfile.TemporaryDirectory(prefix="cvfmu_build_") as tmp:
-        fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=[clean_package(tmp),
-                                                                          *extra_files],
-                                        **CAPABILITIES))
-    core = probe.core
-    complete_model_description(fmu, core.units, core.effects, core.violations)
-    return fmu
+        script = Path(tmp) / f"{entry_module}.py"
+        script.write_text(text)
+        files = [clean_package(tmp, package)]
+        if generated is not None:
+            files.append(Path(shutil.copyfile(generated, Path(tmp) / generated.name)))
+        if fmi_version == 2:
+            fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=files,
+                                            **CAPABILITIES))
+            complete_model_description(fmu, core.units, core.effects, core.violations)
+            return fmu
+        from pythonfmu3 import FmuBuilder as Fmu3Builder
 
-
-FMI3_ENTRY = '''"""FMI 3.0 entry script written by cvfmu from {script}."""
-from pythonfmu3 import DefaultExperiment, Fmi3Slave
-
-from cvfmu.slave3 import {base}
-
-
-# pythonfmu3's builder finds the slave class by the name Fmi3Slave among its bases
-class {name}({base}, Fmi3Slave):
-    {kind} = {target!r}
-    default_experiment = DefaultExperiment(start_time={start!r}, stop_time={stop!r},
-                                           step_size={step!r})
-'''
-
-
-def build_fmu3(script: Path, dest: Path) -> Path:
-    """Build the FMI 3.0 FMU of an FMI 2.0 entry script: the same FMU logic behind
-    pythonfmu3, from an entry script written for it (same class name and experiment)."""
-    from pythonfmu3 import FmuBuilder as Fmu3Builder
-
-    script, dest = Path(script).resolve(), Path(dest).resolve()
-    dest.mkdir(parents=True, exist_ok=True)
-    cls = slave_class(script)
-    kind, base = (("mechanism", "MechanismSlave3") if issubclass(cls, MechanismSlave)
-                  else ("partner", "PartnerSlave3"))
-    exp = cls.default_experiment
-    with tempfile.TemporaryDirectory(prefix="cvfmu_build3_") as tmp:
-        # a module name of its own: the FMI 2.0 and 3.0 FMUs can then load in one process
-        entry = Path(tmp) / f"{script.stem}_fmi3.py"
-        entry.write_text(FMI3_ENTRY.format(script=script.name, base=base, name=cls.__name__,
-                                           kind=kind, target=getattr(cls, kind),
-                                           start=exp.start_time, stop=exp.stop_time,
-                                           step=exp.step_size))
-        return Path(Fmu3Builder.build_FMU(entry, dest=dest, project_files=[clean_package(tmp)],
+        return Path(Fmu3Builder.build_FMU(script, dest=dest, project_files=files,
                                           **CAPABILITIES3))
-
-
-MODEL_ENTRY = '''"""FMU entry script written by cvfmu for the symbolic model {name} ({origin})."""
-from pathlib import Path
-
-from pythonfmu.default_experiment import DefaultExperiment
-
-from cvfmu.mechanisms.generated import load_generated
-from cvfmu.slave import MechanismSlave
-
-
-class {name}(MechanismSlave):
-    # the generated code travels beside this script in the FMU's resources/
-    mechanism = load_generated(Path(__file__).with_name({module!r}))
-    default_experiment = DefaultExperiment(start_time={start!r}, stop_time={stop!r},
-                                           step_size={step!r})
-'''
-
-
-MODEL_ENTRY3 = '''"""FMI 3.0 entry script written by cvfmu for the symbolic model {name} ({origin})."""
-from pathlib import Path
-
-from pythonfmu3 import DefaultExperiment, Fmi3Slave
-
-from cvfmu.mechanisms.generated import load_generated
-from cvfmu.slave3 import MechanismSlave3
-
-
-# pythonfmu3's builder finds the slave class by the name Fmi3Slave among its bases
-class {name}(MechanismSlave3, Fmi3Slave):
-    # the generated code travels beside this script in the FMU's resources/
-    mechanism = load_generated(Path(__file__).with_name({module!r}))
-    default_experiment = DefaultExperiment(start_time={start!r}, stop_time={stop!r},
-                                           step_size={step!r})
-'''
 
 
 def build_model_fmu(model, dest: Path, fmi_version: int = 2) -> Path:
@@ -139,52 +126,23 @@ def build_model_fmu(model, dest: Path, fmi_version: int = 2) -> Path:
     The model is derived and generated (or taken from the cache), checked at its start,
     and packed as the generated module plus a written entry script: no sympy in the FMU.
     """
-    if fmi_version not in (2, 3):
-        raise ValueError(f"--fmi must be 2 or 3, got {fmi_version!r}")
     from .symbolic import compile_model, load_model_file
 
     origin = str(model) if not hasattr(model, "derive") else "a Model object"
     if not hasattr(model, "derive"):
         model = load_model_file(model)
     cls, generated = compile_model(model)
-    start, stop, step = model.default_experiment
-    del cls
-    with tempfile.TemporaryDirectory(prefix="cvfmu_model_") as tmp:
-        # a module name of its own for FMI 3.0: both builds can load in one process
-        script = Path(tmp) / (f"{model.name}.py" if fmi_version == 2 else
-                              f"{model.name}_fmi3.py")
-        module = Path(tmp) / generated.name
-        shutil.copyfile(generated, module)
-        entry = MODEL_ENTRY if fmi_version == 2 else MODEL_ENTRY3
-        script.write_text(entry.format(name=model.name, origin=origin, module=generated.name,
-                                       start=start, stop=stop, step=step))
-        if fmi_version == 2:
-            return build_fmu(script, Path(dest), extra_files=[module])
-        from pythonfmu3 import FmuBuilder as Fmu3Builder
-
-        dest = Path(dest).resolve()
-        dest.mkdir(parents=True, exist_ok=True)
-        return Path(Fmu3Builder.build_FMU(script, dest=dest,
-                                          project_files=[clean_package(tmp), module],
-                                          **CAPABILITIES3))
+    return build_unit(model.name, "mechanism", cls, model.default_experiment, dest,
+                      fmi_version, what=f"the symbolic model {model.name} ({origin})",
+                      generated=generated)
 
 
-def build_all(source: Path = Path("fmus"), dest: Path | None = None,
-              fmi_version: int = 2) -> list[Path]:
-    """Build every entry script ``source/*.py`` into ``dest``: FMI 2.0 FMUs by default
-    into ``source``, FMI 3.0 ones (``fmi_version=3``) into ``source/fmi3``."""
-    if fmi_version not in (2, 3):
-        raise ValueError(f"--fmi must be 2 or 3, got {fmi_version!r}")
-    scripts = sorted(Path(source).glob("*.py"))
-    if not scripts:
-        raise FileNotFoundError(f"no FMU entry scripts (*.py) in {source}")
-    builder = build_fmu if fmi_version == 2 else build_fmu3
-    dest = Path(dest) if dest else (Path(source) if fmi_version == 2 else Path(source) / "fmi3")
-    sys.path.insert(0, str(Path(source).resolve()))
-    try:
-        return [builder(s, dest) for s in scripts]
-    finally:
-        sys.path.pop(0)
+def build_all(dest: Path | None = None, fmi_version: int = 2) -> list[Path]:
+    """Build the built-in FMUs (:data:`BUILT_IN`) into ``dest``: by default ``fmus/`` for
+    FMI 2.0 and ``fmus/fmi3/`` for FMI 3.0, below the current folder."""
+    dest = Path(dest) if dest else (Path("fmus") if fmi_version == 2 else Path("fmus/fmi3"))
+    return [build_unit(name, kind, target, experiment, dest, fmi_version)
+            for name, (kind, target, experiment) in BUILT_IN.items()]
 
 
 def complete_model_description(fmu: Path, units: dict[str, str], effects_of=None,

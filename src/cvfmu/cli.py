@@ -18,8 +18,7 @@ def _build(args) -> int:
             print(f"built {build_model_fmu(Path(model), dest, fmi_version=args.fmi)}")
         return 0
 
-    built = build_all(Path(args.source), Path(args.dest) if args.dest else None,
-                      fmi_version=args.fmi)
+    built = build_all(Path(args.dest) if args.dest else None, fmi_version=args.fmi)
     for fmu in built:
         print(f"built {fmu}")
     if args.fmi == 3:
@@ -156,15 +155,14 @@ def _report(args) -> int:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="cvfmu", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("build", help="build the FMUs from the entry scripts in fmus/, or from "
-                                     "model files")
+    p = sub.add_parser("build", help="build the built-in FMUs (FourBar, Tricycle, Beam, "
+                                     "SpeedController, PathDriver), or FMUs of model files")
     p.add_argument("models", nargs="*", help="symbolic model files (*.py defining `model`); "
                    "each becomes <ModelName>.fmu in --dest (default: the current folder)")
-    p.add_argument("--source", default="fmus", help="folder of entry scripts (default fmus)")
-    p.add_argument("--dest", default=None, help="where the .fmu files go (default: --source)")
+    p.add_argument("--dest", default=None, help="where the .fmu files go (default: fmus/ "
+                   "for the built-in FMUs, fmus/fmi3/ with --fmi 3)")
     p.add_argument("--fmi", type=int, default=2, choices=(2, 3),
-                   help="FMI version: 2 (pythonfmu, into --source) or 3 (pythonfmu3, into "
-                        "--source/fmi3); default 2")
+                   help="FMI version: 2 (pythonfmu) or 3 (pythonfmu3); default 2")
     p.add_argument("--cross-check", default=None, metavar="DIR",
                    help="also write the FMI cross-check files of every FMU under DIR")
     p.add_argument("--chains", default="scenarios/chains",

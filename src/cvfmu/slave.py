@@ -1,7 +1,7 @@
 """FMI 2.0 co-simulation slaves (pythonfmu) for cvfmu's mechanisms and partner blocks.
 
-An entry script in ``fmus/`` subclasses :class:`MechanismSlave` (naming the mechanism) or
-:class:`PartnerSlave` (naming the partner); what the FMU does lives in a core of
+An entry script written by :mod:`cvfmu.build` subclasses :class:`MechanismSlave` (naming the
+mechanism) or :class:`PartnerSlave` (naming the partner); what the FMU does lives in a core of
 :mod:`cvfmu.fmu_core`, shared with the FMI 3.0 slaves of :mod:`cvfmu.slave3`. This module
 registers the core's variable table with pythonfmu (types, causalities) and maps its
 messages onto log statuses.

@@ -1,0 +1,136 @@
+"""Each FMU runs its own code in a shared host process: FMI 2.0 and 3.0 builds and a build
+from a changed copy of the package, loaded in either order and alive side by side."""
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from cvfmu.build import build_all
+
+pytestmark = pytest.mark.integration
+SRC = Path(__file__).resolve().parent.parent / "src" / "cvfmu"
+F1 = 'out["f1"] = float(self.lengths @ np.cos(q))'
+
+RUN_ALL = """
+import json, sys, fmpy
+out = []
+for path, name in json.loads(sys.argv[1]):
+    r = fmpy.simulate_fmu(path, stop_time=0.02 if "Beam" in path else 1.0, output=[name])
+    out.append(float(r[name][-1]))
+print(json.dumps(out))
+"""
+
+SIDE_BY_SIDE = """
+import json, sys, fmpy
+from fmpy.fmi2 import FMU2Slave
+units = []
+for path in sys.argv[1:]:
+    md = fmpy.read_model_description(path)
+    unit = FMU2Slave(guid=md.guid, unzipDirectory=fmpy.extract(path),
+                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName=path)
+    unit.instantiate()
+    unit.setupExperiment(startTime=0.0)
+    unit.enterInitializationMode()
+    unit.exitInitializationMode()
+    f1 = [v.valueReference for v in md.modelVariables if v.name == "f1"][0]
+    units.append((unit, f1))
+for k in range(10):  # stepped in turn, both alive
+    for unit, _ in units:
+        unit.doStep(currentCommunicationPoint=0.1 * k, communicationStepSize=0.1)
+print(json.dumps([unit.getReal([f1])[0] for unit, f1 in units]))
+for unit, _ in units:
+    unit.terminate()
+    unit.freeInstance()
+"""
+
+CYCLES = """
+import sys, fmpy
+from fmpy.fmi2 import FMU2Slave
+
+def rss_mb():
+    for line in open("/proc/self/status"):
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+
+growth = {}
+for path in sys.argv[1:]:
+    md = fmpy.read_model_description(path)
+    folder = fmpy.extract(path)
+    before = None
+    for k in range(200):
+        unit = FMU2Slave(guid=md.guid, unzipDirectory=folder,
+                         modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"i{k}")
+        unit.instantiate()
+        unit.setupExperiment(startTime=0.0)
+        unit.enterInitializationMode()
+        unit.exitInitializationMode()
+        unit.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)
+        unit.terminate()
+        unit.freeInstance()
+        if k == 9:
+            before = rss_mb()  # after the first imports settle
+    growth[md.modelName] = rss_mb() - before
+print(growth)
+"""
+
+
+@pytest.fixture(scope="module")
+def builds(fmus, tmp_path_factory):
+    """The checkout's FMI 2.0 and 3.0 FMUs, and a FourBar built from a copy of the package
+    whose f1 output is off by 1 m."""
+    fmi3 = {p.stem: p for p in build_all(tmp_path_factory.mktemp("fmi3"), fmi_version=3)}
+    copy = tmp_path_factory.mktemp("changed")
+    shutil.copytree(SRC, copy / "cvfmu", ignore=shutil.ignore_patterns("__pycache__"))
+    fourbar = copy / "cvfmu" / "mechanisms" / "fourbar.py"
+    text = fourbar.read_text()
+    assert F1 in text
+    fourbar.write_text(text.replace(F1, F1 + " + 1.0"))
+    subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", "--dest", str(copy / "fmus"),
+                    "--chains", ""], check=True, cwd=copy, capture_output=True,
+                   env={"PYTHONPATH": str(copy), "PATH": "/usr/bin:/bin"})
+    return fmus, fmi3, copy / "fmus" / "FourBar.fmu"
+
+
+def _run(script, *args):
+    done = subprocess.run([sys.executable, "-c", script, *args], capture_output=True,
+                          text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]  # a crash of the host fails here
+    return done.stdout.strip().splitlines()[-1]
+
+
+@pytest.mark.parametrize("order", ["forward", "reverse"])
+def test_every_fmu_runs_its_own_code_in_one_process(builds, order):
+    import json
+
+    fmus, fmi3, changed = builds
+    plan = [(fmus["FourBar"], "f1"), (fmus["Tricycle"], "u1"), (fmus["Beam"], "energy"),
+            (fmi3["FourBar"], "f1"), (fmi3["Tricycle"], "u1"), (fmi3["Beam"], "energy"),
+            (fmus["SpeedController"], "torque"), (fmus["PathDriver"], "q4"), (changed, "f1")]
+    if order == "reverse":
+        plan.reverse()
+    values = dict(zip([str(p) for p, _ in plan],
+                      json.loads(_run(RUN_ALL, json.dumps([(str(p), n) for p, n in plan])))))
+    assert values[str(changed)] == pytest.approx(1.6, abs=1e-9)  # its change, and only there
+    for path in (fmus["FourBar"], fmi3["FourBar"]):
+        assert values[str(path)] == pytest.approx(0.6, abs=1e-9)
+    assert values[str(fmus["Tricycle"])] == pytest.approx(values[str(fmi3["Tricycle"])],
+                                                          rel=1e-12)
+
+
+def test_two_builds_of_one_fmu_alive_at_once(builds):
+    import json
+
+    fmus, _, changed = builds
+    checkout, other = json.loads(_run(SIDE_BY_SIDE, str(fmus["FourBar"]), str(changed)))
+    assert checkout == pytest.approx(0.6, abs=1e-9)
+    assert other == pytest.approx(1.6, abs=1e-9)
+
+
+def test_200_instantiations_of_each_fmu_keep_the_memory(fmus):
+    import ast
+
+    growth = ast.literal_eval(_run(CYCLES, *[str(p) for p in fmus.values()]))
+    assert set(growth) == set(fmus)
+    assert max(growth.values()) < 20.0, growth  # MB of resident memory over 190 cycles
