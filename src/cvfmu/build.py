@@ -112,11 +112,26 @@ def build_unit(name: str, kind: str, target, experiment, dest: Path, fmi_version
             fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=files,
                                             **CAPABILITIES))
             complete_model_description(fmu, core.units, core.effects, core.violations)
-            return fmu
-        from pythonfmu3 import FmuBuilder as Fmu3Builder
+        else:
+            from pythonfmu3 import FmuBuilder as Fmu3Builder
 
-        return Path(Fmu3Builder.build_FMU(script, dest=dest, project_files=files,
-                                          **CAPABILITIES3))
+            fmu = Path(Fmu3Builder.build_FMU(script, dest=dest, project_files=files,
+                                             **CAPABILITIES3))
+    add_licences(fmu, "pythonfmu" if fmi_version == 2 else "pythonfmu3")
+    return fmu
+
+
+def add_licences(fmu: Path, exporter: str) -> None:
+    """documentation/licenses/: cvfmu's licence and that of the exporter the FMU carries."""
+    from importlib.metadata import distribution
+
+    found = [f for f in distribution(exporter).files or [] if "LICENSE" in f.name.upper()]
+    exporter_text = found[0].read_text() if found else (f"{exporter} is distributed under "
+                                                        f"the MIT License.\n")
+    with zipfile.ZipFile(fmu, "a", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("documentation/licenses/cvfmu.txt",
+                         (PACKAGE_DIR / "LICENSE").read_text())
+        archive.writestr(f"documentation/licenses/{exporter}.txt", exporter_text)
 
 
 def build_model_fmu(model, dest: Path, fmi_version: int = 2) -> Path:

@@ -46,7 +46,15 @@ def _balance_entry_module_refcount(cls: type) -> None:
 
 class CoreCalls:
     """The calls pythonfmu and pythonfmu3 both make, under the same names, handed to the
-    binding's core."""
+    binding's core; and the core's messages, logged with the binding's statuses."""
+
+    STATUSES: dict = {}
+
+    def _log(self, level, message):
+        self.log(message, self.STATUSES[level])
+        if level == "error":  # the exporters forward a log only where debug logging is on
+            text = message.removeprefix(f"{self.modelName}: ")
+            print(f"{self.modelName}: error: {text}", file=sys.stderr, flush=True)
 
     def exit_initialization_mode(self):
         self.core.exit_initialization_mode()
@@ -65,7 +73,8 @@ class Fmi2Binding(CoreCalls, Fmi2Slave):
     """Registers a core's variable table through pythonfmu and hands it the FMI calls."""
 
     author = "cvfmu"
-    license = "MIT"
+    license = "BSD-3-Clause"
+    STATUSES = STATUSES
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -84,9 +93,6 @@ class Fmi2Binding(CoreCalls, Fmi2Slave):
 
     def make_core(self, model_name, log):
         raise NotImplementedError  # MechanismSlave and PartnerSlave say which core
-
-    def _log(self, level, message):
-        self.log(message, STATUSES[level])
 
 class MechanismSlave(Fmi2Binding):
     """FMI 2.0 co-simulation slave for the mechanism named by :attr:`mechanism` (a built-in

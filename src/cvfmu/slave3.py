@@ -35,7 +35,8 @@ class Fmi3Binding(CoreCalls, Fmi3Slave):
     """Registers a core's variable table through pythonfmu3 and hands it the FMI calls."""
 
     author = "cvfmu"
-    license = "MIT"
+    license = "BSD-3-Clause"
+    STATUSES = STATUSES
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -98,9 +99,6 @@ class Fmi3Binding(CoreCalls, Fmi3Slave):
             for v, x in zip(rows, np.asarray(value, dtype=float).reshape(len(rows))):
                 self.core.setter(v)(float(x))
         return set_array
-
-    def _log(self, level, message):
-        self.log(message, STATUSES[level])
 
 
 class MechanismSlave3(Fmi3Binding):

@@ -1,0 +1,36 @@
+"""Errors reach the user of a host that did not turn debug logging on: fmpy.simulate_fmu
+with its defaults prints the FMU's message, naming the variable, the value and what is
+allowed; the host does not crash."""
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = pytest.mark.integration
+
+RUN = """
+import sys, numpy as np, fmpy
+start = eval(sys.argv[2])
+signal = None
+if "torque" in start:
+    signal = np.array([(0.0, 0.0), (0.5, start.pop("torque")), (1.0, 0.0)],
+                      dtype=[("time", float), ("torque", float)])
+r = fmpy.simulate_fmu(sys.argv[1], stop_time=1.0, start_values=start, input=signal)
+print("rows", len(r))
+"""
+
+
+@pytest.mark.parametrize("start, expected", [
+    ({"lA": -1.0}, "`lA` of FourBarParameters must be positive [m], got -1.0"),
+    ({"method": "warp"}, "`method` must be one of none, baumgarte, reimpose, eliminate, got "
+                         "'warp'"),
+    ({"u1_0": float("nan")}, "start value `u1` must be a finite number, got nan"),
+    ({"torque": float("nan")}, "input `torque` must be finite, got nan"),
+])
+def test_bad_values_are_printed_by_a_default_fmpy_host(fmus, start, expected):
+    done = subprocess.run([sys.executable, "-c", RUN, str(fmus["FourBar"]),
+                           repr(start).replace("nan", "float('nan')")],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]  # no crash
+    assert expected in done.stderr
+    assert done.stderr.startswith("FourBar: error: ")
