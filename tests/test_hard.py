@@ -97,3 +97,31 @@ def test_communication_steps_from_1e_5_to_100_s(fmus, tmp_path, name, reference_
     # (the global error); over 0.02 s at rtol 1e-10 they agree to 1e-9
     np.testing.assert_allclose([r[n][-1] for n in names], [ref[n][-1] for n in names],
                                rtol=0, atol=1e-5 if reference_step else 1e-9)
+
+
+def test_a_rank_loss_without_position_projection_is_said_once_at_the_first_flat_position(fmus):
+    """Parallelogram (lA = lC = 0.3, lB = lD = 0.7 m): G loses a rank where the links are
+    collinear, sin q1 = 0. Velocity-only imposition warns once, there; with the position
+    projection it has nothing to warn about."""
+    from fmu_host import Host
+
+    geometry = {"lA": 0.3, "lC": 0.3, "lB": 0.7, "lD": 0.7, "rho": 2.0, "u1_0": 1.3,
+                "integrator": "DOP853", "rtol": 1e-9}
+    host = Host(fmus["FourBar"], start_values=geometry)
+    q1 = [host.get("q1")[0]]
+    for _ in range(3000):  # 30 s: several flat crossings
+        host.step(0.01)
+        q1.append(host.get("q1")[0])
+    warnings = [m for status, m in host.log if "lost 1 of their 2 ranks" in m]
+    host.close()
+    assert len(warnings) == 1
+    t_warned = float(warnings[0].split("at t = ")[1].split()[0])
+    s = np.sin(np.array(q1))
+    first_flat = 0.01 * (np.flatnonzero(np.sign(s[1:]) != np.sign(s[:-1]))[0] + 1)
+    assert abs(t_warned - first_flat) <= 0.02
+    assert "project_positions = true" in warnings[0]
+    projected = Host(fmus["FourBar"], start_values={**geometry, "project_positions": True})
+    for _ in range(300):
+        projected.step(0.01)
+    assert not [m for _, m in projected.log if "ranks" in m]
+    projected.close()

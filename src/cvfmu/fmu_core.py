@@ -214,6 +214,7 @@ class MechanismCore(UnitCore):
         super().__init__(model_name, mechanism_layout(cls, probe), log)
         self.output_names = [v.name for v in self.layout if v.role == OUTPUT]
         self.sim: Simulation | None = None
+        self.notes_told = 0  # the simulation's notes logged so far
 
     def current_time(self) -> float:
         return 0.0 if self.sim is None else float(self.sim.t)
@@ -291,6 +292,9 @@ class MechanismCore(UnitCore):
                              f"t = {sim.t!r} s: {exc}")
             return False
         self._publish()
+        for note in sim.notes[self.notes_told:]:
+            self.log("warning", f"{self.model_name}: {note}")
+        self.notes_told = len(sim.notes)
         return True
 
     # -- saved states: plain numbers, serialized as JSON by the exporter -----------------------

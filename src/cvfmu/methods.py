@@ -62,6 +62,7 @@ class MassMetric:
         MinvGt = dpotrs(self.chol, G.T, lower=0)[0]
         W = G @ MinvGt
         self.gain = None  # M^-1 G^T W^-1 (n, m), where W is well conditioned
+        self.lost_rank = 0  # constraint directions left free by the last correction
         if W.size:
             chol_W, info = dpotrf(W, lower=0, clean=1)  # also proves W positive definite
             d = np.diag(chol_W) ** 2
@@ -76,7 +77,8 @@ class MassMetric:
             return self.gain @ r
         L = self.chol.T  # M = L L^T
         B = np.linalg.solve(L, self.G.T)
-        z = np.linalg.lstsq(B.T, r, rcond=RANK_CUTOFF)[0]
+        z, _, rank, _ = np.linalg.lstsq(B.T, r, rcond=RANK_CUTOFF)
+        self.lost_rank = self.G.shape[0] - int(rank)
         return np.linalg.solve(L.T, z)
 
 
@@ -95,13 +97,14 @@ def constrained_accelerations(M: np.ndarray, f: np.ndarray, G: np.ndarray,
     return udot + metric.correction(gamma - G @ udot)
 
 
-def impose(M: np.ndarray, G: np.ndarray, g: np.ndarray, u: np.ndarray) -> np.ndarray:
+def impose(M: np.ndarray, G: np.ndarray, g: np.ndarray, u: np.ndarray,
+           metric: MassMetric | None = None) -> np.ndarray:
     """Remove the old constraints, impose G u = g impulsively: Eqs. (23)-(24) in G form.
 
     A second, refining pass takes the residual of the first to the rounding level of
     G u itself.
     """
-    metric = MassMetric(M, G)
+    metric = MassMetric(M, G) if metric is None else metric
     u = u - metric.correction(G @ u - g)
     return u - metric.correction(G @ u - g)
 
@@ -122,6 +125,7 @@ class Method:
         return cls(mechanism)
 
     def __init__(self, mechanism: Mechanism):
+        self.notes = []
         self.mech = mechanism
         self.nq = len(mechanism.coordinates)
         self.n = len(mechanism.speeds)
@@ -175,6 +179,7 @@ class Method:
         return math.inf, None
 
     post_step: Callable[[float, np.ndarray, tuple], np.ndarray | None] | None = None
+    notes: list  # warnings for the user, in the order they arose (set per instance)
     energy_change = 0.0  # kinetic energy the last post_step removed [J]; only reimpose's moves
 
 
@@ -258,6 +263,8 @@ class Reimpose(Method):
         self.project_positions = project_positions
         self.position_tol = position_tol
         self.max_newton = max_newton
+        self.watch_rank = (not project_positions and mechanism.holonomic(
+            0.0, np.zeros(self.nq), mechanism.input_start()) is not None)
 
     def post_step(self, t: float, y: np.ndarray, w: tuple) -> np.ndarray:
         mech = self.mech
@@ -266,7 +273,15 @@ class Reimpose(Method):
             q = self.project_coordinates(t, q, w)
         G, g = mech.constraints(t, q, w)
         M = mech.mass_matrix(t, q, w)
-        u_new = impose(M, G, g, u)
+        metric = MassMetric(M, G)
+        u_new = impose(M, G, g, u, metric)
+        if self.watch_rank and metric.lost_rank:
+            self.watch_rank = False  # said once a run
+            self.notes.append(
+                f"at t = {t:.4g} s the constraints lost {metric.lost_rank} of their "
+                f"{G.shape[0]} ranks (a singular position): imposing the speeds alone cannot "
+                f"tell the branches apart there and takes kinetic energy out at each such "
+                f"crossing; set project_positions = true to hold the positions on Phi(q) = 0")
         # KE(u) - KE(u+) as 1/2 (u - u+)^T M (u + u+): no cancellation of two large terms
         self.energy_change = 0.5 * (u - u_new) @ M @ (u + u_new)
         return np.concatenate([q, u_new, y[self.nq + self.n:]])

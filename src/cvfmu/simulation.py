@@ -304,6 +304,11 @@ class Simulation:
             values.update(stopped=float(self.stopped), t_event=self.t_event)
         return values if wanted is None else {k: v for k, v in values.items() if k in wanted}
 
+    @property
+    def notes(self) -> list[str]:
+        """Warnings the run has given so far (a rank loss without position projection...)."""
+        return self.method.notes
+
     def _counters(self) -> dict[str, float]:
         return {name: getattr(self, name) for name in COUNTERS}
 
@@ -390,5 +395,6 @@ def simulate(mechanism: str, t_end: float, *, method: str = "reimpose",
                       dtype=dtype).view(SimulationResult)
     result.info = {**sim._counters(), "t_event": sim.t_event,
                    "step_limit": sim.step_limit, "note": sim.stiffness_note,
-                   "cpu_time": sim.cpu_time, "status": status, "message": message}
+                   "cpu_time": sim.cpu_time, "status": status, "message": message,
+                   "warnings": list(sim.notes)}
     return result
