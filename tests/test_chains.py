@@ -202,7 +202,7 @@ def test_a_refused_step_ends_the_run_in_every_engine_and_names_the_fmu(fmus, tmp
 def test_cli_keeps_what_was_recorded_when_a_step_fails(fmus, tmp_path):
     ssp = make_chain(fmus, tmp_path, "tricycle_lane", STEER_LIMIT)
     out = subprocess.run([sys.executable, "-m", "cvfmu.cli", "run", str(ssp), "--engine",
-                          "fmpy", "--strict", "--results", str(tmp_path)],
+                          "fmpy", "--results", str(tmp_path)],
                          capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 1

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from cvfmu.build import build_all
+from cvfmu.build import build_all, build_model_fmu
 
 pytestmark = pytest.mark.integration
 SRC = Path(__file__).resolve().parent.parent / "src" / "cvfmu"
@@ -90,7 +90,9 @@ def builds(fmus, tmp_path_factory):
     subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", "--dest", str(copy / "fmus"),
                     "--chains", ""], check=True, cwd=copy, capture_output=True,
                    env={"PYTHONPATH": str(copy), "PATH": "/usr/bin:/bin"})
-    return fmus, fmi3, copy / "fmus" / "FourBar.fmu"
+    crank = build_model_fmu(SRC.parent.parent / "models" / "slider_crank.py",
+                            tmp_path_factory.mktemp("model"))
+    return fmus, fmi3, copy / "fmus" / "FourBar.fmu", crank
 
 
 def _run(script, *args):
@@ -104,10 +106,12 @@ def _run(script, *args):
 def test_every_fmu_runs_its_own_code_in_one_process(builds, order):
     import json
 
-    fmus, fmi3, changed = builds
+    fmus, fmi3, changed, crank = builds
+    # a model FMU after the built-in ones needs modules they never imported
     plan = [(fmus["FourBar"], "f1"), (fmus["Tricycle"], "u1"), (fmus["Beam"], "energy"),
-            (fmi3["FourBar"], "f1"), (fmi3["Tricycle"], "u1"), (fmi3["Beam"], "energy"),
-            (fmus["SpeedController"], "torque"), (fmus["PathDriver"], "q4"), (changed, "f1")]
+            (crank, "x_slider"), (fmi3["FourBar"], "f1"), (fmi3["Tricycle"], "u1"),
+            (fmi3["Beam"], "energy"), (fmus["SpeedController"], "torque"),
+            (fmus["PathDriver"], "q4"), (changed, "f1")]
     if order == "reverse":
         plan.reverse()
     values = dict(zip([str(p) for p, _ in plan],
@@ -122,7 +126,7 @@ def test_every_fmu_runs_its_own_code_in_one_process(builds, order):
 def test_two_builds_of_one_fmu_alive_at_once(builds):
     import json
 
-    fmus, _, changed = builds
+    fmus, _, changed, _ = builds
     checkout, other = json.loads(_run(SIDE_BY_SIDE, str(fmus["FourBar"]), str(changed)))
     assert checkout == pytest.approx(0.6, abs=1e-9)
     assert other == pytest.approx(1.6, abs=1e-9)

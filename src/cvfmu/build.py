@@ -1,9 +1,9 @@
 """Build the FMUs: the built-in ones (:data:`BUILT_IN`) and those of symbolic model files.
 
 Each FMU is sealed: it carries its own copy of cvfmu under a package name unique to that
-copy's contents (``cvfmu_<digest>``) and an entry script written for it under a module name
-unique to the script, so FMUs of different builds never share code in one host process,
-whatever it loaded before. pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0) packs them; the FMI 2.0
+copy's contents and to the FMU (``cvfmu_<digest>``) and an entry script written for it under
+a module name unique to the script, so FMUs never share code in one host process, whatever
+it loaded before. pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0) packs them; the FMI 2.0
 model description is then completed with what pythonfmu leaves out (units, InitialUnknowns,
 the cvfmu annotation), so that ``fmpy validate`` finds no problems.
 """
@@ -59,9 +59,14 @@ GENERATED_IMPORTS = ("from pathlib import Path\n\n"
                      "from {package}.mechanisms.generated import load_generated\n")
 
 
-def package_digest(fmi_version: int) -> str:
-    """A digest of the cvfmu package's files (and the FMI version it is packed for)."""
-    digest = hashlib.sha256(f"fmi{fmi_version}".encode())
+def package_digest(fmi_version: int, fmu_name: str) -> str:
+    """A digest of the cvfmu package's files, the FMI version and the FMU it is packed for.
+
+    The FMU's name is part of it so that no two kinds of FMU share a package in a process:
+    a package is imported from the folder of the first FMU that loads it, which the host may
+    delete, and a module that FMU never needed could then not be imported for another.
+    """
+    digest = hashlib.sha256(f"fmi{fmi_version}:{fmu_name}".encode())
     for path in sorted(PACKAGE_DIR.rglob("*")):
         if path.is_file() and "__pycache__" not in path.parts:
             digest.update(str(path.relative_to(PACKAGE_DIR)).encode())
@@ -87,7 +92,7 @@ def build_unit(name: str, kind: str, target, experiment, dest: Path, fmi_version
     if fmi_version not in BINDINGS:
         raise ValueError(f"--fmi must be 2 or 3, got {fmi_version!r}")
     imports, binding, bases, extra_bases = BINDINGS[fmi_version]
-    package = f"cvfmu_{package_digest(fmi_version)}"
+    package = f"cvfmu_{package_digest(fmi_version, name)}"
     if generated is not None:
         imports += "\n" + GENERATED_IMPORTS.format(package=package)
     start, stop, step = experiment

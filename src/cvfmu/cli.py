@@ -105,12 +105,18 @@ def _run(args) -> int:
         for v in summary["variants"]:
             checks = v.get("checks", [])
             bad = [c["check"] for c in checks if not c["passed"]]
-            failures += bool(bad) or v["status"] != "ok"
+            failures += bool(bad) or not v["as_expected"]
             state = v["status"] if v["status"] == "ok" else f"failed: {v['message'][:200]}"
+            if v["expect_failure"] is not None:
+                state += (" (as the scene expects)" if v["as_expected"] else
+                          f" (the scene expects a failure naming {v['expect_failure']!r})")
             if bad:
                 state += "; check failed: " + "; ".join(bad)
-            print(f"{loaded[0].name}/{v['variant']}: {state} (CPU {v['cpu_time']:.2f} s)")
-    return 1 if failures and args.strict else 0
+            line = f"{loaded[0].name}/{v['variant']}: {state} (CPU {v['cpu_time']:.2f} s)"
+            print(line, file=sys.stdout if v["as_expected"] and not bad else sys.stderr)
+    if failures:
+        print(f"cvfmu run: {failures} variant(s) failed or missed a check", file=sys.stderr)
+    return 1 if failures else 0
 
 
 def _study(args) -> int:
@@ -177,7 +183,6 @@ def main(argv=None) -> int:
         p.add_argument("--fmus", default="fmus", help="folder of built FMUs (default fmus)")
         p.add_argument("--results", default="results", help="output folder (default results)")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
-        p.add_argument("--strict", action="store_true", help="exit 1 if a check fails")
         p.add_argument("--engine", default="fmpy", help="for .ssp chains: fmpy, libcosim, "
                        "ecos, a comma-separated list of them, or all (default fmpy)")
         p.add_argument("--step", type=float, default=None, help="for .ssp chains: the "

@@ -193,7 +193,7 @@ class UnitCore:
     def _refusal(self, current_time) -> bool:
         refusal = self.init_error or next(iter(self.input_errors.values()), None)
         if refusal is not None:
-            self.log("error", f"step at t = {current_time!r} s refused: {refusal}")
+            self.log("error", f"step at t = {current_time:.9g} s refused: {refusal}")
             return True
         return False
 
@@ -276,20 +276,20 @@ class MechanismCore(UnitCore):
         if self._refusal(current_time):
             return False
         if sim.stopped:
-            self.log("warning", f"{self.model_name}: the motion ended at t = {sim.t_event!r} s "
+            self.log("warning", f"{self.model_name}: the motion ended at t = {sim.t_event:.9g} s "
                              f"(stopped = true); no further steps")
             return False
         if not math.isclose(current_time, sim.t, rel_tol=1e-12, abs_tol=1e-12):
-            self.log("error", f"do_step from t = {current_time!r} s, but the FMU is at "
-                           f"t = {sim.t!r} s")
+            self.log("error", f"do_step from t = {current_time:.9g} s, but the FMU is at "
+                           f"t = {sim.t:.9g} s")
             return False
         try:
             self._apply_inputs(sim.mech.active_inputs())
             sim.advance_to(current_time + step_size)
         except CvfmuError as exc:
-            self.log("warning", f"{self.model_name} step [{current_time!r}, "
-                             f"{current_time + step_size!r}] failed; state kept at "
-                             f"t = {sim.t!r} s: {exc}")
+            self.log("warning", f"{self.model_name} step [{current_time:.9g}, "
+                             f"{current_time + step_size:.9g}] failed; state kept at "
+                             f"t = {sim.t:.9g} s: {exc}")
             return False
         self._publish()
         for note in sim.notes[self.notes_told:]:

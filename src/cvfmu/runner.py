@@ -96,7 +96,9 @@ def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[n
         status = "failed"
         reason = f"stopped at t = {result['time'][-1]:.9g} s: {' | '.join(messages)}"
     summary = {"variant": variant.name, "parameters": start_values, "status": status,
-               "message": reason, "cpu_time": cpu, "log": messages[:20]}
+               "message": reason, "cpu_time": cpu, "log": messages[:20],
+               "expect_failure": variant.expect_failure,
+               "as_expected": _as_expected(variant.expect_failure, status, reason)}
     if result is not None:
         final = {n: _plain(result[n][-1]) for n in result.dtype.names}
         summary["initial"] = {n: _plain(result[n][0]) for n in result.dtype.names}
@@ -108,6 +110,13 @@ def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[n
             summary["checks"].append({"check": check.describe(), "passed": passed,
                                       "worst": worst})
     return result, summary
+
+
+def _as_expected(expected: str | None, status: str, reason: str) -> bool:
+    """Whether a run ended as its scene says: ok, or failed with the expected message."""
+    if expected is None:
+        return status == "ok"
+    return status == "failed" and expected in reason
 
 
 def _plain(x):

@@ -49,11 +49,12 @@ COUNTERS = list(SIMULATION_COUNTERS)  # every cvfmu FMU outputs them
 TOP_KEYS = {"description": str, "fmu": str, "stop_time": (int, float), "step": (int, float),
             "outputs": list, "parameters": dict, "inputs": dict, "sweep": dict,
             "variants": list, "checks": list, "invariants": dict, "paper": dict,
-            "plots": list, "effects": list, "study": dict}
+            "plots": list, "effects": list, "study": dict, "expect_failure": str}
 PLOT_KEYS = {"name": str, "outputs": list, "log": bool, "title": str}
 EVENT_OUTPUTS = ["stopped", "t_event"]  # recorded where an FMU has them
 REQUIRED = ("fmu", "stop_time", "step", "outputs")
-VARIANT_KEYS = {"name": str, "parameters": dict, "checks": list, "effects": list}
+VARIANT_KEYS = {"name": str, "parameters": dict, "checks": list, "effects": list,
+                "expect_failure": str}
 CHECK_KEYS = {"output": str, "over": str, "min": (int, float), "max": (int, float),
               "target": (int, float, str), "tolerance": (int, float), "relative": bool}
 
@@ -103,6 +104,8 @@ class Variant:
     parameters: dict[str, Any]
     checks: list[Check]
     effects: list[str] | None = None  # None: the scenario's (or the FMU's defaults)
+    # a run that ends by design with a failure whose message contains this text
+    expect_failure: str | None = None
 
 
 @dataclasses.dataclass
@@ -199,14 +202,12 @@ def load(path: Path | str, fmu_dir: Path | str = "fmus") -> Scenario:
     if problems:
         raise ScenarioError(problems)
 
-    fmu = Path(raw["fmu"])
-    if fmu.suffix != ".fmu":
-        fmu = Path(fmu_dir) / f"{raw['fmu']}.fmu"
-    elif not fmu.is_absolute():
-        fmu = path.parent / fmu
+    candidates = fmu_candidates(raw["fmu"], path, Path(fmu_dir))
+    fmu = next((c for c in candidates if c.is_file()), candidates[0])
     if not fmu.is_file():
-        problems.append(f"{where}: key `fmu` = {raw['fmu']!r}: no FMU at {fmu} "
-                        f"(run `cvfmu build` first)")
+        problems.append(f"{where}: key `fmu` = {raw['fmu']!r}: no FMU at "
+                        f"{' or '.join(map(str, candidates))} (build it with `cvfmu build`, "
+                        f"or name the folder of built FMUs with --fmus DIR)")
     stop_time, step = float(raw["stop_time"]), float(raw["step"])
     if not (math.isfinite(stop_time) and stop_time > 0):
         problems.append(f"{where}: key `stop_time` = {raw['stop_time']!r} must be a positive "
@@ -229,7 +230,8 @@ def load(path: Path | str, fmu_dir: Path | str = "fmus") -> Scenario:
             name = entry.get("name", f"variant{i}")
             variants.append(Variant(name, dict(entry.get("parameters", {})),
                                     _parse_checks(f"{here}.checks", entry.get("checks", []),
-                                                  problems), entry.get("effects")))
+                                                  problems), entry.get("effects"),
+                                    entry.get("expect_failure")))
     sweep = raw.get("sweep", {})
     for key, values in sweep.items():
         if not isinstance(values, list) or not values:
@@ -238,7 +240,8 @@ def load(path: Path | str, fmu_dir: Path | str = "fmus") -> Scenario:
         keys = list(sweep)
         base = variants or [Variant("", {}, [])]
         variants = [Variant("-".join(filter(None, [v.name] + [str(x) for x in combo])),
-                            {**v.parameters, **dict(zip(keys, combo))}, v.checks, v.effects)
+                            {**v.parameters, **dict(zip(keys, combo))}, v.checks, v.effects,
+                            v.expect_failure)
                     for v in base for combo in itertools.product(*sweep.values())]
     if not variants:
         variants = [Variant("default", {}, [])]
@@ -253,6 +256,8 @@ def load(path: Path | str, fmu_dir: Path | str = "fmus") -> Scenario:
         v.checks = common + v.checks
         if v.effects is None:
             v.effects = raw.get("effects")
+        if v.expect_failure is None:
+            v.expect_failure = raw.get("expect_failure")
 
     scenario = Scenario(path=path, name=path.stem, description=raw.get("description", ""),
                         fmu=fmu, stop_time=stop_time, step=step, outputs=list(raw["outputs"]),
@@ -266,6 +271,18 @@ def load(path: Path | str, fmu_dir: Path | str = "fmus") -> Scenario:
     if problems:
         raise ScenarioError(problems)
     return scenario
+
+
+def fmu_candidates(name: str, scenario: Path, fmu_dir: Path) -> list[Path]:
+    """Where a scene's `fmu` may be, in the order looked: a name (FourBar) in the folder of
+    built FMUs, then beside the scene; a file name (FourBar.fmu) beside the scene, then in
+    that folder; an absolute path as it is."""
+    fmu = Path(name)
+    if fmu.is_absolute():
+        return [fmu]
+    if fmu.suffix != ".fmu":
+        return [fmu_dir / f"{name}.fmu", scenario.parent / f"{name}.fmu"]
+    return [scenario.parent / fmu, fmu_dir / fmu.name]
 
 
 def _check_against_fmu(s: Scenario) -> list[str]:

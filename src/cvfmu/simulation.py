@@ -240,7 +240,7 @@ class Simulation:
             self.set_state(saved)
             if isinstance(exc, StepFailure):
                 raise
-            raise StepFailure(f"step to t = {t_target!r} s failed: {exc}") from exc
+            raise StepFailure(f"step to t = {t_target:.9g} s failed: {exc}") from exc
         finally:
             self.cpu_time += time.process_time() - started
 
