@@ -21,9 +21,6 @@ parameters = {{ method = "none" }}
 name = "reimpose"
 parameters = {{ method = "reimpose" }}
 checks = [{{ output = "max_abs_V", max = 1e-12 }}]
-[[variants]]
-name = "broken"
-parameters = {{ lA = -1.0 }}
 [[checks]]
 output = "KE"
 target = "initial"
@@ -41,13 +38,41 @@ def write(tmp_path, name, text):
     return path
 
 
+STEERED = """
+fmu = "{fmu}"
+stop_time = 5.0
+step = 0.1
+outputs = ["u1", "u2", "u3", "V2", "V3"]
+[parameters]
+steer_input = true
+[inputs]
+F = 1.0
+q4 = {{ time = [0.0, 5.0], values = [0.0, 1.0] }}
+[[variants]]
+name = "none"
+parameters = {{ method = "none" }}
+[[variants]]
+name = "broken"
+parameters = {{ q4_limit = 0.5 }}
+{expect}
+[[variants]]
+name = "reimpose"
+parameters = {{ method = "reimpose" }}
+checks = [{{ output = "max_abs_V", max = 1e-12 }}]
+[invariants]
+u1 = "initial"
+"""
+
+
 def test_run_writes_csv_summary_plots_and_keeps_going_after_a_failed_variant(fmus, tmp_path,
                                                                             capsys):
-    scenario = write(tmp_path, "small.toml", GOOD.format(fmu=fmus["FourBar"]))
+    # "broken" passes its steering limit after t = 2.5 s; the others go on
+    scenario = write(tmp_path, "small.toml", STEERED.format(fmu=fmus["Tricycle"], expect=""))
     results = tmp_path / "results"
-    assert main(["run", "--quiet", str(scenario), "--results", str(results)]) == 0
+    assert main(["run", "--quiet", str(scenario), "--results", str(results)]) == 1
     out = results / "small"
-    for name in ("none.csv", "reimpose.csv", "summary.json", "violation.png", "invariants.png"):
+    for name in ("none.csv", "reimpose.csv", "broken.csv", "summary.json", "violation.png",
+                 "invariants.png"):
         assert (out / name).is_file(), name
     header = (out / "reimpose.csv").read_text().splitlines()[0]
     assert header.startswith("time,") and "max_abs_V" in header
@@ -56,13 +81,30 @@ def test_run_writes_csv_summary_plots_and_keeps_going_after_a_failed_variant(fmu
     assert all(c["passed"] for c in summary["reimpose"]["checks"])
     assert summary["reimpose"]["final"]["time"] == 5.0
     assert summary["reimpose"]["n_steps"] > 0 and summary["reimpose"]["cpu_time"] > 0
-    assert summary["broken"]["status"] == "failed" and "lA" in summary["broken"]["message"]
-    assert "broken: failed" in capsys.readouterr().out
+    assert summary["broken"]["status"] == "failed"
+    assert "q4_limit = 0.5" in summary["broken"]["message"]
+    # q4 = t / 5 passes 0.5 after t = 2.5 s: the step from 2.6 s is the first refused
+    assert "stopped at t = 2.6 s" in summary["broken"]["message"]  # rounded, not 2.600..01
+    captured = capsys.readouterr()
+    assert "small/broken: failed" in captured.err and "1 variant(s) failed" in captured.err
+    assert "small/reimpose: ok" in captured.out
     # a later, invalid scenario does not touch what is already written
     bad = write(tmp_path, "bad.toml", GOOD.format(fmu=fmus["FourBar"]).replace(
         "stop_time = 5.0", "stop_time = -5.0"))
     assert main(["run", str(bad), "--results", str(results)]) == 2
     assert (out / "reimpose.csv").is_file()
+
+
+def test_a_failure_the_scene_expects_passes(fmus, tmp_path, capsys):
+    expect = 'expect_failure = "q4_limit = 0.5"'
+    path = write(tmp_path, "expected.toml", STEERED.format(fmu=fmus["Tricycle"], expect=expect))
+    assert main(["run", "--quiet", str(path), "--results", str(tmp_path / "r")]) == 0
+    assert "expected/broken: failed" in capsys.readouterr().out
+    # the same scene where the failure does not come is a failure
+    path.write_text(STEERED.format(fmu=fmus["Tricycle"], expect=expect).replace(
+        "stop_time = 5.0", "stop_time = 2.0"))  # q4 reaches 0.4 only
+    assert main(["run", "--quiet", str(path), "--results", str(tmp_path / "r")]) == 1
+    assert "expects a failure naming 'q4_limit = 0.5'" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("change, words", [
@@ -100,3 +142,33 @@ def test_paper_scenarios_validate(fmus, capsys):
     assert scenarios
     fmu_dir = str(next(iter(fmus.values())).parent)
     assert main(["validate", *map(str, scenarios), "--fmus", fmu_dir]) == 0
+
+
+def test_six_planted_problems_are_six_lines_of_one_pass(fmus, tmp_path, capsys):
+    text = GOOD.format(fmu=fmus["FourBar"])
+    for old, new in (("stop_time = 5.0", "stop_time = -5.0"), ("step = 0.5", "step = 0.0"),
+                     ('"f1", "KE"', '"f1", "KE", "speed"'),
+                     ("rtol = 1e-8", 'rtol = 1e-8\nlA = -1.0\nintegrator = "RK99"'),
+                     ('method = "reimpose"', 'method = "reimpos"')):
+        assert old in text
+        text = text.replace(old, new)
+    path = write(tmp_path, "six.toml", text)
+    assert main(["validate", str(path), "--fmus", str(fmus["FourBar"].parent)]) == 6
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 6, lines
+    for words in (["stop_time", "-5.0"], ["step", "0.0"], ["speed", "not an output"],
+                  ["parameters:", "`lA`", "positive", "-1.0"],
+                  ["parameters:", "`integrator`", "RK99"],
+                  ["variant 'reimpose'", "`method`", "'reimpos'"]):
+        assert any(all(w in line for w in words) for line in lines), (words, lines)
+
+
+def test_an_impossible_four_bar_is_refused_before_a_run_with_its_reason(fmus, tmp_path,
+                                                                       capsys):
+    text = GOOD.format(fmu=fmus["FourBar"]).replace(
+        "rtol = 1e-8", "rtol = 1e-8\nlD = 1.0\nlA = 0.1\nlB = 0.1\nlC = 0.1")
+    path = write(tmp_path, "impossible.toml", text)
+    assert main(["validate", str(path), "--fmus", str(fmus["FourBar"].parent)]) == 1
+    err = capsys.readouterr().err
+    assert "cannot close in any position: lD = 1 m > lA + lB + lC = 0.3 m" in err
+    assert "np.float64" not in err

@@ -34,14 +34,15 @@ def annotate(root: ElementTree.Element, effects: dict[str, str], violations) -> 
 
 
 def read(fmu: Path | str) -> dict:
-    """{"effects": {effect: parameter}, "violations": [names]} of an FMU (empty for an FMU
-    that cvfmu did not build)."""
+    """{"cvfmu": built by cvfmu, "effects": {effect: parameter}, "violations": [names]} of
+    an FMU (empty for an FMU that cvfmu did not build)."""
     with zipfile.ZipFile(fmu) as archive:
         root = ElementTree.fromstring(archive.read("modelDescription.xml"))
-    found = {"effects": {}, "violations": []}
+    found = {"cvfmu": False, "effects": {}, "violations": []}
     for tool in root.iterfind("VendorAnnotations/Tool"):
         if tool.get("name") != TOOL:
             continue
+        found["cvfmu"] = True
         found["effects"].update({e.get("name"): e.get("parameter")
                                  for e in tool.iterfind("Mechanism/Effect")})
         found["violations"] += [v.get("name") for v in tool.iterfind("Mechanism/Violation")]

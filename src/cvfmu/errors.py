@@ -6,7 +6,15 @@ class CvfmuError(Exception):
 
 
 class ParameterError(CvfmuError, ValueError):
-    """A parameter, start value, option or input is out of its allowed range."""
+    """A parameter, start value, option or input is out of its allowed range.
+
+    Made from one message or a list of them (:attr:`problems`, one line each), so a check
+    of many values can report every problem at once.
+    """
+
+    def __init__(self, problems):
+        self.problems = [problems] if isinstance(problems, str) else list(problems)
+        super().__init__("\n".join(self.problems))
 
 
 class StepFailure(CvfmuError, RuntimeError):

@@ -28,13 +28,13 @@ import sys
 
 import numpy as np
 
-from .errors import CvfmuError
+from .errors import CvfmuError, ParameterError
 from .integrators import INTEGRATORS
 from .mechanisms import mechanism_class
 from .methods import METHODS
 from .model import effects, gain_names
 from .partners import partner_class
-from .simulation import Simulation, make_parameters
+from .simulation import Options, Simulation, make_parameters
 
 PARAMETER, INPUT, OUTPUT = "parameter", "input", "output"
 OPTIONS = (
@@ -180,8 +180,12 @@ class UnitCore:
                                                   for f in dataclasses.fields(parameters_class)})
 
     def _refuse_all_steps(self, exc):
-        self.init_error = f"{self.model_name}: {exc}"
-        self.log("error", f"{self.init_error}; every step will be refused")
+        """Log each problem of ``exc`` on a line of its own; every step is then refused."""
+        problems = getattr(exc, "problems", [str(exc)])
+        self.init_error = f"{self.model_name}: {'; '.join(problems)}"
+        for problem in problems:
+            self.log("error", f"{self.model_name}: {problem}")
+        self.log("error", f"{self.model_name}: every step will be refused")
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         """:meth:`step_unit`, counting refusals in the output ``n_refused``."""
@@ -235,18 +239,29 @@ class MechanismCore(UnitCore):
             self._refuse_all_steps(exc)
 
     def _make_simulation(self) -> Simulation:
-        mech = self.mech_class(self._parameters(self.mech_class.Parameters))
-        gains = [gain_names(v) for v in mech.violations]
-        wanted = [n for n in str(self.values["outputs"]).replace(",", " ").split()]
-        return Simulation(
-            mech, outputs=(wanted + list(COUNTS)) if wanted else None,
-            strict_outputs=False,
-            method=self.values["method"], integrator=self.values["integrator"],
-            rtol=self.values["rtol"], atol=self.values["atol"], start=self.start_values(mech),
-            consistent_start=bool(self.values["consistent_start"]),
-            project_positions=bool(self.values["project_positions"]),
-            alpha=[self.values[alpha] for alpha, _ in gains],
-            beta=[self.values[beta] for _, beta in gains])
+        """The simulation the parameters ask for; a ParameterError lists every bad one (the
+        mechanism's parameters and the options alike) before the start is tried."""
+        values = self.values
+        problems = []
+        try:
+            mech = self.mech_class(self._parameters(self.mech_class.Parameters))
+        except ParameterError as exc:
+            mech, problems = None, exc.problems
+        gains = [gain_names(v) for v in self.violations]
+        try:
+            options = Options(method=values["method"], integrator=values["integrator"],
+                              rtol=values["rtol"], atol=values["atol"],
+                              consistent_start=bool(values["consistent_start"]),
+                              project_positions=bool(values["project_positions"]),
+                              alpha=[values[alpha] for alpha, _ in gains],
+                              beta=[values[beta] for _, beta in gains])
+        except ParameterError as exc:
+            problems = problems + exc.problems
+        if problems:
+            raise ParameterError(problems)
+        wanted = [n for n in str(values["outputs"]).replace(",", " ").split()]
+        return Simulation(mech, options, outputs=(wanted + list(COUNTS)) if wanted else None,
+                          strict_outputs=False, start=self.start_values(mech))
 
     def _apply_inputs(self, signals):
         """Hand input values to the simulation; at start all, later the active ones only."""

@@ -68,33 +68,36 @@ def effects(parameters_class: type) -> dict[str, str]:
 def validate_parameters(params: Any) -> None:
     """Check every field of a parameter dataclass against its metadata.
 
-    Raises :class:`ParameterError` naming the parameter, the value and what is allowed.
+    Raises :class:`ParameterError` with one line per bad parameter, each naming the
+    parameter, the value and what is allowed.
     """
-    owner = type(params).__name__
-    for field in dataclasses.fields(params):
-        value = getattr(params, field.name)
-        meta = field.metadata
-        if meta.get("boolean"):
-            if not isinstance(value, (bool, np.bool_)):
-                raise ParameterError(f"`{field.name}` of {owner} must be a Boolean, got {value!r}")
-            continue
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-            raise ParameterError(f"`{field.name}` of {owner} must be a number "
-                                 f"[{meta.get('unit', '')}], got {value!r}")
-        if not math.isfinite(value):
-            raise ParameterError(f"`{field.name}` of {owner} must be finite, got {value!r}")
-        if meta.get("integer") and value != int(value):
-            raise ParameterError(f"`{field.name}` of {owner} must be a whole number, "
-                                 f"got {value!r}")
-        if meta.get("positive") and not value > 0:
-            raise ParameterError(f"`{field.name}` of {owner} must be positive "
-                                 f"[{meta['unit']}], got {value!r}")
-        if meta.get("minimum") is not None and value < meta["minimum"]:
-            raise ParameterError(f"`{field.name}` of {owner} must be >= {meta['minimum']} "
-                                 f"[{meta['unit']}], got {value!r}")
-        if meta.get("maximum") is not None and value > meta["maximum"]:
-            raise ParameterError(f"`{field.name}` of {owner} must be <= {meta['maximum']} "
-                                 f"[{meta['unit']}], got {value!r}")
+    problems = [p for field in dataclasses.fields(params)
+                if (p := _parameter_problem(type(params).__name__, field,
+                                            getattr(params, field.name)))]
+    if problems:
+        raise ParameterError(problems)
+
+
+def _parameter_problem(owner: str, field, value) -> str | None:
+    meta = field.metadata
+    name, unit = field.name, meta.get("unit", "")
+    if meta.get("boolean"):
+        if not isinstance(value, (bool, np.bool_)):
+            return f"`{name}` of {owner} must be a Boolean, got {value!r}"
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
+        return f"`{name}` of {owner} must be a number [{unit}], got {value!r}"
+    if not math.isfinite(value):
+        return f"`{name}` of {owner} must be finite, got {value!r}"
+    if meta.get("integer") and value != int(value):
+        return f"`{name}` of {owner} must be a whole number, got {value!r}"
+    if meta.get("positive") and not value > 0:
+        return f"`{name}` of {owner} must be positive [{unit}], got {value!r}"
+    if meta.get("minimum") is not None and value < meta["minimum"]:
+        return f"`{name}` of {owner} must be >= {meta['minimum']} [{unit}], got {value!r}"
+    if meta.get("maximum") is not None and value > meta["maximum"]:
+        return f"`{name}` of {owner} must be <= {meta['maximum']} [{unit}], got {value!r}"
+    return None
 
 
 @dataclasses.dataclass(frozen=True)

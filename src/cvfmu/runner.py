@@ -12,7 +12,7 @@ import numpy as np
 
 from . import annotation
 from .scenario import (COUNTERS, EVENT_OUTPUTS, Scenario, Variant, effect_values, fmu_effects,
-                       input_table)
+                       input_table, log_read_here)
 
 
 def _input_signal(s: Scenario, md) -> np.ndarray | None:
@@ -81,8 +81,9 @@ def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[n
     started = time.process_time()
     status, reason = "ok", ""
     try:
-        result = simulate_scene(s, start_values, md, step_finished=step_finished,
-                                logger=logger, debug_logging=True)
+        with log_read_here():
+            result = simulate_scene(s, start_values, md, step_finished=step_finished,
+                                    logger=logger, debug_logging=True)
     except FMICallException as exc:
         result, status, reason = None, "failed", f"{exc}; FMU log: {' | '.join(messages)}"
     finally:

@@ -32,7 +32,9 @@ them, one line each, naming the file, the key, the value and what is expected.
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import os
 import itertools
 import math
 import tomllib
@@ -268,9 +270,86 @@ def load(path: Path | str, fmu_dir: Path | str = "fmus") -> Scenario:
                         study=dict(raw.get("study", {})))
     if fmu.is_file():
         problems += _check_against_fmu(scenario)
+        if annotation.read(fmu)["cvfmu"]:
+            problems += _start_problems(scenario)
     if problems:
         raise ScenarioError(problems)
     return scenario
+
+
+@contextlib.contextmanager
+def log_read_here():
+    """cvfmu FMUs also print their errors on standard error for hosts that show no log;
+    where the caller reads the log itself, that copy is switched off."""
+    before = os.environ.get("CVFMU_FMU_STDERR")
+    os.environ["CVFMU_FMU_STDERR"] = "0"
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop("CVFMU_FMU_STDERR", None)
+        else:
+            os.environ["CVFMU_FMU_STDERR"] = before
+
+
+def _start_problems(s: Scenario) -> list[str]:
+    """Each variant's parameters and start through the FMU's own checks (ranges, choices,
+    the four-bar's loop closure, the beam's static equilibrium): instantiated and
+    initialized, every Error it logs is a problem, one line each."""
+    import fmpy
+
+    md = fmpy.read_model_description(str(s.fmu))
+    if md.fmiVersion != "2.0":
+        return []
+    unzipped = fmpy.extract(str(s.fmu))
+    effects = fmu_effects(s.fmu, {v.name: v for v in md.modelVariables})
+    problems = []
+    with log_read_here():
+        problems += _each_start(s, md, unzipped, effects)
+    return problems
+
+
+def _each_start(s, md, unzipped, effects) -> list[str]:
+    import shutil
+
+    from fmpy.simulation import apply_start_values, instantiate_fmu
+
+    fmi2_error = 3
+    found = {}  # variant -> the FMU's messages
+    try:
+        for variant in s.variants:
+            messages = []
+
+            def logger(component, instance, status, category, message):
+                if status == fmi2_error:
+                    messages.append(message.decode(errors="replace"))
+
+            start = {**({} if variant.effects is None
+                        else effect_values(variant.effects, effects)),
+                     **s.parameters, **variant.parameters}
+            unit = instantiate_fmu(unzipped, md, "CoSimulation", debug_logging=True,
+                                   logger=logger)
+            try:
+                unit.setupExperiment(startTime=0.0)
+                unit.enterInitializationMode()
+                apply_start_values(unit, md, start)
+                unit.exitInitializationMode()
+            except Exception:  # noqa: BLE001 - a name or type already reported above
+                continue
+            finally:
+                unit.terminate()
+                unit.freeInstance()
+            prefix = f"{md.modelName}: "
+            found[variant.name] = [m.removeprefix(prefix) for m in messages
+                                   if not m.endswith("every step will be refused")]
+    finally:
+        shutil.rmtree(unzipped, ignore_errors=True)
+    # a problem every variant has comes from the common parameters: said once
+    common = [m for m in next(iter(found.values()), []) if all(m in f for f in found.values())]
+    problems = [f"{s.path}: parameters: {m}" for m in common]
+    for name, messages in found.items():
+        problems += [f"{s.path}: variant '{name}': {m}" for m in messages if m not in common]
+    return problems
 
 
 def fmu_candidates(name: str, scenario: Path, fmu_dir: Path) -> list[Path]:

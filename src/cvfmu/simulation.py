@@ -71,10 +71,17 @@ class Options:
     consistent_start: bool | None = None
 
     def __post_init__(self):
-        registered(METHODS, "method", self.method)
-        registered(INTEGRATORS, "integrator", self.integrator)
-        object.__setattr__(self, "rtol", _positive("rtol", self.rtol))
-        object.__setattr__(self, "atol", _positive("atol", self.atol))
+        problems = []
+        for check in (lambda: registered(METHODS, "method", self.method),
+                      lambda: registered(INTEGRATORS, "integrator", self.integrator),
+                      lambda: object.__setattr__(self, "rtol", _positive("rtol", self.rtol)),
+                      lambda: object.__setattr__(self, "atol", _positive("atol", self.atol))):
+            try:
+                check()
+            except ParameterError as exc:
+                problems += exc.problems
+        if problems:  # every bad option, one line each
+            raise ParameterError(problems)
 
 
 class Simulation:

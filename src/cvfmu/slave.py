@@ -9,6 +9,7 @@ messages onto log statuses.
 from __future__ import annotations
 
 import ctypes
+import os
 import sys
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
@@ -52,7 +53,9 @@ class CoreCalls:
 
     def _log(self, level, message):
         self.log(message, self.STATUSES[level])
-        if level == "error":  # the exporters forward a log only where debug logging is on
+        # the exporters forward a log only where debug logging is on; a host that reads the
+        # log itself (cvfmu's runner and validator) sets CVFMU_FMU_STDERR=0
+        if level == "error" and os.environ.get("CVFMU_FMU_STDERR", "1") != "0":
             text = message.removeprefix(f"{self.modelName}: ")
             print(f"{self.modelName}: error: {text}", file=sys.stderr, flush=True)
 

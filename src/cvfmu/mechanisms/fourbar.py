@@ -141,14 +141,29 @@ class FourBar(Mechanism):
     def consistent_start(self, q, u, w):
         """Close the loop from q1 (q2, q3 as the initial guess), then u2, u3 from u1."""
         q1 = q[0]
+        p = self.params
+        lengths = {"lA": p.lA, "lB": p.lB, "lC": p.lC, "lD": p.lD}
+        longest = max(lengths, key=lengths.get)
+        others = sum(v for k, v in lengths.items() if k != longest)
+        if lengths[longest] > others:
+            rest = " + ".join(k for k in lengths if k != longest)
+            raise ParameterError(f"the four-bar cannot close in any position: {longest} = "
+                                 f"{lengths[longest]:g} m > {rest} = {others:g} m")
+        # the coupler and rocker must span the crank tip's distance to the pin D
+        reach = math.hypot(p.lD - p.lA * math.cos(q1), p.lA * math.sin(q1))
+        if not abs(p.lB - p.lC) <= reach <= p.lB + p.lC:
+            raise ParameterError(f"the four-bar cannot close at q1_0 = {q1:.6g} rad: the crank "
+                                 f"tip is {reach:.6g} m from the pin D, the coupler and rocker "
+                                 f"span {abs(p.lB - p.lC):g} to {p.lB + p.lC:g} m")
 
         def closure(q23):
             return self.holonomic(0.0, np.array([q1, *q23]), w)[0]
 
         sol = root(closure, q[1:], tol=1e-14)
         if np.max(np.abs(closure(sol.x))) > 1e-12:
-            raise ParameterError(f"the four-bar cannot close with q1_0 = {q1!r} rad and lengths "
-                                 f"{dataclasses.asdict(self.params)}: {sol.message}")
+            raise ParameterError(f"the four-bar's closure did not converge from q1_0 = "
+                                 f"{q1:.6g} rad, q2_0 = {q[1]:.6g} rad, q3_0 = {q[2]:.6g} rad: "
+                                 f"{sol.message.strip()}")
         q = np.array([q1, *sol.x])
         G, g = self.constraints(0.0, q, w)
         u = u.copy()
