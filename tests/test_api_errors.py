@@ -14,7 +14,7 @@ def test_result_is_a_structured_array_with_time_first():
     for key in ("n_steps", "n_rhs", "max_abs_V", "cpu_time", "status"):
         assert key in r.info
     assert r.info["n_steps"] == r["n_steps"][-1] > 0
-    assert r.info["cpu_time"] > 0
+    assert np.isfinite(r.info["cpu_time"])  # reported; timing itself lives in benchmarks/
 
 
 @pytest.mark.parametrize("kwargs, words", [
@@ -42,3 +42,10 @@ def test_a_failed_step_ends_the_run_with_a_reason_not_a_crash():
     r = cvfmu.simulate("tricycle", 1.0, inputs={"q4": 1.55}, output_interval=0.5)
     assert r.info["status"] == "failed"
     assert "q4" in r.info["message"] and len(r) == 1
+
+
+def test_a_diagnostic_that_was_not_computed_reads_nan_not_zero():
+    r = cvfmu.simulate("fourbar", 1.0, outputs=["f1", "KE"])
+    assert np.isnan(r.info["max_abs_V"]) and np.isnan(r.info["max_residual"])
+    tracked = cvfmu.simulate("fourbar", 1.0, outputs=["f1", "max_abs_V"])
+    assert 0 < tracked.info["max_abs_V"] < 1e-12  # computed: rounding, not zero

@@ -34,7 +34,6 @@ def test_rigid_beam_matches_its_hand_derived_motion_and_runs_faster(fmus, tmp_pa
     np.testing.assert_allclose(rigid["q9"], alpha, atol=1e-12)  # slides along U, no turning
     assert np.all(rigid["q1"] == 0.0) and np.any(elastic["q1"] != 0.0)
     assert summary["rigid"]["n_rhs"] < summary["six_modes"]["n_rhs"] / 10
-    assert summary["rigid"]["cpu_time"] < 0.5 * summary["six_modes"]["cpu_time"]
     assert elastic["x"][-1] == pytest.approx(D, abs=1e-8)
 
 

@@ -33,6 +33,9 @@ def test_toggle_positions_over_10000_s(fmus, tmp_path):
         assert v["status"] == "ok" and np.all(np.isfinite(list(v["final"].values())))
     ke = {k: abs(res["KE"][-1] / res["KE"][0] - 1) for k, res in results.items()}
     assert ke["eliminate"] > 1e3 * ke["reimpose"]  # bounded, but wrong
+    for res in results.values():  # no step-size collapse: steps grow like the time
+        first = res["n_steps"][np.searchsorted(res["time"], 1000.0)]
+        assert res["n_steps"][-1] <= 10.5 * first
 
 
 def test_parallelogram_through_its_flat_positions(fmus, tmp_path):

@@ -50,7 +50,6 @@ def test_tighter_tolerance_costs_more_and_never_worsens_reimpose(small_study):
         assert errors[-1] < 1e-2 * errors[0]
         work = [r["n_rhs"] for r in series]
         assert work == sorted(work) and work[-1] > work[0]
-        assert series[-1]["cpu_time"] > series[0]["cpu_time"]
         assert max(r["max_abs_V"] for r in series) < 1e-12
     for r in by(rows, "none", "kutta_merson"):
         assert r["max_abs_V"] > 1e-12  # the violation the method removes is really there
@@ -112,3 +111,46 @@ def test_the_same_study_runs_on_a_dask_cluster(small_study, tmp_path):
     for a, b in zip(on_dask, rows):
         assert (a["n_steps"], a["n_rhs"], a["reference_error"]) == \
             (b["n_steps"], b["n_rhs"], b["reference_error"])
+
+
+TINY = """
+fmu = "{fmu}"
+stop_time = 4.0
+step = 1.0
+outputs = ["q1", "u1", "f1", "KE", "V2", "V3"]
+[inputs]
+torque = "torque.csv"
+[study]
+methods = ["reimpose"]
+integrators = ["DOP853"]
+rtols = [1e-6]
+compare = ["q1", "u1"]
+reference = {{ integrator = "DOP853", rtol = 1e-11, method = "reimpose", project_positions = true }}
+"""
+
+
+def test_a_rerun_after_the_input_file_or_the_fmu_changed_recomputes(fmus, tmp_path):
+    """Study rows and references are keyed by the input files' contents and the FMU's
+    GUID: a changed file or a rebuilt FMU gives the numbers of a fresh results folder."""
+    import shutil
+
+    from cvfmu.build import build_all
+
+    scene = tmp_path / "tiny.toml"
+    scene.write_text(TINY.format(fmu=fmus["FourBar"]))
+    (tmp_path / "torque.csv").write_text("time,torque\n0,0.0\n4,0.0\n")
+    kept = tmp_path / "kept"
+    first = study.run_study(scene, kept, workers=1, progress=False)
+    (tmp_path / "torque.csv").write_text("time,torque\n0,0.01\n4,0.01\n")
+    again = study.run_study(scene, kept, workers=1, progress=False)
+    fresh = study.run_study(scene, tmp_path / "fresh", workers=1, progress=False)
+    assert again[0]["key"] == fresh[0]["key"] != first[0]["key"]
+    for metric in ("n_steps", "n_rhs", "max_abs_V", "reference_error"):
+        assert again[0][metric] == fresh[0][metric], metric
+    # the same FMU rebuilt (a new GUID): the rows are not taken from the old build's
+    rebuilt = build_all(tmp_path / "rebuilt")[0]
+    shutil.copyfile(rebuilt, tmp_path / "FourBar.fmu")
+    scene.write_text(TINY.format(fmu=tmp_path / "FourBar.fmu"))
+    keys_before = {r["key"] for r in again}
+    after = study.run_study(scene, kept, workers=1, progress=False)
+    assert {r["key"] for r in after}.isdisjoint(keys_before)

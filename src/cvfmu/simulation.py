@@ -400,7 +400,9 @@ def simulate(mechanism: str, t_end: float, *, method: str = "reimpose",
     dtype = [(n, np.float64) for n in sim.output_names]
     result = np.array([tuple(r[n] for n in sim.output_names) for r in rows],
                       dtype=dtype).view(SimulationResult)
-    result.info = {**sim._counters(), "t_event": sim.t_event,
+    # a diagnostic that was not tracked is NaN, never a 0 that reads as a result
+    untracked = {} if sim.track_violation else {name: math.nan for name in DIAGNOSTICS}
+    result.info = {**sim._counters(), **untracked, "t_event": sim.t_event,
                    "step_limit": sim.step_limit, "note": sim.stiffness_note,
                    "cpu_time": sim.cpu_time, "status": status, "message": message,
                    "warnings": list(sim.notes)}

@@ -103,8 +103,23 @@ def _row(s, spec, start):
            "energy_balance": spec["energy_balance"], "start_values": start,
            "inputs": {k: v for k, v in s.inputs.items()},
            "scenario_dir": str(Path(s.path).resolve().parent)}
+    # what the numbers depend on beyond the row's own values: the FMU built (its GUID, new
+    # at every build) and the contents of every input file
+    row["identity"] = {"fmu_guid": _fmu_guid(s.fmu), "input_files": _input_files(s)}
     row["key"] = _key({k: row[k] for k in row if k not in ("fmu", "scenario_dir")})
     return row
+
+
+def _fmu_guid(fmu) -> str:
+    from fmpy import read_model_description
+
+    return read_model_description(str(fmu)).guid
+
+
+def _input_files(s) -> dict[str, str]:
+    """sha256 of each input CSV file's contents, by input."""
+    return {name: hashlib.sha256((Path(s.path).parent / spec).read_bytes()).hexdigest()
+            for name, spec in s.inputs.items() if isinstance(spec, str)}
 
 
 def _key(data) -> str:
@@ -135,7 +150,7 @@ def reference(row: dict, spec_reference: dict, cache: Path) -> np.ndarray:
                  "atol": spec_reference.get("atol", spec_reference["rtol"] * 1e-2)}
     identity = {"fmu_model": Path(row["fmu"]).stem, "stop_time": row["stop_time"],
                 "step": row["step"], "inputs": row["inputs"], "start_values": ref_start,
-                "outputs": row["outputs"]}
+                "outputs": row["outputs"], **row["identity"]}
     key = _key(identity)
     path = cache / f"{row['scene']}-{key}.json"
     if path.exists():
