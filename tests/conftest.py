@@ -9,6 +9,17 @@ EPS = np.finfo(float).eps
 
 _RUNS = {}
 
+#: fixtures that build FMUs: a test that uses one is an integration test, whatever its file says
+BUILDING_FIXTURES = {"fmus", "model_fmus", "builds", "fmus3", "cross_check_dir"}
+
+
+def pytest_collection_modifyitems(items):
+    """Mark every test that builds or drives FMUs `integration`, so that
+    `pytest -m "not integration"` builds none."""
+    for item in items:
+        if BUILDING_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.integration)
+
 
 def run(mechanism, t_end, **options):
     """A :func:`cvfmu.simulate` call made once per session for the same arguments."""
@@ -31,6 +42,31 @@ def fmus(tmp_path_factory):
 
     built = build_all(tmp_path_factory.mktemp("fmus"))
     return {p.stem: p for p in built}
+
+
+@pytest.fixture(scope="session")
+def fmus3(tmp_path_factory):
+    """The built-in FMUs as FMI 3.0 builds, by name."""
+    from cvfmu.build import build_all
+
+    return {p.stem: p for p in build_all(tmp_path_factory.mktemp("fmi3"), fmi_version=3)}
+
+
+@pytest.fixture(scope="session")
+def model_fmus(tmp_path_factory):
+    """models/*.py built by the command line into a fresh folder, with a fresh cache."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    dest = tmp_path_factory.mktemp("model_fmus")
+    files = sorted(str(p) for p in (Path(__file__).resolve().parent.parent / "models").glob(
+        "*.py"))
+    env = {**os.environ, "CVFMU_CACHE": str(tmp_path_factory.mktemp("cache"))}
+    subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", *files, "--dest", str(dest)],
+                   check=True, env=env)
+    return {p.stem: p for p in dest.glob("*.fmu")}
 
 
 def run_scene(folder, name, fmus, results):

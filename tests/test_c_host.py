@@ -22,7 +22,8 @@ def c_host(tmp_path_factory):
     folder = tmp_path_factory.mktemp("c_host")
     headers = Path(fmpy.__file__).parent / "c-code"  # fmpy ships the FMI 2.0 headers
     compiler = shutil.which("cc") or shutil.which("gcc")
-    assert compiler, "a C compiler (cc or gcc) is needed to build the test host"
+    if not compiler:
+        pytest.skip("no C compiler (cc or gcc) on this machine to build the test host")
     subprocess.run([compiler, "-O1", "-Wall", "-Werror", f"-I{headers}", "-o",
                     str(folder / "fmi2_host"), str(SOURCE), "-ldl"], check=True)
     return folder / "fmi2_host"

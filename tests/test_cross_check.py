@@ -1,8 +1,7 @@
-"""`cvfmu build --cross-check DIR` writes the FMI cross-check files; fmpy's own checker of
-vendor repositories validates them and a run by the rules reproduces the references."""
+"""The FMI cross-check files (what `cvfmu build --cross-check DIR` writes, made here from the
+session's FMUs); fmpy's own checker of vendor repositories validates them and a run by the
+rules reproduces the references."""
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import fmpy
@@ -18,13 +17,11 @@ MODELS = ["Beam", "FourBar", "PathDriver", "SpeedController", "Tricycle"]
 
 
 @pytest.fixture(scope="module")
-def cross_check_dir(tmp_path_factory):
+def cross_check_dir(fmus, tmp_path_factory):
+    from cvfmu.cross_check import write_all
+
     out = tmp_path_factory.mktemp("cross_check")
-    done = subprocess.run([sys.executable, "-m", "cvfmu.cli", "build",
-                           "--dest", str(out / "built"), "--chains", "",
-                           "--cross-check", str(out / "xc")],
-                          capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr[-2000:]
+    write_all(sorted(fmus.values()), out / "xc")
     return out / "xc" / "2.0" / "cs" / "linux64" / "cvfmu" / __version__
 
 

@@ -11,15 +11,9 @@ import numpy as np
 import pytest
 from fmpy.fmi3 import FMU3Slave
 
-from cvfmu.build import build_all
 
 ROOT = Path(__file__).resolve().parent.parent
 
-
-@pytest.fixture(scope="module")
-def fmus3(tmp_path_factory):
-    built = build_all(tmp_path_factory.mktemp("fmi3"), fmi_version=3)
-    return {p.stem: p for p in built}
 
 
 # (model, FMI 2 start values, FMI 3 start values, inputs, stop time, step)

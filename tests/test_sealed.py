@@ -7,7 +7,6 @@ from pathlib import Path
 
 import pytest
 
-from cvfmu.build import build_all, build_model_fmu
 
 pytestmark = pytest.mark.integration
 SRC = Path(__file__).resolve().parent.parent / "src" / "cvfmu"
@@ -77,10 +76,10 @@ print(growth)
 
 
 @pytest.fixture(scope="module")
-def builds(fmus, tmp_path_factory):
+def builds(fmus, fmus3, model_fmus, tmp_path_factory):
     """The checkout's FMI 2.0 and 3.0 FMUs, and a FourBar built from a copy of the package
     whose f1 output is off by 1 m."""
-    fmi3 = {p.stem: p for p in build_all(tmp_path_factory.mktemp("fmi3"), fmi_version=3)}
+    fmi3 = fmus3
     copy = tmp_path_factory.mktemp("changed")
     shutil.copytree(SRC, copy / "cvfmu", ignore=shutil.ignore_patterns("__pycache__"))
     fourbar = copy / "cvfmu" / "mechanisms" / "fourbar.py"
@@ -90,9 +89,7 @@ def builds(fmus, tmp_path_factory):
     subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", "--dest", str(copy / "fmus"),
                     "--chains", ""], check=True, cwd=copy, capture_output=True,
                    env={"PYTHONPATH": str(copy), "PATH": "/usr/bin:/bin"})
-    crank = build_model_fmu(SRC.parent.parent / "models" / "slider_crank.py",
-                            tmp_path_factory.mktemp("model"))
-    return fmus, fmi3, copy / "fmus" / "FourBar.fmu", crank
+    return fmus, fmi3, copy / "fmus" / "FourBar.fmu", model_fmus["SliderCrank"]
 
 
 def _run(script, *args):

@@ -26,16 +26,6 @@ CRANK = dict(theta0=0.3, omega0=10.0, r=0.1, l=0.4, m1=1.0, m2=2.0, m3=0.5)
 TIGHT = {"integrator": "DOP853", "rtol": 1e-12, "atol": 1e-14}
 
 
-@pytest.fixture(scope="module")
-def model_fmus(tmp_path_factory, fmus):
-    """models/*.py built by the command line into a fresh folder, with a fresh cache."""
-    dest = tmp_path_factory.mktemp("model_fmus")
-    files = sorted(str(p) for p in MODELS.glob("*.py"))
-    subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", *files, "--dest", str(dest)],
-                   check=True, env=_env(tmp_path_factory.mktemp("cache")))
-    return {p.stem: p for p in dest.glob("*.fmu")}
-
-
 def _env(cache):
     import os
 

@@ -324,9 +324,12 @@ def _each_start(s, md, unzipped, effects) -> list[str]:
                 if status == fmi2_error:
                     messages.append(message.decode(errors="replace"))
 
-            start = {**({} if variant.effects is None
-                        else effect_values(variant.effects, effects)),
-                     **s.parameters, **variant.parameters}
+            try:
+                chosen = ({} if variant.effects is None
+                          else effect_values(variant.effects, effects))
+            except ValueError:
+                continue  # reported by the check of the scene against the FMU
+            start = {**chosen, **s.parameters, **variant.parameters}
             unit = instantiate_fmu(unzipped, md, "CoSimulation", debug_logging=True,
                                    logger=logger)
             try:
