@@ -118,8 +118,9 @@ def build_unit(name: str, kind: str, target, experiment, dest: Path, fmi_version
                                             **CAPABILITIES))
             complete_model_description(fmu, core.units, core.effects, core.violations)
         else:
-            from pythonfmu3 import FmuBuilder as Fmu3Builder
+            from .extras import require
 
+            Fmu3Builder = require("pythonfmu3", "fmi3", "cvfmu build --fmi 3").FmuBuilder
             fmu = Path(Fmu3Builder.build_FMU(script, dest=dest, project_files=files,
                                              **CAPABILITIES3))
     add_licences(fmu, "pythonfmu" if fmi_version == 2 else "pythonfmu3")

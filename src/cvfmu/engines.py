@@ -222,6 +222,9 @@ def _fmpy_get(slave, variable):
 # -- libcosim ---------------------------------------------------------------------------------
 def _run_libcosim(chain, h, n, recorded):
     try:
+        from .extras import require
+
+        require("libcosimpy", "chains", "engine libcosim")
         from libcosimpy.CosimExecution import CosimExecution
         from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
         from libcosimpy.CosimObserver import CosimObserver
@@ -270,7 +273,7 @@ def _load_ecos():
     try:
         import ecospy
     except (ImportError, OSError) as exc:
-        raise EngineError(f"engine ecos needs ecospy and tbb (pip install ecospy tbb): "
+        raise EngineError(f"engine ecos needs ecospy and tbb (pip install 'cvfmu[chains]'): "
                           f"{exc}") from None
     return ecospy
 

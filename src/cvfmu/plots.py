@@ -3,7 +3,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+from .extras import require
+
+matplotlib = require("matplotlib", "plots", "cvfmu's figures")
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402

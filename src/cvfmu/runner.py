@@ -134,8 +134,6 @@ def write_csv(result: np.ndarray, path: Path) -> None:
 
 def run(s: Scenario, results: Path | str = "results", progress: bool = True) -> dict:
     """Run every variant of a scenario; write CSVs, ``summary.json`` and plots as it goes."""
-    from . import plots
-
     out = Path(results) / s.name
     out.mkdir(parents=True, exist_ok=True)
     summary = {"scenario": str(s.path), "description": s.description, "fmu": s.fmu.name,
@@ -149,6 +147,13 @@ def run(s: Scenario, results: Path | str = "results", progress: bool = True) -> 
             runs[variant.name] = result
         summary["variants"].append(entry)
         (out / "summary.json").write_text(json.dumps(summary, indent=2))  # kept if later fail
+    from .extras import MissingExtra
+
+    try:
+        from . import plots
+    except MissingExtra as exc:  # the CSV files and the summary are written; say why no PNG
+        print(f"{s.name}: no plots: {exc}")
+        return summary
     violations = annotation.read(s.fmu)["violations"]
     if runs and any(name in r.dtype.names for r in runs.values() for name in violations):
         plots.violation_plot(runs, violations, out / "violation.png", title=s.name)

@@ -244,7 +244,10 @@ def run_study(path: Path | str, results: Path | str = "results", fmu_dir="fmus",
         bar.update(1)
 
     if scheduler:
-        from dask.distributed import Client, as_completed as dask_completed
+        from .extras import require
+
+        distributed = require("dask.distributed", "dask", "a study with --scheduler")
+        Client, dask_completed = distributed.Client, distributed.as_completed
 
         with Client(scheduler) as client:
             futures = client.map(run_point, todo, cache=str(cache.resolve()), pure=False)
