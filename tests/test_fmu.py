@@ -229,3 +229,27 @@ def test_steps_that_vary_from_call_to_call(fmus):
     np.testing.assert_allclose(first, [ref["q1"][-1], ref["u1"][-1]], rtol=0, atol=1e-8)
     assert host.get("max_residual")[0] < 1e-16
     host.close()
+
+
+def test_a_fixed_parameter_set_after_initialization_is_refused_not_half_applied(fmus):
+    host = Host(fmus["FourBar"])
+    host.step(1.0)
+    host.set("lA", 0.5)
+    refusals = [m for status, m in host.log if status == 3 and "`lA` is fixed" in m]
+    assert refusals and "0.5 refused, it stays 0.2" in refusals[0]
+    assert host.get("lA") == [0.2]  # what is read is what the motion uses
+    host.step(1.0)
+    assert host.get("f1")[0] == pytest.approx(0.6, abs=1e-9)  # lD = 0.6: the loop unchanged
+    host.close()
+
+
+def test_do_step_before_initialization_is_refused_not_fatal(fmus):
+    host = Host(fmus["FourBar"], start_values=None)  # instantiated, never initialized
+    with pytest.raises(FMICallException) as info:
+        host.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.1)
+    assert "discard" in str(info.value).lower()
+    assert any(status == 3 and "before initialization" in m for status, m in host.log)
+    host.initialize({})  # the instance is sound: it initializes and steps afterwards
+    host.step(0.1)
+    assert host.get("n_steps")[0] > 0
+    host.close()

@@ -154,13 +154,14 @@ class UnitCore:
         self.log = log
         self.init_error: str | None = None  # invalid parameters: every step is refused
         self.input_errors: dict[str, str] = {}  # refused input values, by input
+        self.initialized = False  # exitInitializationMode has been called
 
     def setter(self, variable: Variable):
         """The function that sets ``variable`` (None for an output): inputs are checked."""
         if variable.role == OUTPUT:
             return None
         if variable.role == PARAMETER:
-            return lambda value, name=variable.name: self.values.__setitem__(name, value)
+            return lambda value, name=variable.name: self._set_parameter(name, value)
         name = variable.name
 
         def set_input(value):
@@ -173,6 +174,18 @@ class UnitCore:
             self.input_errors.pop(name, None)
             self.values[name] = value
         return set_input
+
+    def _set_parameter(self, name, value):
+        """Parameters are fixed (FMI 2.0): after initialization a new value is refused, not
+        half-applied. The exporters cannot return fmi2Error from a setter without crashing
+        the host, so the refusal is an Error in the log and the value stays as it was."""
+        if self.initialized:
+            if value != self.values[name]:
+                self.log("error", f"{self.model_name}: parameter `{name}` is fixed: set it "
+                                  f"before initialization ends; {value!r} refused, it stays "
+                                  f"{self.values[name]!r}")
+            return
+        self.values[name] = value
 
     def _parameters(self, parameters_class):
         """The parameter dataclass filled from the FMU's parameter values."""
@@ -189,6 +202,11 @@ class UnitCore:
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         """:meth:`step_unit`, counting refusals in the output ``n_refused``."""
+        if not self.initialized:
+            self.log("error", f"{self.model_name}: doStep at t = {current_time:.9g} s before "
+                              f"initialization (call exitInitializationMode first); refused")
+            self.values["n_refused"] += 1
+            return False
         ok = self.step_unit(current_time, step_size)
         if not ok:
             self.values["n_refused"] += 1
@@ -229,6 +247,7 @@ class MechanismCore(UnitCore):
 
     # -- life cycle ----------------------------------------------------------------------------
     def exit_initialization_mode(self):
+        self.initialized = True
         try:
             self.sim = self._make_simulation()
             self._apply_inputs(self.sim.mech.inputs)
@@ -342,6 +361,7 @@ class PartnerCore(UnitCore):
         super().__init__(model_name, partner_layout(cls), log)
 
     def exit_initialization_mode(self):
+        self.initialized = True
         try:
             self.block = self.partner_class(self._parameters(self.partner_class.Parameters))
         except CvfmuError as exc:
