@@ -5,7 +5,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .errors import ScenarioError
+from .errors import CvfmuError, ScenarioError
 
 
 def _build(args) -> int:
@@ -210,7 +210,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (FileNotFoundError, ValueError) as exc:
+    except (FileNotFoundError, ValueError, CvfmuError) as exc:
         print(f"cvfmu {args.command}: {exc}", file=sys.stderr)
         return 2
 
