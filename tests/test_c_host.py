@@ -62,3 +62,15 @@ def test_without_preloaded_libpython_the_c_host_cannot_load_the_fmu(fmus, c_host
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 2
     assert "undefined symbol" in out.stderr and "Py" in out.stderr
+
+
+def test_a_bad_parameter_through_the_c_host_is_named_and_refused_without_a_crash(fmus, c_host,
+                                                                                  tmp_path):
+    md = fmpy.read_model_description(str(fmus["FourBar"]))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    command = host_command(c_host, fmus["FourBar"], tmp_path / "fmu")
+    command.insert(6, f"set:{vr['lA']}=-1")
+    out = subprocess.run(command, env=c_host_environment(), capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 2, out.stderr[-2000:]  # the FMU reported it: not a signal
+    assert "`lA` of FourBarParameters must be positive [m], got -1.0" in out.stderr
