@@ -130,6 +130,7 @@ def _study(args) -> int:
             again = study.run_point(row, f"{args.results}/study/references")
             print(json.dumps({m: again.get(m) for m in study.METRICS + ("status",)}))
         return 0
+    failures = 0
     for path in args.scenarios:
         try:
             rows = study.run_study(path, args.results, args.fmus, workers=args.workers,
@@ -138,10 +139,15 @@ def _study(args) -> int:
             for line in exc.problems:
                 print(line, file=sys.stderr)
             return 2
-        failed = sum(r.get("status") != "ok" for r in rows)
-        print(f"{path}: {len(rows)} points ({failed} failed) -> "
+        failed = [r for r in rows if r.get("status") != "ok"]
+        print(f"{path}: {len(rows)} points ({len(failed)} failed) -> "
               f"{args.results}/study/{rows[0]['scene']}/")
-    return 0
+        for r in failed:
+            v = r["start_values"]
+            print(f"{path}: point {v.get('method')}/{v.get('integrator')}/rtol {v.get('rtol')} "
+                  f"failed: {str(r.get('message'))[:200]}", file=sys.stderr)
+        failures += len(failed)
+    return 1 if failures else 0
 
 
 def _host_env(args) -> int:
