@@ -210,3 +210,17 @@ def test_cli_keeps_what_was_recorded_when_a_step_fails(fmus, tmp_path):
     csv = np.genfromtxt(tmp_path / "chains" / "tricycle_lane" / "fmpy.csv", delimiter=",",
                         names=True)
     assert csv["time"] == pytest.approx(0.01)
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_a_bad_parameter_in_a_chain_is_named_in_every_engine_without_a_crash(fmus, tmp_path,
+                                                                             capfd, engine):
+    """A negative length bound in the .ssp: the FMU's Error line reaches standard error in
+    each engine's process (their own logs may show nothing), and the run ends at the first
+    step with a message naming the FMU."""
+    chain = chains.load(make_chain(fmus, tmp_path, "fourbar_pi", [(
+        '<ssv:Parameter name="lA"><ssv:Real value="0.1"/>',
+        '<ssv:Parameter name="lA"><ssv:Real value="-0.1"/>')]))
+    result = engines.run(chain, engine)
+    assert result.status != "ok" and "fourbar" in result.status.lower()
+    assert "`lA` of FourBarParameters must be positive [m], got -0.1" in capfd.readouterr().err
