@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test fmus study clean
+.PHONY: demo test fmus study bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 fmus: $(STAMP)
 	$(BIN)/cvfmu build --cross-check results/cross-check
 	$(BIN)/cvfmu build --fmi 3
-	$(BIN)/cvfmu build models/*.py --dest fmus
+	$(BIN)/cvfmu build models/*.py models/benchmarks/*.py --dest fmus
 
 demo: fmus
 	$(BIN)/cvfmu run scenarios/paper/*.toml --results results
@@ -26,6 +26,10 @@ demo: fmus
 
 study: fmus
 	$(BIN)/cvfmu study scenarios/study/*.toml --results results
+
+bench: fmus
+	$(BIN)/cvfmu run scenarios/benchmarks/*.toml --results results
+	for script in benchmarks/*.py; do $(BIN)/python $$script || exit 1; done
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -54,14 +54,14 @@ def fmus3(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def model_fmus(tmp_path_factory):
-    """models/*.py built by the command line into a fresh folder, with a fresh cache."""
+    """models/**/*.py built by the command line into a fresh folder, with a fresh cache."""
     import os
     import subprocess
     import sys
     from pathlib import Path
 
     dest = tmp_path_factory.mktemp("model_fmus")
-    files = sorted(str(p) for p in (Path(__file__).resolve().parent.parent / "models").glob(
+    files = sorted(str(p) for p in (Path(__file__).resolve().parent.parent / "models").rglob(
         "*.py"))
     env = {**os.environ, "CVFMU_CACHE": str(tmp_path_factory.mktemp("cache"))}
     subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", *files, "--dest", str(dest)],

@@ -281,3 +281,22 @@ def test_a_model_file_without_a_model_is_refused(tmp_path):
     assert result.returncode == 2
     assert f"{path}: a model file must define `model = " in result.stderr
     assert not list(tmp_path.glob("*.fmu"))
+
+
+@pytest.mark.integration
+def test_the_iftomm_pendulum_meets_its_closed_form_and_holds_its_energy(model_fmus):
+    """IFToMM A01 through fmpy for 100 s (42 periods; the benchmark's 2000 s is a scene of
+    `make bench`): the position within the high-precision class (1e-3) of the elliptic-function
+    closed form, the energy to the tolerance's level."""
+    import reference_pendulum
+
+    r = simulate_fmu(str(model_fmus["Pendulum"]), stop_time=100.0, output_interval=0.1,
+                     start_values={"integrator": "DOP853", "rtol": 1e-10, "atol": 1e-12},
+                     output=["x", "y", "energy", "max_residual"])
+    x, y = reference_pendulum.position(r["time"])
+    assert np.max(np.hypot(r["x"] - x, r["y"] - y)) < 1e-3
+    assert r["energy"][0] == pytest.approx(0.0, abs=1e-15)  # at rest at the pivot's height
+    # a tolerance-proportional error: at most rtol of the energy scale m g L per period
+    periods = 100.0 / reference_pendulum.period()
+    assert np.max(np.abs(r["energy"])) < 1e-10 * periods * 9.81
+    assert r["max_residual"][-1] < 1e-12
