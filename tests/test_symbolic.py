@@ -1,5 +1,6 @@
 """Symbolic models: derived once, equal to the hand-written mechanisms, built into FMUs that
 meet independent references through fmpy, with every bad model refused before a build."""
+import re
 import shutil
 import subprocess
 import sys
@@ -300,3 +301,61 @@ def test_the_iftomm_pendulum_meets_its_closed_form_and_holds_its_energy(model_fm
     periods = 100.0 / reference_pendulum.period()
     assert np.max(np.abs(r["energy"])) < 1e-10 * periods * 9.81
     assert r["max_residual"][-1] < 1e-12
+
+
+@pytest.mark.parametrize("case, expected", [
+    ("plain_symbols", "must be a dynamicsymbol"),
+    ("mass_shape", "`M` must be 2 x 2"),
+    ("forcing_shape", "`forcing` must have one entry per speed (2), got 1"),
+    ("mass_of_u", "the mass matrix M depends on the speed vx"),
+    ("loads_for_equations", "takes an effect's `forcing`"),
+    ("keyword_name", "is not an ASCII identifier or is a Python keyword"),
+    ("dependent_coordinates", "`dependent_coordinates` must name one coordinate per"),
+])
+def test_more_bad_models_are_refused_before_anything_is_built(case, expected, tmp_path,
+                                                              monkeypatch):
+    from cvfmu.symbolic import Effect
+
+    monkeypatch.setenv("CVFMU_CACHE", str(tmp_path))
+    x, y, vx, vy = me.dynamicsymbols("x y vx vy")
+    m, g, lam = sm.symbols("m g lambda", positive=True)
+    spec = dict(q=[x, y], u=[vx, vy], M=sm.diag(m, m), f=[0, -m * g],
+                holonomic=[x**2 + y**2 - 1], dependent_coordinates=[y], dependent_speeds=[vy],
+                parameters=[Parameter(m, 1.0, "kg", positive=True), Parameter(g, 9.81)],
+                start={y: -1.0})
+    if case == "plain_symbols":
+        spec["q"] = list(sm.symbols("a b"))
+    elif case == "mass_shape":
+        spec["M"] = sm.diag(m, m, m)
+    elif case == "forcing_shape":
+        spec["effects"] = [Effect("push", forcing=[1])]
+    elif case == "mass_of_u":
+        spec["M"] = sm.diag(m * (1 + vx**2), m)
+    elif case == "loads_for_equations":
+        spec["effects"] = [Effect("push", loads=[(me.Point("P"), me.ReferenceFrame("N").x)])]
+    elif case == "keyword_name":
+        spec["parameters"] = spec["parameters"] + [Parameter(lam, 1.0)]
+    elif case == "dependent_coordinates":
+        spec.update(dependent_coordinates=[], consistent_start=False)
+    with pytest.raises(ModelError, match=re.escape(expected)):
+        compile_model(Model.from_equations("Bad", **spec))
+
+
+def test_an_exception_in_generated_code_refuses_the_step_and_keeps_the_state():
+    """acos leaves its domain during the motion: math raises ValueError, which must become a
+    refused step with the state as it was, never an exception out of an FMI call."""
+    from cvfmu.fmu_core import MechanismCore
+
+    x, v = me.dynamicsymbols("x v")
+    model = Model.from_equations("Escapes", q=[x], u=[v], M=sm.Matrix([[1]]),
+                                 f=[sm.acos(x)], start={x: 0.0, v: 1.0})
+    log = []
+    core = MechanismCore(model, "Escapes", lambda level, message: log.append((level, message)))
+    core.exit_initialization_mode()
+    ok = [core.do_step(0.1 * k, 0.1) for k in range(20)]  # x passes 1 within 2 s
+    assert ok[0] and False in ok
+    first_refused = ok.index(False)
+    assert core.sim.t == pytest.approx(0.1 * first_refused)  # the state before that step
+    assert any(level == "warning" and "ValueError: math domain error" in message
+               for level, message in log)
+    assert core.values["n_refused"] >= 1

@@ -36,7 +36,8 @@ BUILT_IN = {
     "PathDriver": ("partner", "path_driver", (0.0, 10.0, 0.01)),
 }
 
-ENTRY = '''"""FMU entry script written by cvfmu: {what}."""
+ENTRY = '''"""FMU entry script written by cvfmu."""
+# {what}
 {imports}
 
 from {package}.{binding} import {base}
@@ -149,12 +150,12 @@ def build_model_fmu(model, dest: Path, fmi_version: int = 2) -> Path:
     """
     from .symbolic import compile_model, load_model_file
 
-    origin = str(model) if not hasattr(model, "derive") else "a Model object"
+    origin = Path(model).name if not hasattr(model, "derive") else "a Model object"
     if not hasattr(model, "derive"):
         model = load_model_file(model)
     cls, generated = compile_model(model)
     return build_unit(model.name, "mechanism", cls, model.default_experiment, dest,
-                      fmi_version, what=f"the symbolic model {model.name} ({origin})",
+                      fmi_version, what=f"the symbolic model {model.name} ({origin!r})",
                       generated=generated)
 
 

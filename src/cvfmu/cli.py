@@ -62,7 +62,7 @@ def _validate(args) -> int:
         print(line, file=sys.stderr)
     for s in loaded:
         print(f"{s.path}: ok ({len(s.variants)} variants)")
-    return len(problems)
+    return min(len(problems), 255)  # an exit status wraps at 256
 
 
 def _run_chain(path, args) -> int:

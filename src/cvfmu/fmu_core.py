@@ -207,7 +207,12 @@ class UnitCore:
                               f"initialization (call exitInitializationMode first); refused")
             self.values["n_refused"] += 1
             return False
-        ok = self.step_unit(current_time, step_size)
+        try:
+            ok = self.step_unit(current_time, step_size)
+        except Exception as exc:  # noqa: BLE001 - the exporters turn it into a host crash
+            self.log("error", f"{self.model_name}: step at t = {current_time:.9g} s failed "
+                              f"unexpectedly ({type(exc).__name__}: {exc}); refused")
+            ok = False
         if not ok:
             self.values["n_refused"] += 1
         return ok
@@ -256,6 +261,9 @@ class MechanismCore(UnitCore):
                 self.log("warning", f"{self.model_name}: {self.sim.stiffness_note}")
         except CvfmuError as exc:
             self._refuse_all_steps(exc)
+        except Exception as exc:  # noqa: BLE001 - never out of an FMI call
+            self._refuse_all_steps(f"initialization failed unexpectedly "
+                                   f"({type(exc).__name__}: {exc})")
 
     def _make_simulation(self) -> Simulation:
         """The simulation the parameters ask for; a ParameterError lists every bad one (the
@@ -344,7 +352,7 @@ class MechanismCore(UnitCore):
                 sim.set_state(simulation)
                 self.sim = sim
             self.values.update(state["values"])
-        except (CvfmuError, KeyError, TypeError, ValueError) as exc:
+        except Exception as exc:  # noqa: BLE001 - never out of an FMI call
             self.log("error", f"{self.model_name}: saved state not restored ({exc!r}); the "
                               f"state is what it was")
 
@@ -366,6 +374,9 @@ class PartnerCore(UnitCore):
             self.block = self.partner_class(self._parameters(self.partner_class.Parameters))
         except CvfmuError as exc:
             self._refuse_all_steps(exc)
+        except Exception as exc:  # noqa: BLE001 - never out of an FMI call
+            self._refuse_all_steps(f"initialization failed unexpectedly "
+                                   f"({type(exc).__name__}: {exc})")
 
     def step_unit(self, current_time: float, step_size: float) -> bool:
         if self._refusal(current_time):
@@ -391,6 +402,6 @@ class PartnerCore(UnitCore):
                 self.block.set_state(state["block"])
             self.values.update(state["values"])
             self.t_reached = float(state["t"])
-        except (AttributeError, KeyError, TypeError, ValueError) as exc:
+        except Exception as exc:  # noqa: BLE001 - never out of an FMI call
             self.log("error", f"{self.model_name}: saved state not restored ({exc!r}); the "
                               f"state is what it was")

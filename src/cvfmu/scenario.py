@@ -337,8 +337,8 @@ def _each_start(s, md, unzipped, effects) -> list[str]:
                 unit.enterInitializationMode()
                 apply_start_values(unit, md, start)
                 unit.exitInitializationMode()
-            except Exception:  # noqa: BLE001 - a name or type already reported above
-                continue
+            except Exception as exc:  # noqa: BLE001 - names and types are reported above;
+                messages.append(f"initialization failed ({type(exc).__name__}: {exc})")
             finally:
                 unit.terminate()
                 unit.freeInstance()

@@ -243,11 +243,12 @@ class Simulation:
                 if on_step is not None:
                     on_step(self)
             self.t, self.y, self.h = float(solver.t), solver.y.copy(), solver.step_size
-        except (CvfmuError, np.linalg.LinAlgError, ArithmeticError) as exc:
+        except Exception as exc:  # noqa: BLE001 - generated code may raise anything (math)
             self.set_state(saved)
             if isinstance(exc, StepFailure):
                 raise
-            raise StepFailure(f"step to t = {t_target:.9g} s failed: {exc}") from exc
+            what = str(exc) if isinstance(exc, CvfmuError) else f"{type(exc).__name__}: {exc}"
+            raise StepFailure(f"step to t = {t_target:.9g} s failed: {what}") from exc
         finally:
             self.cpu_time += time.process_time() - started
 

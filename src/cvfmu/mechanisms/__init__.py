@@ -16,8 +16,9 @@ def mechanism_class(spec) -> type:
         return spec
     if isinstance(spec, str) and spec in MECHANISMS:
         return MECHANISMS[spec]
+    symbolic = f"{__name__.rsplit('.', 1)[0]}.symbolic.model"  # the package, by any name
     if isinstance(spec, Path) or (isinstance(spec, str) and spec.endswith(".py")) \
-            or type(spec).__name__ == "Model":
+            or type(spec).__module__ == symbolic:
         from ..symbolic import compile_model  # sympy is needed only here, to derive
 
         return compile_model(spec)[0]

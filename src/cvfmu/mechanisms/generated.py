@@ -162,7 +162,7 @@ class GeneratedMechanism(Mechanism):
                 fixed = ", ".join(f"{s.name} = {v:.6g}" for i, (s, v) in
                                   enumerate(zip(self.coordinates, q)) if i not in dep_q)
                 raise ParameterError(
-                    f"{self.name}: the holonomic constraints cannot be closed in "
+                    f"the holonomic constraints cannot be closed in "
                     f"{', '.join(names)} with {fixed} (largest |Phi| = {residual:.3g} after "
                     f"Newton's method); change the start values or the parameters")
             q[dep_q] = sol.x
@@ -173,7 +173,7 @@ class GeneratedMechanism(Mechanism):
             G_D = G[:, dep_u]
             if not np.linalg.matrix_rank(G_D) == len(dep_u):
                 raise ParameterError(
-                    f"{self.name}: the constraints cannot be solved for the dependent speeds "
+                    f"the constraints cannot be solved for the dependent speeds "
                     f"{', '.join(self.speeds[i].name for i in dep_u)} at the start (their "
                     f"columns of G are singular there); start elsewhere or choose other "
                     f"dependent speeds")
@@ -185,11 +185,10 @@ class GeneratedMechanism(Mechanism):
         M = self.mass_matrix(0.0, q, w)
         if not np.all(np.isfinite(M)) or not np.allclose(M, M.T, rtol=1e-10, atol=1e-14 *
                                                          max(1.0, float(np.abs(M).max()))):
-            raise ParameterError(f"{self.name}: the mass matrix at the start is not finite "
-                                 f"and symmetric")
+            raise ParameterError("the mass matrix at the start is not finite and symmetric")
         eig = np.linalg.eigvalsh(M)
         if not eig.min() > 1e-12 * max(eig.max(), math.ulp(1.0)):
-            raise ParameterError(f"{self.name}: the mass matrix is singular at the start "
+            raise ParameterError(f"the mass matrix is singular at the start "
                                  f"(eigenvalues {', '.join(f'{e:.3g}' for e in eig)}); every "
                                  f"speed needs inertia (a massless body or a speed that moves "
                                  f"nothing?)")

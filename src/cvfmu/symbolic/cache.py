@@ -21,11 +21,17 @@ def cache_dir() -> Path:
 
 
 def _generator_key() -> str:
-    """The generator's own version: its version number and the text of its code, so a
-    change to how models are derived or printed never reuses an old module."""
+    """The generator's own version: its version number, sympy's, and the text of the code
+    that derives, prints and reads a generated module, so a change to any of them never
+    reuses an old module."""
+    import sympy
+
     here = Path(__file__).parent
-    text = "".join((here / f).read_text() for f in ("model.py", "codegen.py"))
-    return f"{GENERATOR_VERSION}:{hashlib.sha256(text.encode()).hexdigest()}"
+    files = sorted(here.glob("*.py")) + [here.parent / "mechanisms" / "generated.py"]
+    digest = hashlib.sha256(f"{GENERATOR_VERSION}:{sympy.__version__}".encode())
+    for path in files:
+        digest.update(path.read_bytes())
+    return digest.hexdigest()
 
 
 def generated_path(model: Model) -> tuple[Path, bool]:

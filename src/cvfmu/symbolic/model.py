@@ -22,7 +22,6 @@ import hashlib
 import keyword
 from typing import Mapping, Sequence
 
-import numpy as np
 import sympy as sm
 import sympy.physics.mechanics as me
 
@@ -122,6 +121,7 @@ class Model:
     def from_system(cls, name: str, system: me.System, **declarations) -> "Model":
         """A model from a sympy.physics.mechanics System (its loads are always on)."""
         q, u = list(system.q), list(system.u)
+        _require_dynamicsymbols(name, q, u)
         kinematics = _solve_kinematics(name, sm.Matrix(system.kdes), q)
         return cls(name, q=q, u=u, kinematics=kinematics, system=system,
                    holonomic=list(system.holonomic_constraints),
@@ -133,10 +133,17 @@ class Model:
         """A model from explicit expressions: M(q, t) u' = f(q, u, t), q' = qdot (default
         u), holonomic constraints Phi(q, t) = 0 and velocity constraints linear in u."""
         q, u = list(q), list(u)
+        _require_dynamicsymbols(name, q, u)
         qdot = sm.Matrix(list(u) if qdot is None else list(qdot))
+        M, f = sm.Matrix(M), sm.Matrix(list(f))
+        for what, shape, want in (("M", M.shape, (len(u), len(u))), ("f", f.shape, (len(u), 1)),
+                                  ("qdot", qdot.shape, (len(q), 1))):
+            if shape != want:
+                raise ModelError(f"model {name!r}: `{what}` must be {want[0]} x {want[1]} (one "
+                                 f"row per {'speed' if what != 'qdot' else 'coordinate'}), "
+                                 f"got {shape[0]} x {shape[1]}")
         return cls(name, q=q, u=u, kinematics=dict(zip([s.diff(t) for s in q], qdot)),
-                   M=sm.Matrix(M), f=sm.Matrix(list(f)), holonomic=holonomic,
-                   nonholonomic=nonholonomic, **declarations)
+                   M=M, f=f, holonomic=holonomic, nonholonomic=nonholonomic, **declarations)
 
     # -- names and checks ---------------------------------------------------------------------
     def problem(self, text: str) -> ModelError:
@@ -155,14 +162,14 @@ class Model:
         return [f"V{self.u.index(s) + 1}" for s in self.dependent_speeds]
 
     def _check_declarations(self):
-        if not self.name.isidentifier() or keyword.iskeyword(self.name):
-            raise self.problem("the name must be a Python identifier (it names the FMU and "
-                               "its entry class)")
+        if not _plain_identifier(self.name):
+            raise self.problem("the name must be an ASCII Python identifier, not a keyword "
+                               "(it names the FMU, its entry class and its model identifier)")
         m = len(self.holonomic) + len(self.nonholonomic)
         if len(self.dependent_speeds) != m:
             raise self.problem(f"`dependent_speeds` must name one speed per constraint row "
                                f"({m}), got {len(self.dependent_speeds)}")
-        if len(self.dependent_coordinates) != len(self.holonomic) and self.consistent_start:
+        if len(self.dependent_coordinates) != len(self.holonomic):  # a host may ask for it
             raise self.problem(f"`dependent_coordinates` must name one coordinate per "
                                f"holonomic constraint ({len(self.holonomic)}), got "
                                f"{len(self.dependent_coordinates)}")
@@ -176,6 +183,17 @@ class Model:
             if s not in self.q and s not in self.u:
                 raise self.problem(f"start value for {_name(s)}, which is neither a "
                                    f"coordinate nor a speed")
+        for e in self.effects:
+            if self.system is not None and e.forcing is not None:
+                raise self.problem(f"effect {e.name!r} gives `forcing`; a model made from a "
+                                   f"System takes an effect's `loads`")
+            if self.system is None and e.loads:
+                raise self.problem(f"effect {e.name!r} gives `loads`; a model made from "
+                                   f"explicit equations takes an effect's `forcing` (one "
+                                   f"generalized force per speed)")
+            if e.forcing is not None and len(list(e.forcing)) != len(self.u):
+                raise self.problem(f"effect {e.name!r}: `forcing` must have one entry per "
+                                   f"speed ({len(self.u)}), got {len(list(e.forcing))}")
         self._check_names()
 
     def _check_names(self):
@@ -188,14 +206,18 @@ class Model:
                       for g in ("alpha", "beta")])
         seen = set()
         for name in names:
-            if not name.isidentifier():
-                raise self.problem(f"the name {name!r} is not an identifier (FMI variable "
-                                   f"names must be)")
+            if not _plain_identifier(name):
+                raise self.problem(f"the name {name!r} is not an ASCII identifier or is a "
+                                   f"Python keyword (FMI variable names must be identifiers)")
             if name in seen:
                 raise self.problem(f"the name {name!r} is used twice")
-            if name in RESERVED or name in derived:
+            if name in RESERVED:
                 raise self.problem(f"the name {name!r} clashes with the FMU variable "
                                    f"{name!r} that every cvfmu mechanism has")
+            if name in derived:
+                raise self.problem(f"the name {name!r} clashes with the FMU variable "
+                                   f"{name!r} made for this model (start values <q>_0, "
+                                   f"violations V<k>, gains alpha<k>/beta<k>)")
             seen.add(name)
 
     # -- content key ----------------------------------------------------------------------------
@@ -228,7 +250,7 @@ class Model:
         A = qdot.jacobian(self.u)
         b = qdot.subs({s: 0 for s in self.u})
         if self.system is not None:
-            M, f = self._kane(self.system.loads)
+            M, f = self._kane(_system_loads(self.system))
             effect_forces = [self._generalized_forces(e.loads) for e in self.effects]
         else:
             M, f = self.M, self.f
@@ -253,7 +275,21 @@ class Model:
         if self.system is not None:
             outputs = [sm.sympify(e).subs(qd) for e in outputs]
         equations = Equations(qdot, A, M, f, effect_forces, G, g, gamma, Phi, Phi_q, outputs)
+        self._check_dependencies(equations)
         return self._to_plain(equations)
+
+    def _check_dependencies(self, eq: Equations) -> None:
+        """M, A, G, g and Phi are functions of q and t (and parameters, inputs): never of u."""
+        speeds = set(self.u)
+        for what, mat in (("the mass matrix M", eq.M), ("the kinematics q' = A u + b (A)", eq.A),
+                          ("the constraints' G", eq.G), ("the constraints' g", eq.g),
+                          ("the holonomic constraints", eq.Phi)):
+            found = set().union(*(e.atoms(sm.Function) for e in mat)) & speeds if len(mat) \
+                else set()
+            if found:
+                s = sorted(map(_name, found))[0]
+                raise self.problem(f"{what} depends on the speed {s}; it may depend on q, t, "
+                                   f"parameters and inputs only (q' must be linear in u)")
 
     def _kane(self, loads):
         """M and f of the unconstrained system: Kane's equations, every speed independent."""
@@ -345,7 +381,7 @@ class Model:
 
     # -- the layout the generated module carries, as plain data -----------------------------------
     def layout(self) -> dict:
-        def signal(s, i, kind):
+        def signal(s, kind):
             name = _name(s)
             return {"name": name, "unit": self.units.get(s, ""),
                     "description": self.descriptions.get(s, f"{kind} {name}"),
@@ -353,8 +389,8 @@ class Model:
 
         return {
             "name": self.name, "description": self.description,
-            "coordinates": [signal(s, i, "coordinate") for i, s in enumerate(self.q)],
-            "speeds": [signal(s, i, "speed") for i, s in enumerate(self.u)],
+            "coordinates": [signal(s, "coordinate") for s in self.q],
+            "speeds": [signal(s, "speed") for s in self.u],
             "violations": [{"name": v, "number": self.u.index(s) + 1,
                             "unit": self.units.get(s, ""),
                             "description": f"violation measure of constraint {k + 1} "
@@ -378,8 +414,24 @@ class Model:
                          "default": bool(e.default)} for e in self.effects],
         }
 
-    def defaults(self) -> np.ndarray:
-        return np.array([float(p.default) for p in self.parameters])
+
+
+def _plain_identifier(name: str) -> bool:
+    return name.isidentifier() and name.isascii() and not keyword.iskeyword(name)
+
+
+def _require_dynamicsymbols(name, q, u) -> None:
+    """Coordinates and speeds must be functions of time (their q' is what moves them)."""
+    for s in list(q) + list(u):
+        if not isinstance(getattr(s, "func", None), sm.core.function.UndefinedFunction):
+            raise ModelError(f"model {name!r}: {s} must be a dynamicsymbol (a function of time, "
+                             f"sympy.physics.mechanics.dynamicsymbols), not a plain symbol")
+
+
+def _system_loads(system) -> list:
+    """The System's loads and those of its actuators (springs, dampers)."""
+    return list(system.loads) + [load for actuator in system.actuators
+                                 for load in actuator.to_loads()]
 
 
 def _solve_kinematics(name, kdes: sm.Matrix, q) -> dict:
@@ -409,9 +461,6 @@ def _srepr(obj) -> str:
         return "[" + ", ".join(_srepr(o) for o in obj) + "]"
     if isinstance(obj, (sm.Basic, sm.MatrixBase)):
         return sm.srepr(obj)
-    if isinstance(obj, me.Vector):
-        return sm.srepr(sm.Matrix([[sm.Matrix(m), sm.Symbol(fr.name)]
-                                   for m, fr in obj.args]) if obj.args else 0)
     return repr(obj)
 
 
@@ -440,5 +489,5 @@ def _system_key(system: me.System) -> str:
             parts.append(sm.srepr(body.central_inertia.to_matrix(body.frame)))
             parts.append(_vector_key(body.frame.ang_vel_in(N), N))
             parts.append(sm.srepr(body.frame.dcm(N)))
-    parts += [_load_key(load, N) for load in system.loads]
+    parts += [_load_key(load, N) for load in _system_loads(system)]
     return "|".join(parts)
