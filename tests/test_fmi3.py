@@ -169,3 +169,14 @@ def test_a_chain_of_fmi3_fmus_is_refused_naming_each_component(fmus3, tmp_path):
 if __name__ == "__main__":
     replay_after_restore(sys.argv[1])
     print("replayed")
+
+
+def test_fmi3_fmus_declare_their_effects_and_violations_like_the_fmi2_ones(fmus, fmus3):
+    from cvfmu import annotation
+
+    for name in ("FourBar", "Tricycle", "Beam"):
+        assert annotation.read(fmus3[name]) == annotation.read(fmus[name]), name
+    assert annotation.read(fmus3["FourBar"])["violations"] == ["V2", "V3"]
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(fmus3["FourBar"])) == []

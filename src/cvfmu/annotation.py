@@ -7,7 +7,9 @@ Written at build time into the model description as a vendor annotation,
       <Violation name="V2" number="2"/> ...
     </Mechanism></Tool></VendorAnnotations>
 
-(FMI 2.0 lets a Tool hold one element of its own, hence the one Mechanism element)
+(FMI 2.0 lets a Tool hold one element of its own, hence the one Mechanism element; an FMI
+3.0 model description holds the same Mechanism element in ``<Annotations><Annotation
+type="cvfmu">`` at its end)
 
 and read back by the scenario runner, so a scene finds an FMU's effects and the plots its
 violation measures by declared keys, not by reading descriptions or matching names.
@@ -22,15 +24,21 @@ TOOL = "cvfmu"
 
 
 def annotate(root: ElementTree.Element, effects: dict[str, str], violations) -> None:
-    """Add the cvfmu annotation to a model description's root (before ModelVariables)."""
-    annotations = ElementTree.Element("VendorAnnotations")
-    tool = ElementTree.SubElement(ElementTree.SubElement(annotations, "Tool", name=TOOL),
-                                  "Mechanism")
+    """Add the cvfmu annotation to a model description's root: FMI 2.0 before
+    ModelVariables, FMI 3.0 at the end."""
+    fmi3 = root.get("fmiVersion", "").startswith("3")
+    annotations = ElementTree.Element("Annotations" if fmi3 else "VendorAnnotations")
+    holder = ElementTree.SubElement(annotations, *(("Annotation", {"type": TOOL}) if fmi3
+                                                   else ("Tool", {"name": TOOL})))
+    mechanism = ElementTree.SubElement(holder, "Mechanism")
     for effect, parameter in effects.items():
-        ElementTree.SubElement(tool, "Effect", name=effect, parameter=parameter)
+        ElementTree.SubElement(mechanism, "Effect", name=effect, parameter=parameter)
     for v in violations:
-        ElementTree.SubElement(tool, "Violation", name=v.name, number=str(v.number))
-    root.insert(list(root).index(root.find("ModelVariables")), annotations)
+        ElementTree.SubElement(mechanism, "Violation", name=v.name, number=str(v.number))
+    if fmi3:
+        root.append(annotations)
+    else:
+        root.insert(list(root).index(root.find("ModelVariables")), annotations)
 
 
 def read(fmu: Path | str) -> dict:
@@ -39,9 +47,9 @@ def read(fmu: Path | str) -> dict:
     with zipfile.ZipFile(fmu) as archive:
         root = ElementTree.fromstring(archive.read("modelDescription.xml"))
     found = {"cvfmu": False, "effects": {}, "violations": []}
-    for tool in root.iterfind("VendorAnnotations/Tool"):
-        if tool.get("name") != TOOL:
-            continue
+    holders = [t for t in root.iterfind("VendorAnnotations/Tool") if t.get("name") == TOOL]
+    holders += [a for a in root.iterfind("Annotations/Annotation") if a.get("type") == TOOL]
+    for tool in holders:
         found["cvfmu"] = True
         found["effects"].update({e.get("name"): e.get("parameter")
                                  for e in tool.iterfind("Mechanism/Effect")})

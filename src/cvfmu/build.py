@@ -124,6 +124,8 @@ def build_unit(name: str, kind: str, target, experiment, dest: Path, fmi_version
             Fmu3Builder = require("pythonfmu3", "fmi3", "cvfmu build --fmi 3").FmuBuilder
             fmu = Path(Fmu3Builder.build_FMU(script, dest=dest, project_files=files,
                                              **CAPABILITIES3))
+            _rewrite_model_description(fmu, lambda root: annotate(root, core.effects,
+                                                                  core.violations))
     add_licences(fmu, "pythonfmu" if fmi_version == 2 else "pythonfmu3")
     return fmu
 
@@ -171,16 +173,34 @@ def complete_model_description(fmu: Path, units: dict[str, str], effects_of=None
                                violations=()) -> None:
     """Add UnitDefinitions, unit attributes, InitialUnknowns and the cvfmu annotation
     (:mod:`cvfmu.annotation`) to the FMU's XML."""
+    _rewrite_model_description(fmu, lambda root: _complete(root, units, effects_of or {},
+                                                           violations))
+
+
+def _rewrite_model_description(fmu: Path, change) -> None:
+    """Apply ``change(root)`` to the FMU's modelDescription.xml, in place."""
     with zipfile.ZipFile(fmu) as archive:
         entries = {info.filename: archive.read(info) for info in archive.infolist()}
     root = ElementTree.fromstring(entries["modelDescription.xml"])
+    change(root)
+    ElementTree.indent(root)
+    entries["modelDescription.xml"] = ElementTree.tostring(root, encoding="utf-8",
+                                                           xml_declaration=True)
+    tmp = fmu.with_suffix(".fmu.tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name, data in entries.items():
+            archive.writestr(name, data)
+    tmp.replace(fmu)
+
+
+def _complete(root, units, effects_of, violations) -> None:
     used = sorted({u for u in units.values() if u})
     definitions = ElementTree.Element("UnitDefinitions")
     for unit in used:
         ElementTree.SubElement(definitions, "Unit", name=unit)
     position = list(root).index(root.find("CoSimulation")) + 1
     root.insert(position, definitions)
-    annotate(root, effects_of or {}, violations)
+    annotate(root, effects_of, violations)
     outputs = []
     for index, variable in enumerate(root.find("ModelVariables"), start=1):
         real = variable.find("Real")
@@ -193,11 +213,3 @@ def complete_model_description(fmu: Path, units: dict[str, str], effects_of=None
     initial = ElementTree.SubElement(structure, "InitialUnknowns")
     for index in outputs:
         ElementTree.SubElement(initial, "Unknown", index=str(index))
-    ElementTree.indent(root)
-    entries["modelDescription.xml"] = ElementTree.tostring(root, encoding="utf-8",
-                                                           xml_declaration=True)
-    tmp = fmu.with_suffix(".fmu.tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as archive:
-        for name, data in entries.items():
-            archive.writestr(name, data)
-    tmp.replace(fmu)
