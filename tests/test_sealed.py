@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 
@@ -135,3 +136,64 @@ def test_200_instantiations_of_each_fmu_keep_the_memory(fmus):
     growth = ast.literal_eval(_run(CYCLES, *[str(p) for p in fmus.values()]))
     assert set(growth) == set(fmus)
     assert max(growth.values()) < 20.0, growth  # MB of resident memory over 190 cycles
+
+
+TWO_BUILDS = """<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription"
+    xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon"
+    xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations"
+    version="1.0" name="two_builds">
+  <ssd:System name="two_builds">
+    <ssd:Elements>
+      <ssd:Component name="checkout" type="application/x-fmu-sharedlibrary"
+                     source="resources/FourBar.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="torque" kind="input"><ssc:Real/></ssd:Connector>
+          <ssd:Connector name="u1" kind="output"><ssc:Real/></ssd:Connector>
+          <ssd:Connector name="f1" kind="output"><ssc:Real/></ssd:Connector>
+        </ssd:Connectors>
+      </ssd:Component>
+      <ssd:Component name="changed" type="application/x-fmu-sharedlibrary"
+                     source="resources/FourBarChanged.fmu">
+        <ssd:Connectors>
+          <ssd:Connector name="torque" kind="input"><ssc:Real/></ssd:Connector>
+          <ssd:Connector name="u1" kind="output"><ssc:Real/></ssd:Connector>
+          <ssd:Connector name="f1" kind="output"><ssc:Real/></ssd:Connector>
+        </ssd:Connectors>
+      </ssd:Component>
+    </ssd:Elements>
+    <ssd:Connections>
+      <ssd:Connection startElement="checkout" startConnector="u1" endElement="changed"
+                      endConnector="torque"/>
+      <ssd:Connection startElement="changed" startConnector="u1" endElement="checkout"
+                      endConnector="torque"/>
+    </ssd:Connections>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0.0" stopTime="1.0">
+    <ssd:Annotations>
+      <ssc:Annotation type="com.opensimulationplatform">
+        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="0.1"/></osp:Algorithm>
+      </ssc:Annotation>
+    </ssd:Annotations>
+  </ssd:DefaultExperiment>
+</ssd:SystemStructureDescription>
+"""
+
+
+@pytest.mark.parametrize("engine", ["fmpy", "libcosim", "ecos"])
+def test_two_builds_of_one_fmu_in_one_chain(builds, tmp_path, engine):
+    """FourBar from the checkout and from the changed copy, coupled in one chain: each keeps
+    its own f1 (the loop closes at lD = 0.6 m; the changed copy adds 1 m)."""
+    from cvfmu import chains, engines
+
+    fmus, _, changed, _ = builds
+    folder = tmp_path / "fmus"
+    folder.mkdir()
+    shutil.copyfile(fmus["FourBar"], folder / "FourBar.fmu")
+    shutil.copyfile(changed, folder / "FourBarChanged.fmu")
+    (tmp_path / "two_builds").mkdir()
+    (tmp_path / "two_builds" / chains.SSD).write_text(TWO_BUILDS)
+    result = engines.run(chains.load(chains.pack(tmp_path / "two_builds", folder)), engine)
+    assert result.status == "ok"
+    assert np.allclose(result["checkout.f1"], 0.6, atol=1e-9)
+    assert np.allclose(result["changed.f1"], 1.6, atol=1e-9)
