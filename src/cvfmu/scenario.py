@@ -330,6 +330,8 @@ def _each_start(s, md, unzipped, effects) -> list[str]:
             except ValueError:
                 continue  # reported by the check of the scene against the FMU
             start = {**chosen, **s.parameters, **variant.parameters}
+            if not _settable(md, start):
+                continue  # a name or a type is wrong: reported by the check against the FMU
             unit = instantiate_fmu(unzipped, md, "CoSimulation", debug_logging=True,
                                    logger=logger)
             try:
@@ -353,6 +355,20 @@ def _each_start(s, md, unzipped, effects) -> list[str]:
     for name, messages in found.items():
         problems += [f"{s.path}: variant '{name}': {m}" for m in messages if m not in common]
     return problems
+
+
+PYTHON_TYPES = {"Real": (int, float), "Integer": int, "Boolean": bool, "String": str}
+
+
+def _settable(md, start: dict) -> bool:
+    """Whether every start value names a parameter of the FMU and has its type."""
+    variables = {v.name: v for v in md.modelVariables}
+    for name, value in start.items():
+        var = variables.get(name)
+        if var is None or var.causality != "parameter" or isinstance(value, bool) != (
+                var.type == "Boolean") or not isinstance(value, PYTHON_TYPES[var.type]):
+            return False
+    return True
 
 
 def fmu_candidates(name: str, scenario: Path, fmu_dir: Path) -> list[Path]:
@@ -402,8 +418,7 @@ def _check_against_fmu(s: Scenario) -> list[str]:
                                 f"{s.fmu.name}; parameters are "
                                 f"{', '.join(by_causality('parameter'))}")
                 continue
-            expected = {"Real": (int, float), "Integer": int, "Boolean": bool,
-                        "String": str}[var.type]
+            expected = PYTHON_TYPES[var.type]
             problem = _type_problem(f"{where}: {label}", name, value, expected)
             if problem:
                 problems.append(f"{problem} ({var.type} parameter)")
