@@ -54,15 +54,17 @@ def fmus3(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def model_fmus(tmp_path_factory):
-    """models/**/*.py built by the command line into a fresh folder, with a fresh cache."""
+    """The model files built by the command line into a fresh folder, with a fresh cache."""
     import os
     import subprocess
     import sys
     from pathlib import Path
 
     dest = tmp_path_factory.mktemp("model_fmus")
-    files = sorted(str(p) for p in (Path(__file__).resolve().parent.parent / "models").rglob(
-        "*.py"))
+    models = Path(__file__).resolve().parent.parent / "models"
+    # the benchmarks whose derivation takes seconds, not minutes (NFourBar's N = 40 is a scene
+    # of `make bench`; its tests build a small N)
+    files = sorted(str(p) for p in [*models.glob("*.py"), models / "benchmarks" / "pendulum.py"])
     env = {**os.environ, "CVFMU_CACHE": str(tmp_path_factory.mktemp("cache"))}
     subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", *files, "--dest", str(dest)],
                    check=True, env=env)

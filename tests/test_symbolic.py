@@ -359,3 +359,42 @@ def test_an_exception_in_generated_code_refuses_the_step_and_keeps_the_state():
     assert any(level == "warning" and "ValueError: math domain error" in message
                for level, message in log)
     assert core.values["n_refused"] >= 1
+
+
+@pytest.mark.integration
+def test_the_n_four_bar_stays_on_its_branch_through_every_flat_position(tmp_path):
+    """IFToMM A02 with N = 2 built as an FMU from the benchmark's model maker: 20 s through
+    every flat position (G loses N ranks at once there). With position projection B0 follows
+    the hand reduction of the parallelogram branch; the speeds alone cannot choose the branch:
+    the run leaves it (or fails) and the FMU warns once, naming the N ranks lost."""
+    import reference_nfourbar
+
+    maker = MODELS / "benchmarks" / "nfourbar.py"
+    model_file = tmp_path / "nfourbar_2.py"
+    model_file.write_text(
+        "import importlib.util\n"
+        f"spec = importlib.util.spec_from_file_location('nfourbar_maker', {str(maker)!r})\n"
+        "maker = importlib.util.module_from_spec(spec)\n"
+        "spec.loader.exec_module(maker)\n"
+        "model = maker.nfourbar(2)\n")
+    subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", str(model_file), "--dest",
+                    str(tmp_path)], check=True, env=_env(tmp_path / "cache"))
+    path = str(tmp_path / "NFourBar.fmu")
+    names = ["xB0", "yB0", "vxB0", "vyB0", "energy"]
+    held = simulate_fmu(path, stop_time=20.0, output_interval=0.1, output=names,
+                        start_values={**TIGHT, "rtol": 1e-10, "project_positions": True})
+    x, y, vx, vy = reference_nfourbar.b0_history(held["time"], N=2)
+    assert np.max(np.hypot(held["xB0"] - x, held["yB0"] - y)) < 1e-6
+    assert np.max(np.hypot(held["vxB0"] - vx, held["vyB0"] - vy)) < 1e-6
+    assert np.max(np.abs(held["energy"] - held["energy"][0])) < 1e-8
+    from fmu_host import Host
+
+    host = Host(path, start_values={**TIGHT, "rtol": 1e-10})
+    for _ in range(200):
+        try:
+            host.step(0.1)
+        except Exception:  # noqa: BLE001 - a refused step ends this run, which is allowed
+            break
+    warnings = [m for _, m in host.log if "lost 2 of their 8 ranks" in m]
+    host.close()
+    assert len(warnings) == 1

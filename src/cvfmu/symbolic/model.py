@@ -268,9 +268,10 @@ class Model:
         g_n = -nh.subs({s: 0 for s in self.u}) if len(nh) else sm.zeros(0, 1)
         G = G_h.col_join(G_n)
         g = g_h.col_join(g_n)
-        gamma = sm.Matrix([self._rate(g[i]) - sum((self._rate(G[i, j]) * self.u[j]
-                                                   for j in range(len(self.u))), sm.S.Zero)
-                           for i in range(G.rows)])
+        # (dG/dt) u row by row as the rate of G u with u held: one derivative per row, not
+        # one per entry of G
+        Gu = G * sm.Matrix(self.u)
+        gamma = sm.Matrix([self._rate(g[i]) - self._rate(Gu[i]) for i in range(G.rows)])
         outputs = [sm.sympify(o.expression) for o in self.outputs]
         if self.system is not None:
             outputs = [sm.sympify(e).subs(qd) for e in outputs]
@@ -314,10 +315,11 @@ class Model:
         return total.subs(qd)
 
     def _rate(self, expr):
-        """d/dt along q' = A u + b, explicit time included; inputs constant over a step."""
+        """d/dt along q' = A u + b, explicit time included, the speeds u held (for the rate
+        of G u); inputs constant over a step."""
         qd = self.kinematics
         rate = sum((sm.diff(expr, s) * qd[s.diff(t)] for s in self.q), sm.S.Zero)
-        held = self.q + [i.symbol for i in self.inputs]
+        held = self.q + self.u + [i.symbol for i in self.inputs]
         return rate + _explicit_time_derivative(sm.Matrix([expr]), held)[0]
 
     def _check_linear(self, nh, G_n):
