@@ -36,8 +36,8 @@ def breakdown(name, repeat, t_end, parameters=None):
     sim.advance_to(min(t_end, 1e-2 if name == "beam" else 1.0))  # a state in the motion
     t, y = sim.t, sim.y.copy()
     n = 300
-    rhs = best_of(lambda: [sim.method.rhs(t, y) for _ in range(n)], repeat) / n
-    hook = best_of(lambda: [sim.method.post_step(t, y) for _ in range(n)], repeat) / n
+    rhs = best_of(lambda: [sim.method.rhs(t, y, sim.w) for _ in range(n)], repeat) / n
+    hook = best_of(lambda: [sim.method.post_step(t, y, sim.w) for _ in range(n)], repeat) / n
     diag = best_of(lambda: [sim._post_step(t, y) for _ in range(n)], repeat) / n - hook
     runs = {}
     for method in ("none", "reimpose"):

@@ -72,9 +72,10 @@ def rhs_times() -> dict[str, tuple[float, float]]:
     out = {}
     for label, mech in (("hand-written", FourBar()), ("generated", generated())):
         method = make_method("reimpose", mech)
+        w = mech.input_start()
         n = 20000
-        rhs = min(timeit.repeat(lambda: method.rhs(0.0, y), number=n, repeat=3)) / n
-        dyn = min(timeit.repeat(lambda: mech.dynamics(0.0, y[:3], y[3:]), number=n,
+        rhs = min(timeit.repeat(lambda: method.rhs(0.0, y, w), number=n, repeat=3)) / n
+        dyn = min(timeit.repeat(lambda: mech.dynamics(0.0, y[:3], y[3:], w), number=n,
                                 repeat=3)) / n
         out[label] = (rhs, dyn)
     return out

@@ -12,6 +12,8 @@ cached data that depend on y are refreshed, so the next step starts from the new
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
 from scipy.integrate._ivp.common import norm
@@ -168,6 +170,7 @@ def retarget(solver, t_bound: float) -> None:
 EXPLICIT = ("kutta_merson", "RK45", "DOP853")
 
 
+@functools.lru_cache(maxsize=None)  # a property of the tableau: computed once per process
 def real_stability_limit(name: str) -> float:
     """The largest s with |R(-x)| <= 1 on (0, s] for an explicit Runge-Kutta integrator,
     R(z) = 1 + z b^T (I - z A)^-1 1 its stability function (from its tableau); inf for the
