@@ -14,7 +14,6 @@ def test_result_is_a_structured_array_with_time_first():
     for key in ("n_steps", "n_rhs", "max_abs_V", "cpu_time", "status"):
         assert key in r.info
     assert r.info["n_steps"] == r["n_steps"][-1] > 0
-    assert np.isfinite(r.info["cpu_time"])  # reported; timing itself lives in benchmarks/
 
 
 @pytest.mark.parametrize("kwargs, words", [

@@ -101,15 +101,19 @@ def test_a_model_file_outside_the_repository_builds_the_same_fmu(tmp_path, model
                    env=_env(tmp_path / "cache"))
     fmu = tmp_path / "out" / "SliderCrank.fmu"
     assert validate_fmu(str(fmu)) == []
-    # a process of its own: two FMUs with one model identifier cannot share one (pythonfmu
-    # keeps the first one's entry module)
-    script = ("import sys, fmpy; r = fmpy.simulate_fmu(sys.argv[1], stop_time=2.0, "
-              "output_interval=0.1, output=['x_slider']); print(repr(r['x_slider'].tolist()))")
-    outside_run = subprocess.run([sys.executable, "-c", script, str(fmu)], check=True,
-                                 capture_output=True, text=True)
     b = simulate_fmu(str(model_fmus["SliderCrank"]), stop_time=2.0, output_interval=0.1,
                      output=["x_slider"])
-    assert eval(outside_run.stdout) == b["x_slider"].tolist()
+    assert _x_slider_in_a_process_of_its_own(fmu) == b["x_slider"].tolist()
+
+
+def _x_slider_in_a_process_of_its_own(fmu) -> list[float]:
+    """x_slider of a 2 s fmpy run in a process of its own, so that the comparison does not
+    depend on what this process has loaded."""
+    script = ("import sys, fmpy; r = fmpy.simulate_fmu(sys.argv[1], stop_time=2.0, "
+              "output_interval=0.1, output=['x_slider']); print(repr(r['x_slider'].tolist()))")
+    run = subprocess.run([sys.executable, "-c", script, str(fmu)], check=True,
+                         capture_output=True, text=True)
+    return eval(run.stdout)
 
 
 @pytest.mark.integration
@@ -120,13 +124,10 @@ def test_a_model_file_builds_an_fmi3_fmu_with_the_same_motion(tmp_path, model_fm
     fmu = tmp_path / "SliderCrank.fmu"
     assert validate_fmu(str(fmu)) == []
     assert read_model_description(str(fmu)).fmiVersion == "3.0"
-    script = ("import sys, fmpy; r = fmpy.simulate_fmu(sys.argv[1], stop_time=2.0, "
-              "output_interval=0.1, output=['x_slider']); print(repr(r['x_slider'].tolist()))")
-    fmi3 = subprocess.run([sys.executable, "-c", script, str(fmu)], check=True,
-                          capture_output=True, text=True)
     fmi2 = simulate_fmu(str(model_fmus["SliderCrank"]), stop_time=2.0, output_interval=0.1,
                         output=["x_slider"])
-    np.testing.assert_allclose(eval(fmi3.stdout), fmi2["x_slider"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(_x_slider_in_a_process_of_its_own(fmu), fmi2["x_slider"],
+                               rtol=0, atol=1e-12)
 
 
 @pytest.mark.integration

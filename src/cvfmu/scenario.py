@@ -296,57 +296,27 @@ def _start_problems(s: Scenario) -> list[str]:
     """Each variant's parameters and start through the FMU's own checks (ranges, choices,
     the four-bar's loop closure, the beam's static equilibrium): instantiated and
     initialized, every Error it logs is a problem, one line each."""
+    import shutil
+
     import fmpy
 
     md = fmpy.read_model_description(str(s.fmu))
     if md.fmiVersion != "2.0":
         return []
-    unzipped = fmpy.extract(str(s.fmu))
     effects = fmu_effects(s.fmu, {v.name: v for v in md.modelVariables})
-    problems = []
-    with log_read_here():
-        problems += _each_start(s, md, unzipped, effects)
-    return problems
-
-
-def _each_start(s, md, unzipped, effects) -> list[str]:
-    import shutil
-
-    from fmpy.simulation import apply_start_values, instantiate_fmu
-
-    fmi2_error = 3
-    found = {}  # variant -> the FMU's messages
+    unzipped = fmpy.extract(str(s.fmu))
+    found = {}  # variant -> the FMU's Error messages
     try:
-        for variant in s.variants:
-            messages = []
-
-            def logger(component, instance, status, category, message):
-                if status == fmi2_error:
-                    messages.append(message.decode(errors="replace"))
-
-            try:
-                chosen = ({} if variant.effects is None
-                          else effect_values(variant.effects, effects))
-            except ValueError:
-                continue  # reported by the check of the scene against the FMU
-            start = {**chosen, **s.parameters, **variant.parameters}
-            if not _settable(md, start):
-                continue  # a name or a type is wrong: reported by the check against the FMU
-            unit = instantiate_fmu(unzipped, md, "CoSimulation", debug_logging=True,
-                                   logger=logger)
-            try:
-                unit.setupExperiment(startTime=0.0)
-                unit.enterInitializationMode()
-                apply_start_values(unit, md, start)
-                unit.exitInitializationMode()
-            except Exception as exc:  # noqa: BLE001 - names and types are reported above;
-                messages.append(f"initialization failed ({type(exc).__name__}: {exc})")
-            finally:
-                unit.terminate()
-                unit.freeInstance()
-            prefix = f"{md.modelName}: "
-            found[variant.name] = [m.removeprefix(prefix) for m in messages
-                                   if not m.endswith("every step will be refused")]
+        with log_read_here():
+            for variant in s.variants:
+                try:
+                    chosen = ({} if variant.effects is None
+                              else effect_values(variant.effects, effects))
+                except ValueError:
+                    continue  # reported by the check of the scene against the FMU
+                start = {**chosen, **s.parameters, **variant.parameters}
+                if _settable(md, start):  # else a name or type is wrong: reported already
+                    found[variant.name] = _initialization_errors(unzipped, md, start)
     finally:
         shutil.rmtree(unzipped, ignore_errors=True)
     # a problem every variant has comes from the common parameters: said once
@@ -355,6 +325,33 @@ def _each_start(s, md, unzipped, effects) -> list[str]:
     for name, messages in found.items():
         problems += [f"{s.path}: variant '{name}': {m}" for m in messages if m not in common]
     return problems
+
+
+def _initialization_errors(unzipped, md, start: dict) -> list[str]:
+    """The Error messages an FMU logs when initialized with ``start`` (its name stripped)."""
+    from fmpy.simulation import apply_start_values, instantiate_fmu
+
+    fmi2_error = 3
+    messages = []
+
+    def logger(component, instance, status, category, message):
+        if status == fmi2_error:
+            messages.append(message.decode(errors="replace"))
+
+    unit = instantiate_fmu(unzipped, md, "CoSimulation", debug_logging=True, logger=logger)
+    try:
+        unit.setupExperiment(startTime=0.0)
+        unit.enterInitializationMode()
+        apply_start_values(unit, md, start)
+        unit.exitInitializationMode()
+    except Exception as exc:  # noqa: BLE001 - names and types are reported above
+        messages.append(f"initialization failed ({type(exc).__name__}: {exc})")
+    finally:
+        unit.terminate()
+        unit.freeInstance()
+    prefix = f"{md.modelName}: "
+    return [m.removeprefix(prefix) for m in messages
+            if not m.endswith("every step will be refused")]
 
 
 PYTHON_TYPES = {"Real": (int, float), "Integer": int, "Boolean": bool, "String": str}
