@@ -64,7 +64,9 @@ def model_fmus(tmp_path_factory):
     models = Path(__file__).resolve().parent.parent / "models"
     # the benchmarks whose derivation takes seconds, not minutes (NFourBar's N = 40 is a scene
     # of `make bench`; its tests build a small N)
-    files = sorted(str(p) for p in [*models.glob("*.py"), models / "benchmarks" / "pendulum.py"])
+    quick = ("pendulum", "andrews", "caraxis", "bricard")
+    files = sorted(str(p) for p in [*models.glob("*.py"),
+                                    *(models / "benchmarks" / f"{b}.py" for b in quick)])
     env = {**os.environ, "CVFMU_CACHE": str(tmp_path_factory.mktemp("cache"))}
     subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", *files, "--dest", str(dest)],
                    check=True, env=env)

@@ -265,6 +265,19 @@ class Reimpose(Method):
         self.max_newton = max_newton
         self.watch_rank = (not project_positions and mechanism.holonomic(
             0.0, np.zeros(self.nq), mechanism.input_start()) is not None)
+        self.rank_lost_before = None  # ranks lost at the first step (None: not stepped yet)
+
+    @staticmethod
+    def _rank_note(t, lost, rows, first):
+        if first:
+            return (f"from the first step (t = {t:.4g} s) the constraints have rank "
+                    f"{rows - lost} with {rows} rows: {lost} redundant (or the start is a "
+                    f"singular position); the imposition leaves the redundant directions "
+                    f"out (the minimum-norm correction in the mass metric)")
+        return (f"at t = {t:.4g} s the constraints lost {lost} of their {rows} ranks (a "
+                f"singular position): imposing the speeds alone cannot tell the branches "
+                f"apart there and takes kinetic energy out at each such crossing; set "
+                f"project_positions = true to hold the positions on Phi(q) = 0")
 
     def post_step(self, t: float, y: np.ndarray, w: tuple) -> np.ndarray:
         mech = self.mech
@@ -275,13 +288,14 @@ class Reimpose(Method):
         M = mech.mass_matrix(t, q, w)
         metric = MassMetric(M, G)
         u_new = impose(M, G, g, u, metric)
-        if self.watch_rank and metric.lost_rank:
-            self.watch_rank = False  # said once a run
-            self.notes.append(
-                f"at t = {t:.4g} s the constraints lost {metric.lost_rank} of their "
-                f"{G.shape[0]} ranks (a singular position): imposing the speeds alone cannot "
-                f"tell the branches apart there and takes kinetic energy out at each such "
-                f"crossing; set project_positions = true to hold the positions on Phi(q) = 0")
+        if self.watch_rank:
+            first = self.rank_lost_before is None
+            if metric.lost_rank > (0 if first else self.rank_lost_before):
+                self.notes.append(self._rank_note(t, metric.lost_rank, G.shape[0], first))
+            if first:  # rows redundant from the start: said, and watched beyond them
+                self.rank_lost_before = metric.lost_rank
+            elif metric.lost_rank > self.rank_lost_before:
+                self.watch_rank = False  # a singular position: said once a run
         # KE(u) - KE(u+) as 1/2 (u - u+)^T M (u + u+): no cancellation of two large terms
         self.energy_change = 0.5 * (u - u_new) @ M @ (u + u_new)
         return np.concatenate([q, u_new, y[self.nq + self.n:]])

@@ -253,20 +253,30 @@ class Mechanism(abc.ABC):
         """V_k = u_k - sum_r C_kr u_r - D_k : (m,), Eq. (13).
 
         Computed from the G form as V = G_D^-1 (G u - g), with G_D the dependent columns:
-        identical to Eq. (13) wherever C exists. Where G_D is singular (the four-bar's
-        toggle positions) the least-squares value is returned, so V stays finite.
+        identical to Eq. (13) wherever C exists. Where G_D is singular or nearly so (the
+        four-bar's toggle positions, a redundant constraint) the minimum-norm least-squares
+        value with the imposition's rank cutoff is returned, so V stays finite and small.
         """
         return self.violation_and_residual(t, q, u, w)[0]
 
     def violation_and_residual(self, t, q, u, w) -> tuple[np.ndarray, np.ndarray]:
         """(V of Eq. 13, G u - g in the constraints' own units): see :meth:`violation`."""
+        from .methods import RANK_CUTOFF  # the imposition's rank decision, here too
+
         G, g = self.constraints(t, q, w)
         residual = G @ u - g
         G_D = G[:, self.dependent]
         try:
-            return np.linalg.solve(G_D, residual), residual
+            V = np.linalg.solve(G_D, residual)
+            # a numerically singular G_D (a redundant constraint, a toggle position) solves
+            # without complaint but amplifies the rounding of the residual by cond(G_D)
+            gain = np.abs(V).max(initial=0.0) * np.abs(G_D).max(initial=0.0)
+            if np.all(np.isfinite(V)) and gain * RANK_CUTOFF <= np.abs(residual).max(
+                    initial=0.0):
+                return V, residual
         except np.linalg.LinAlgError:
-            return np.linalg.lstsq(G_D, residual, rcond=None)[0], residual
+            pass
+        return np.linalg.lstsq(G_D, residual, rcond=RANK_CUTOFF)[0], residual
 
 
 def names(signals: tuple[Signal, ...]) -> list[str]:
