@@ -139,3 +139,43 @@ def test_the_bricard_mechanism_moves_with_its_redundant_constraint(model_fmus, t
     warned = [m for _, m in host.log if "rank" in m]
     host.close()
     assert len(warned) == 1 and "rank 4 with 5 rows: 1 redundant" in warned[0]
+
+
+CARAXIS_STUDY = """
+fmu = "{fmu}"
+stop_time = 3.0
+step = 0.5
+outputs = ["xl", "yl", "xr", "yr"]
+[study]
+methods = ["reimpose"]
+integrators = ["DOP853"]
+rtols = [1e-6, 1e-10]
+atol_per_rtol = 1.0
+compare = ["xl", "yl", "xr", "yr"]
+reference = {{ integrator = "DOP853", rtol = 1e-13, method = "reimpose" }}
+[study.published]
+{published}
+"""
+
+
+@pytest.mark.integration
+def test_a_study_reports_the_test_sets_digits_against_its_published_values(model_fmus,
+                                                                          tmp_path):
+    """`published` end values give each point the test set's mescd: the digits grow with
+    the tolerance (about one per decade of rtol for DOP853 here) and reach 9 at rtol 1e-10;
+    a published name that is not an output is refused, naming the key."""
+    from cvfmu import study
+    from cvfmu.errors import ScenarioError
+
+    published = "\n".join(f"{k} = {v!r}" for k, v in CARAXIS_REFERENCE.items() if k[0] != "v")
+    path = tmp_path / "caraxis_study.toml"
+    path.write_text(CARAXIS_STUDY.format(fmu=model_fmus["CarAxis"], published=published))
+    rows = sorted(study.run_study(path, tmp_path / "results", workers=1, progress=False),
+                  key=lambda r: -r["start_values"]["rtol"])
+    digits = [r["mescd"] for r in rows]
+    assert digits[1] > digits[0] + 2.5 and digits[1] > 9, digits
+    header = (tmp_path / "results" / "study" / "caraxis_study" / "study.csv").read_text()
+    assert "mescd" in header.splitlines()[0].split(",")
+    path.write_text(CARAXIS_STUDY.format(fmu=model_fmus["CarAxis"], published="vx = 1.0"))
+    with pytest.raises(ScenarioError, match=r"key `published` names \['vx'\]"):
+        study.load(path)

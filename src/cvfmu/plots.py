@@ -83,7 +83,7 @@ def output_plot(runs: dict, outputs: list, path: Path, title: str = "", log: boo
 def work_precision_plot(rows: list[dict], path: Path, title: str = "") -> None:
     """CPU time against each error measure, one line per method and integrator, log-log."""
     measures = [m for m in ["max_abs_V", "reference_error"] + sorted(
-        {k for r in rows for k in r if k.startswith("err_")}) if any(
+        {k for r in rows for k in r if k.startswith("err_")}) + ["mescd"] if any(
         np.isfinite(r.get(m, np.nan)) for r in rows)]
     fig, axes = plt.subplots(1, len(measures), figsize=(4.2 * len(measures), 3.8),
                              squeeze=False)
@@ -94,10 +94,15 @@ def work_precision_plot(rows: list[dict], path: Path, title: str = "") -> None:
     for ax, measure in zip(axes[0], measures):
         for (method, integrator), points in sorted(series.items()):
             points = sorted(points, key=lambda r: -r["rtol"])
+            cpu = [p["cpu_time"] for p in points]
+            if measure == "mescd":  # digits: a linear axis, as the test set draws it
+                ax.semilogy([p.get(measure, np.nan) for p in points], cpu, marker="o", ms=3,
+                            label=f"{method} / {integrator}")
+                continue
             x = np.maximum([p.get(measure, np.nan) for p in points], FLOOR)
-            ax.loglog(x, [p["cpu_time"] for p in points], marker="o", ms=3,
-                      label=f"{method} / {integrator}")
-        ax.set_xlabel(measure.replace("err_", "error of "))
+            ax.loglog(x, cpu, marker="o", ms=3, label=f"{method} / {integrator}")
+        ax.set_xlabel("mixed significant correct digits (mescd)" if measure == "mescd"
+                      else measure.replace("err_", "error of "))
         ax.set_ylabel("CPU time [s]")
         ax.grid(True, which="both", alpha=0.3)
     axes[0, 0].legend(fontsize=6)

@@ -18,6 +18,12 @@ The scenario's ``[study]`` table (all keys optional)::
     compare = ["q1", "u1"]            # outputs compared with the reference
     reference = {integrator = "DOP853", rtol = 1e-12, method = "reimpose"}
     energy_balance = {energy = "energy", work = ["W_F"]}  # E - E0 - W + removed energy
+    published = {beta = 15.81077119629904, Theta = -15.75637105984298}  # at stop_time
+
+Accuracy at the end is also given as the test set's mixed significant correct digits,
+mescd = -log10(max_i |y_i - y_ref,i| / (atol/rtol + |y_ref,i|)) over the `compare` outputs
+(or the `published` ones), against the `published` end values where given (a test set's
+reference) and against the computed reference otherwise.
 
 The reference is computed with its own integrator and tolerance (never the point's), cached
 under a key made of everything it depends on, so it cannot be reused for other parameters.
@@ -43,8 +49,9 @@ DEFAULTS = {"methods": ["none", "baumgarte", "reimpose"],
             "integrators": ["kutta_merson", "DOP853", "Radau"],
             "rtols": [1e-5, 1e-7, 1e-9], "atol_per_rtol": 1e-2, "compare": None,
             "reference": {"integrator": "DOP853", "rtol": 1e-12, "method": "reimpose"},
-            "energy_balance": None}
-METRICS = ("cpu_time", "n_steps", "n_rhs", "max_abs_V", "max_residual", "reference_error")
+            "energy_balance": None, "published": None}
+METRICS = ("cpu_time", "n_steps", "n_rhs", "max_abs_V", "max_residual", "reference_error",
+           "mescd")
 
 
 def study_spec(s: scenarios.Scenario, raw: dict) -> dict:
@@ -64,6 +71,17 @@ def study_spec(s: scenarios.Scenario, raw: dict) -> dict:
     if missing:
         problems.append(f"{where}: key `compare` names {missing}, which are not among the "
                         f"scenario's `outputs`")
+    published = spec["published"]
+    if published is not None:
+        if not isinstance(published, dict) or not published or not all(
+                isinstance(v, (int, float)) for v in published.values()):
+            problems.append(f"{where}: key `published` = {published!r} must map outputs to "
+                            f"their published values at stop_time")
+        else:
+            unknown = [n for n in published if n not in s.outputs]
+            if unknown:
+                problems.append(f"{where}: key `published` names {unknown}, which are not "
+                                f"among the scenario's `outputs`")
     if problems:
         raise ScenarioError(problems)
     return spec
@@ -101,6 +119,7 @@ def _row(s, spec, start):
            "step": s.step, "outputs": list(dict.fromkeys(s.outputs)),
            "compare": spec["compare"], "invariants": s.invariants,
            "energy_balance": spec["energy_balance"], "start_values": start,
+           "reference": spec["reference"], "published": spec["published"],
            "inputs": {k: v for k, v in s.inputs.items()},
            "scenario_dir": str(Path(s.path).resolve().parent)}
     # what the numbers depend on beyond the row's own values: the FMU built (its GUID, new
@@ -192,6 +211,7 @@ def run_point(row: dict, cache: Path | str) -> dict:
             "stopped" in result.dtype.names and result["stopped"][-1]):
         out.update(status="failed", message=f"stopped at t = {result['time'][-1]:.9g} s")
     out["reference_error"] = _reference_error(result, ref, row["compare"])
+    out["mescd"] = _mescd(result, ref, row)
     out["invariant_errors"] = {}
     for name, target in row["invariants"].items():
         x = result[name]
@@ -216,6 +236,22 @@ def _reference_error(result, ref, names) -> float:
     return float(max(err, default=0.0))
 
 
+def _mescd(result, ref, row) -> float:
+    """The test set's mixed significant correct digits at the end of the run."""
+    if result["time"][-1] < row["stop_time"] * (1 - 1e-12):
+        return math.nan
+    published = row.get("published")
+    if published:
+        names, y_ref = list(published), np.array(list(published.values()), dtype=float)
+    else:
+        names = row["compare"]
+        y_ref = np.array([ref[n][-1] for n in names])
+    y = np.array([result[n][-1] for n in names])
+    ratio = row["start_values"]["atol"] / row["start_values"]["rtol"]
+    worst = float(np.max(np.abs(y - y_ref) / (ratio + np.abs(y_ref))))
+    return -math.log10(worst) if worst > 0 else math.inf
+
+
 def run_study(path: Path | str, results: Path | str = "results", fmu_dir="fmus",
               workers: int | None = None, scheduler: str | None = None,
               progress: bool = True) -> list[dict]:
@@ -228,8 +264,6 @@ def run_study(path: Path | str, results: Path | str = "results", fmu_dir="fmus",
     runs.mkdir(parents=True, exist_ok=True)
     cache = Path(results) / "study" / "references"
     rows = points(s, spec)
-    for row in rows:
-        row["reference"] = spec["reference"]
     done = {p.stem: json.loads(p.read_text()) for p in runs.glob("*.json")}
     todo = [r for r in rows if r["key"] not in done]
     # the reference first, once, so parallel points do not compute it twice
