@@ -22,6 +22,7 @@ from .annotation import annotate
 from .fmu_core import MechanismCore, PartnerCore
 
 PACKAGE_DIR = Path(__file__).resolve().parent
+NOT_PACKED = ("native",)  # the native FMUs' builder and C runtime: no Python FMU runs them
 CAPABILITIES = dict(canHandleVariableCommunicationStepSize=True, canGetAndSetFMUstate=True,
                     canSerializeFMUstate=True)
 CAPABILITIES3 = dict(canHandleVariableCommunicationStepSize=True, canGetAndSetFMUState=True,
@@ -69,7 +70,7 @@ def package_digest(fmi_version: int, fmu_name: str) -> str:
     """
     digest = hashlib.sha256(f"fmi{fmi_version}:{fmu_name}".encode())
     for path in sorted(PACKAGE_DIR.rglob("*")):
-        if path.is_file() and "__pycache__" not in path.parts:
+        if path.is_file() and not {"__pycache__", *NOT_PACKED} & set(path.parts):
             digest.update(str(path.relative_to(PACKAGE_DIR)).encode())
             digest.update(path.read_bytes())
     return digest.hexdigest()[:12]
@@ -79,7 +80,8 @@ def clean_package(folder, name: str) -> Path:
     """A copy of the cvfmu package named ``name`` in ``folder``: no caches or stray files.
     cvfmu imports itself relatively throughout, so the copy runs under any name."""
     package = Path(folder) / name
-    shutil.copytree(PACKAGE_DIR, package, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(PACKAGE_DIR, package, ignore=shutil.ignore_patterns("__pycache__",
+                                                                       *NOT_PACKED))
     return package
 
 

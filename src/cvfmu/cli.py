@@ -12,6 +12,19 @@ def _build(args) -> int:
     from .build import build_all, build_model_fmu
     from .chains import pack_all
 
+    if args.native:
+        from .native.build import build_native_fmu
+
+        if args.fmi != 2:
+            raise CvfmuError("native FMUs are FMI 2.0 co-simulation FMUs: leave out --fmi 3")
+        if not args.models:
+            raise CvfmuError("cvfmu build --native needs model files (models/fourbar.py is the "
+                             "four-bar's symbolic re-derivation, models/tricycle.py the "
+                             "tricycle's)")
+        dest = Path(args.dest or "fmus/native")
+        for model in args.models:
+            print(f"built {build_native_fmu(Path(model), dest)}")
+        return 0
     if args.models:  # model files: one FMU each, from its generated code
         dest = Path(args.dest or ".")
         for model in args.models:
@@ -175,6 +188,10 @@ def main(argv=None) -> int:
                    "for the built-in FMUs, fmus/fmi3/ with --fmi 3)")
     p.add_argument("--fmi", type=int, default=2, choices=(2, 3),
                    help="FMI version: 2 (pythonfmu) or 3 (pythonfmu3); default 2")
+    p.add_argument("--native", action="store_true",
+                   help="build native FMUs of the model files: their equations as C and the "
+                        "C runtime, no Python inside (FMI 2.0; needs a C compiler and cmake; "
+                        "default --dest fmus/native)")
     p.add_argument("--cross-check", default=None, metavar="DIR",
                    help="also write the FMI cross-check files of every FMU under DIR")
     p.add_argument("--chains", default="scenarios/chains",

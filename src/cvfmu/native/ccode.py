@@ -1,0 +1,156 @@
+"""Print a derived model as C99: the functions of ``runtime/cvfmu_model.h``, one per quantity.
+
+The same derivation as the Python generated module (:mod:`cvfmu.symbolic.codegen`), printed
+as C functions of plain arrays with common subexpressions eliminated per function
+(``sympy.cse``); an effect's forces sit in an ``if (on[k])`` block of their own. The C file
+is cached beside the Python module, under a key of the model's content and of this printer.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
+import sympy as sm
+from sympy.printing.c import C99CodePrinter
+
+from ..symbolic.cache import _generator_key, cache_dir
+from ..symbolic.model import Equations, Model
+
+#: the signature of each function, as in cvfmu_model.h (after the name)
+SIGNATURES = {
+    "qdot": "double t, const double *q, const double *u, const double *w, const double *p, "
+            "double *qd",
+    "speed_map": "double t, const double *q, const double *w, const double *p, double *A",
+    "mass_matrix": "double t, const double *q, const double *w, const double *p, double *M",
+    "forces": "double t, const double *q, const double *u, const double *w, const double *p, "
+              "const int *on, double *f",
+    "constraints": "double t, const double *q, const double *w, const double *p, double *G, "
+                   "double *g",
+    "gamma": "double t, const double *q, const double *u, const double *w, const double *p, "
+             "double *gamma",
+    "holonomic": "double t, const double *q, const double *w, const double *p, double *Phi, "
+                 "double *Phi_q",
+    "outputs": "double t, const double *q, const double *u, const double *w, const double *p, "
+               "const int *on, double *y",
+}
+
+
+class _Printer(C99CodePrinter):
+    def _print_Float(self, expr):  # every digit a double holds
+        return repr(float(expr))
+
+    def _print_Rational(self, expr):
+        return f"({float(expr.p)!r}/{float(expr.q)!r})"
+
+    def _print_Integer(self, expr):
+        return f"{float(expr)!r}"
+
+    def _print_Pow(self, expr):
+        base, exp = expr.base, expr.exp
+        if exp.is_Integer and 1 < int(exp) <= 4:   # x*x: no call, and exact as Python's
+            b = self.parenthesize(base, 1000)
+            return "(" + "*".join([b] * int(exp)) + ")"
+        if exp == -1:
+            return f"(1.0/{self.parenthesize(base, 1000)})"
+        return super()._print_Pow(expr)
+
+
+def _plain_names(model: Model) -> dict:
+    """The generated code's plain symbols (_q0, _u0, _p0, _w0, _t) -> C array entries."""
+    table = {sm.Symbol("_t"): sm.Symbol("t")}
+    for prefix, count in (("q", len(model.q)), ("u", len(model.u)),
+                          ("p", len(model.parameters)), ("w", len(model.inputs))):
+        table.update({sm.Symbol(f"_{prefix}{i}"): sm.Symbol(f"{prefix}[{i}]")
+                      for i in range(count)})
+    table.update({sm.Symbol(f"_e{k}"): sm.Symbol(f"on[{k}]") for k in range(len(model.effects))})
+    return table
+
+
+class _Emitter:
+    def __init__(self, model: Model):
+        self.names = _plain_names(model)
+        self.printer = _Printer()
+
+    def expr(self, e) -> str:
+        return self.printer.doprint(sm.sympify(e).xreplace(self.names))
+
+    def function(self, name, results, effects=()) -> str:
+        """``results``: (array name, matrix) pairs written row-major."""
+        entries = [e for _, mat in results for e in mat]
+        # prefixed: libm declares gamma() in some dialects
+        lines = [f"static void model_{name}({SIGNATURES[name]})", "{"]
+        replacements, reduced = sm.cse(entries, symbols=sm.numbered_symbols("x"),
+                                       order="none") if entries else ([], [])
+        lines += [f"    const double {s} = {self.expr(e)};" for s, e in replacements]
+        values = iter(reduced)
+        for label, mat in results:
+            for k in range(mat.rows * mat.cols):
+                lines.append(f"    {label}[{k}] = {self.expr(next(values))};")
+        for k, forces in effects:
+            block, terms = sm.cse(list(forces), symbols=sm.numbered_symbols(f"e{k}_"),
+                                  order="none")
+            body = [f"        const double {s} = {self.expr(e)};" for s, e in block]
+            body += [f"        f[{i}] += {self.expr(e)};" for i, e in enumerate(terms)
+                     if e != 0]
+            if body:
+                lines += [f"    if (on[{k}]) {{"] + body + ["    }"]
+        lines.append("}")
+        return "\n".join(lines)
+
+
+def generate_c(model: Model, eq: Equations | None = None) -> str:
+    """The C source of ``model``: its functions and its ``cvfmu_model`` table."""
+    eq = model.derive() if eq is None else eq
+    emit = _Emitter(model)
+    effects = list(enumerate(eq.effect_forces))
+    outputs = sm.Matrix(eq.outputs) if eq.outputs else sm.zeros(0, 1)
+    functions = [emit.function("qdot", [("qd", eq.qdot)]),
+                 emit.function("speed_map", [("A", eq.A)]),
+                 emit.function("mass_matrix", [("M", eq.M)]),
+                 emit.function("forces", [("f", eq.f)], effects),
+                 emit.function("constraints", [("G", eq.G), ("g", eq.g)]),
+                 emit.function("gamma", [("gamma", eq.gamma)]),
+                 emit.function("holonomic", [("Phi", eq.Phi), ("Phi_q", eq.Phi_q)]),
+                 emit.function("outputs", [("y", outputs)])]
+    layout = model.layout()
+    dep_u = layout["dependent_speeds"] or [-1]
+    dep_q = layout["dependent_coordinates"] or [-1]
+    counts = dict(nq=len(model.q), n=len(model.u), m=eq.G.rows, nh=eq.Phi.rows,
+                  nw=len(model.inputs), np=len(model.parameters), ne=len(model.effects),
+                  nout=len(eq.outputs))
+    table = [f"static const int dependent_speeds[] = {{{', '.join(map(str, dep_u))}}};",
+             f"static const int dependent_coordinates[] = {{{', '.join(map(str, dep_q))}}};",
+             "", "const cvfmu_model CVFMU_MODEL = {", f"    \"{model.name}\","]
+    table += [f"    {v},  /* {k} */" for k, v in counts.items()]
+    table += ["    dependent_speeds, dependent_coordinates,",
+              "    " + ", ".join(f"model_{f}" for f in SIGNATURES), "};"]
+    header = (f"/* Generated by cvfmu from the symbolic model {model.name!r}: do not edit;\n"
+              f" * `cvfmu build --native` writes it again from the model. C99 and libm. */\n"
+              f"#include <math.h>\n#include \"cvfmu_model.h\"\n\n"
+              f"/* every function takes the whole argument list of its kind; unused ones are\n"
+              f" * fine (t in a scleronomic model) */\n"
+              f"#if defined(__GNUC__)\n#pragma GCC diagnostic ignored \"-Wunused-parameter\"\n"
+              f"#pragma GCC diagnostic ignored \"-Wunused-variable\"\n#endif\n")
+    return header + "\n\n".join(functions) + "\n\n" + "\n".join(table) + "\n"
+
+
+def _key(model: Model) -> str:
+    here = Path(__file__)
+    digest = hashlib.sha256(f"{_generator_key()}:{model.content_key()}".encode())
+    digest.update(here.read_bytes())
+    return digest.hexdigest()
+
+
+def generated_c_path(model: Model) -> Path:
+    """The cached C source of ``model``, printed now if it is not there yet."""
+    path = cache_dir() / f"{model.name}_{_key(model)[:20]}.c"
+    if path.exists():
+        return path
+    source = generate_c(model)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".tmp", delete=False) as tmp:
+        tmp.write(source)
+    os.replace(tmp.name, path)
+    return path
