@@ -157,8 +157,10 @@ def _native_description(root, guid: str) -> None:
             variable.set("description", "integrator: " + ", ".join(NATIVE_INTEGRATORS))
 
 
-def build_native_fmu(model, dest: Path) -> Path:
-    """Build ``dest/<Name>.fmu`` with no Python inside from a symbolic model or model file."""
+def build_native_fmu(model, dest: Path, name: str | None = None) -> Path:
+    """Build ``dest/<Name>.fmu`` with no Python inside from a symbolic model or model file;
+    ``name`` renames the model (the four-bar's re-derivation as ``FourBar``: its variables
+    are the built-in FourBar's, so the native FMU stands in for that one)."""
     import fmpy
     from fmpy.build import build_platform_binary
 
@@ -169,6 +171,9 @@ def build_native_fmu(model, dest: Path) -> Path:
     require_toolchain()
     if not hasattr(model, "derive"):
         model = load_model_file(model)
+    if name is not None:
+        model.name = name
+        model._check_declarations()
     dest = Path(dest).resolve()
     dest.mkdir(parents=True, exist_ok=True)
     guid = "{" + str(uuid.uuid4()) + "}"

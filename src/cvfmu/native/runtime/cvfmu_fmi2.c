@@ -53,16 +53,25 @@ typedef struct instance {
 /* -- logging --------------------------------------------------------------------------------- */
 static void say(instance *c, fmi2Status status, const char *category, const char *fmt, ...)
 {
-    char text[MESSAGE];
+    char text[MESSAGE], escaped[2 * MESSAGE];
     va_list args;
+    size_t k = 0;
     if (status == fmi2OK && !c->logging_on)
         return;   /* errors and warnings always; information only when asked */
     va_start(args, fmt);
     vsnprintf(text, sizeof text, fmt, args);
     va_end(args);
+    /* the text itself is the logger's format: hosts that cannot read C varargs (fmpy's
+     * ctypes logger) then see the whole message; a '%' in it is doubled */
+    for (const char *ch = text; *ch && k + 2 < sizeof escaped; ch++) {
+        if (*ch == '%')
+            escaped[k++] = '%';
+        escaped[k++] = *ch;
+    }
+    escaped[k] = '\0';
     if (c->callbacks.logger)
         c->callbacks.logger(c->callbacks.componentEnvironment, c->name, status, category,
-                            "%s", text);
+                            escaped);
 }
 
 static int choice(const char *value, const char **names, int count)
