@@ -16,6 +16,10 @@ fmus: $(STAMP)
 	$(BIN)/cvfmu build --cross-check results/cross-check
 	$(BIN)/cvfmu build --fmi 3
 	$(BIN)/cvfmu build models/*.py models/benchmarks/*.py --dest fmus
+	$(BIN)/cvfmu build --native models/fourbar.py --name FourBar --dest fmus/native
+	$(BIN)/cvfmu build --native models/tricycle.py models/slider_crank.py \
+		models/rolling_disk.py models/benchmarks/pendulum.py models/benchmarks/andrews.py \
+		models/benchmarks/caraxis.py models/benchmarks/bricard.py --dest fmus/native
 
 demo: fmus
 	$(BIN)/cvfmu run scenarios/paper/*.toml --results results
@@ -29,10 +33,12 @@ study: fmus
 
 bench: fmus
 	$(BIN)/cvfmu run scenarios/benchmarks/*.toml --results results
+	$(BIN)/cvfmu study scenarios/benchmarks/andrews.toml scenarios/benchmarks/caraxis.toml \
+		scenarios/benchmarks/bricard.toml --results results
 	for script in benchmarks/*.py; do $(BIN)/python $$script || exit 1; done
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 clean:
-	rm -rf $(VENV) results fmus/*.fmu fmus/fmi3 scenarios/chains/*.ssp
+	rm -rf $(VENV) results fmus/*.fmu fmus/fmi3 fmus/native scenarios/chains/*.ssp

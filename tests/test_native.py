@@ -243,3 +243,25 @@ def test_the_c_host_runs_the_native_fourbar_without_preloading_python(native, tm
     libraries = subprocess.run(["ldd", str(folder / "binaries" / "linux64" / "FourBar.so")],
                                capture_output=True, text=True).stdout
     assert "python" not in libraries.lower()
+
+
+def test_the_native_fourbar_drives_the_pi_chain_in_every_engine(native, fmus, tmp_path):
+    """scenarios/chains/fourbar_pi with the native FourBar beside the Python SpeedController:
+    fmpy, libcosim and ecos run it, and each gives what the chain of Python FMUs gives."""
+    from cvfmu import chains, engines
+
+    folders = {}
+    for kind, fourbar in (("native", native["FourBar"]), ("python", fmus["FourBar"])):
+        folder = tmp_path / kind
+        folder.mkdir()
+        shutil.copyfile(fourbar, folder / "FourBar.fmu")
+        shutil.copyfile(fmus["SpeedController"], folder / "SpeedController.fmu")
+        folders[kind] = chains.pack(ROOT / "scenarios" / "chains" / "fourbar_pi", folder,
+                                    folder / "fourbar_pi.ssp")
+    python = engines.run(chains.load(folders["python"]), "fmpy")
+    for engine in engines.ENGINES:
+        mine = engines.run(chains.load(folders["native"]), engine)
+        assert mine.status == "ok", (engine, mine.status)
+        for signal in ("fourbar.u1", "fourbar.q1"):
+            assert np.max(np.abs(mine[signal] - python[signal])) < 1e-8, (engine, signal)
+        assert mine["fourbar.max_abs_V"][-1] < 1e-12

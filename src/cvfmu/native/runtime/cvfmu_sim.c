@@ -168,6 +168,14 @@ static void name_of(const char *const *names, char kind, int i, char *out, size_
 
 /* ---------------------------------------------------------------- small vector helpers */
 
+static double norm2(const double *x, int n)
+{
+    double r = 0.0;
+    for (int i = 0; i < n; ++i)
+        r += x[i] * x[i];
+    return sqrt(r);
+}
+
 static double max_abs(const double *x, int n)
 {
     double r = 0.0;  /* numpy's max(initial=0.0) of |x|; NaN propagates */
@@ -959,13 +967,16 @@ static int consistent_start(cvfmu_sim *s, double *q, double *u)
     int nq = s->nq, n = s->n, m = s->m, nh = s->nh;
     const int *dq = md->dependent_coordinates;
     if (nh && dq) {
-        /* Newton's method on Phi(q) = 0 in the dependent coordinates, from the given q */
-        double *trial = s->tn2, *best = s->ytmp, *J = s->GD, *dx = s->Vv;
+        /* Newton's method on Phi(q) = 0 in the dependent coordinates, from the given q,
+         * damped (the step halved until |Phi| falls): from a far guess a full step can
+         * overshoot the assembly it should close (the Python start uses MINPACK's hybrid
+         * method, which is as robust; both then polish to rounding) */
+        double *trial = s->tn2, *cand = s->ynew, *best = s->ytmp, *J = s->GD, *dx = s->Vv;
         memcpy(trial, q, sizeof(double) * (size_t)nq);
         md->holonomic(0.0, trial, s->w, s->p, s->Phi, s->Phiq);
-        double res = max_abs(s->Phi, nh), best_res = res;
+        double res = max_abs(s->Phi, nh), best_res = res, merit = norm2(s->Phi, nh);
         memcpy(best, trial, sizeof(double) * (size_t)nq);
-        for (int it = 0; it < 50 && res > 0.0; ++it) {
+        for (int it = 0; it < 100 && res > 0.0; ++it) {
             for (int i = 0; i < nh; ++i)
                 for (int j = 0; j < nh; ++j)
                     J[i * nh + j] = s->Phiq[i * nq + dq[j]];
@@ -973,12 +984,21 @@ static int consistent_start(cvfmu_sim *s, double *q, double *u)
                 break;
             memcpy(dx, s->Phi, sizeof(double) * (size_t)nh);
             cvfmu_lu_solve(nh, J, s->piv, dx);
-            for (int j = 0; j < nh; ++j)
-                trial[dq[j]] -= dx[j];
-            md->holonomic(0.0, trial, s->w, s->p, s->Phi, s->Phiq);
+            double lambda = 1.0, cand_merit = merit;
+            for (int k = 0; k < 40; ++k, lambda *= 0.5) {
+                memcpy(cand, trial, sizeof(double) * (size_t)nq);
+                for (int j = 0; j < nh; ++j)
+                    cand[dq[j]] -= lambda * dx[j];
+                md->holonomic(0.0, cand, s->w, s->p, s->Phi, s->Phiq);
+                cand_merit = norm2(s->Phi, nh);
+                if (cand_merit < (1.0 - 0.25 * lambda) * merit || merit <= 1e-15)
+                    break;
+            }
+            memcpy(trial, cand, sizeof(double) * (size_t)nq);
+            merit = cand_merit;
             res = max_abs(s->Phi, nh);
             if (!(res < best_res)) {
-                if (best_res <= 1e-14 || it > 10)  /* converged to rounding, or stuck */
+                if (best_res <= 1e-14 || it > 60)  /* converged to rounding, or stuck */
                     break;
                 continue;
             }
