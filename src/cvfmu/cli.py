@@ -21,9 +21,11 @@ def _build(args) -> int:
             raise CvfmuError("cvfmu build --native needs model files (models/fourbar.py is the "
                              "four-bar's symbolic re-derivation, models/tricycle.py the "
                              "tricycle's)")
+        if args.name and len(args.models) != 1:
+            raise CvfmuError("--name renames one model: give one model file with it")
         dest = Path(args.dest or "fmus/native")
         for model in args.models:
-            print(f"built {build_native_fmu(Path(model), dest)}")
+            print(f"built {build_native_fmu(Path(model), dest, name=args.name)}")
         return 0
     if args.models:  # model files: one FMU each, from its generated code
         dest = Path(args.dest or ".")
@@ -192,6 +194,9 @@ def main(argv=None) -> int:
                    help="build native FMUs of the model files: their equations as C and the "
                         "C runtime, no Python inside (FMI 2.0; needs a C compiler and cmake; "
                         "default --dest fmus/native)")
+    p.add_argument("--name", default=None, help="with --native and one model file: the "
+                   "FMU's model name instead of the model's (models/fourbar.py --name FourBar "
+                   "stands in for the built-in FourBar, whose variables it has)")
     p.add_argument("--cross-check", default=None, metavar="DIR",
                    help="also write the FMI cross-check files of every FMU under DIR")
     p.add_argument("--chains", default="scenarios/chains",
