@@ -265,3 +265,26 @@ def test_the_native_fourbar_drives_the_pi_chain_in_every_engine(native, fmus, tm
         for signal in ("fourbar.u1", "fourbar.q1"):
             assert np.max(np.abs(mine[signal] - python[signal])) < 1e-8, (engine, signal)
         assert mine["fourbar.max_abs_V"][-1] < 1e-12
+
+
+def test_a_scene_run_first_leaves_fmpys_default_logger_alive(native, model_fmus, tmp_path):
+    """fmpy's logging proxy keeps one global target, the last custom logger; cvfmu's scene
+    runs use one. A native FMU that then logs an error through fmpy's default callbacks must
+    find a logger that still exists (in a process of its own: the failure was a crash)."""
+    script = tmp_path / "after_a_scene.py"
+    script.write_text(
+        "import gc\nfrom pathlib import Path\nfrom fmpy import simulate_fmu\n"
+        "from cvfmu import runner, scenario\n"
+        f"s = scenario.load(Path({str(ROOT / 'scenarios' / 'benchmarks' / 'caraxis.toml')!r}),"
+        f" {str(model_fmus['CarAxis'].parent)!r})\n"
+        f"runner.run(s, Path({str(tmp_path / 'results')!r}), progress=False)\n"
+        "gc.collect()\n"
+        "try:\n"
+        f"    simulate_fmu({str(native['Pendulum'])!r}, stop_time=1.0,"
+        " start_values={'L': -1.0})\n"
+        "except Exception as exc:\n"
+        "    print('refused:', exc)\n")
+    out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "variable L must be positive" in out.stdout and "refused:" in out.stdout

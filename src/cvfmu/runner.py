@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from . import annotation
+from .fmpy_logging import default_logger_restored
 from .scenario import (COUNTERS, EVENT_OUTPUTS, Scenario, Variant, effect_values, fmu_effects,
                        input_table, log_read_here)
 
@@ -81,7 +82,7 @@ def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[n
     started = time.process_time()
     status, reason = "ok", ""
     try:
-        with log_read_here():
+        with log_read_here(), default_logger_restored():
             result = simulate_scene(s, start_values, md, step_finished=step_finished,
                                     logger=logger, debug_logging=True)
     except FMICallException as exc:

@@ -45,6 +45,7 @@ import numpy as np
 
 from . import annotation
 from .errors import ScenarioError
+from .fmpy_logging import default_logger_restored
 from .simulation import COUNTERS as SIMULATION_COUNTERS
 
 COUNTERS = list(SIMULATION_COUNTERS)  # every cvfmu FMU outputs them
@@ -338,17 +339,18 @@ def _initialization_errors(unzipped, md, start: dict) -> list[str]:
         if status == fmi2_error:
             messages.append(message.decode(errors="replace"))
 
-    unit = instantiate_fmu(unzipped, md, "CoSimulation", debug_logging=True, logger=logger)
-    try:
-        unit.setupExperiment(startTime=0.0)
-        unit.enterInitializationMode()
-        apply_start_values(unit, md, start)
-        unit.exitInitializationMode()
-    except Exception as exc:  # noqa: BLE001 - names and types are reported above
-        messages.append(f"initialization failed ({type(exc).__name__}: {exc})")
-    finally:
-        unit.terminate()
-        unit.freeInstance()
+    with default_logger_restored():
+        unit = instantiate_fmu(unzipped, md, "CoSimulation", debug_logging=True, logger=logger)
+        try:
+            unit.setupExperiment(startTime=0.0)
+            unit.enterInitializationMode()
+            apply_start_values(unit, md, start)
+            unit.exitInitializationMode()
+        except Exception as exc:  # noqa: BLE001 - names and types are reported above
+            messages.append(f"initialization failed ({type(exc).__name__}: {exc})")
+        finally:
+            unit.terminate()
+            unit.freeInstance()
     prefix = f"{md.modelName}: "
     return [m.removeprefix(prefix) for m in messages
             if not m.endswith("every step will be refused")]

@@ -132,6 +132,18 @@ int cvfmu_svd_jacobi(int rows, int cols, double *x, double *v, double *s)
     int converged = 0;
     for (sweep = 1; sweep <= 60 && !converged; ++sweep) {
         converged = 1;
+        /* a column at the rounding level of the largest is a lost rank, not a direction:
+         * rotating it against the others never converges (a redundant constraint, the
+         * N four-bar's flat positions), and it is cut by any rcond anyway */
+        double largest = 0.0;
+        for (int j = 0; j < cols; ++j) {
+            double ss = 0.0;
+            for (int i = 0; i < rows; ++i)
+                ss += x[i * cols + j] * x[i * cols + j];
+            if (ss > largest)
+                largest = ss;
+        }
+        double negligible = DBL_EPSILON * DBL_EPSILON * largest;
         for (int p = 0; p < cols - 1; ++p)
             for (int q = p + 1; q < cols; ++q) {
                 double alpha = 0.0, beta = 0.0, gamma = 0.0;
@@ -141,7 +153,7 @@ int cvfmu_svd_jacobi(int rows, int cols, double *x, double *v, double *s)
                     beta += xq * xq;
                     gamma += xp * xq;
                 }
-                if (alpha == 0.0 || beta == 0.0
+                if (alpha <= negligible || beta <= negligible
                     || !(fabs(gamma) > DBL_EPSILON * sqrt(alpha * beta)))
                     continue;
                 converged = 0;
