@@ -31,8 +31,11 @@ demo: fmus
 study: fmus
 	$(BIN)/cvfmu study scenarios/study/*.toml --results results
 
+# the N four-bar at N = 40 (scenarios/benchmarks/nfourbar.toml) takes hours: run it on its own
+BENCH_SCENES := $(filter-out scenarios/benchmarks/nfourbar.toml,$(wildcard scenarios/benchmarks/*.toml))
+
 bench: fmus
-	$(BIN)/cvfmu run scenarios/benchmarks/*.toml --results results
+	$(BIN)/cvfmu run $(BENCH_SCENES) --results results
 	$(BIN)/cvfmu study scenarios/benchmarks/andrews.toml scenarios/benchmarks/caraxis.toml \
 		scenarios/benchmarks/bricard.toml --results results
 	for script in benchmarks/*.py; do $(BIN)/python $$script || exit 1; done

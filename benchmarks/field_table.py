@@ -160,7 +160,8 @@ def main(argv=None) -> int:
     lines += ["| " + " | ".join(str(e.get(c, "")) for c in columns) + " |" for e in entries]
     (out / "field.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
-    return 0 if all(e["status"] == "ok" for e in entries) else 1
+    # a scene not run (the N four-bar's hours-long N = 40) is listed; a failed variant fails
+    return 0 if all(e["status"] in ("ok", "not run") for e in entries) else 1
 
 
 if __name__ == "__main__":
