@@ -16,10 +16,12 @@ fmus: $(STAMP)
 	$(BIN)/cvfmu build --cross-check results/cross-check
 	$(BIN)/cvfmu build --fmi 3
 	$(BIN)/cvfmu build models/*.py models/benchmarks/*.py --dest fmus
-	$(BIN)/cvfmu build --native models/fourbar.py --name FourBar --dest fmus/native
-	$(BIN)/cvfmu build --native models/tricycle.py models/slider_crank.py \
-		models/rolling_disk.py models/benchmarks/pendulum.py models/benchmarks/andrews.py \
-		models/benchmarks/caraxis.py models/benchmarks/bricard.py --dest fmus/native
+	@if command -v cmake >/dev/null && (command -v cc || command -v gcc) >/dev/null; then \
+	  $(BIN)/cvfmu build --native models/fourbar.py --name FourBar --dest fmus/native && \
+	  $(BIN)/cvfmu build --native models/tricycle.py models/slider_crank.py \
+	    models/rolling_disk.py models/benchmarks/pendulum.py models/benchmarks/andrews.py \
+	    models/benchmarks/caraxis.py models/benchmarks/bricard.py --dest fmus/native; \
+	else echo "no C compiler or cmake here: the native FMUs (fmus/native/) are not built"; fi
 
 demo: fmus
 	$(BIN)/cvfmu run scenarios/paper/*.toml --results results

@@ -48,3 +48,21 @@ def test_a_diagnostic_that_was_not_computed_reads_nan_not_zero():
     assert np.isnan(r.info["max_abs_V"]) and np.isnan(r.info["max_residual"])
     tracked = cvfmu.simulate("fourbar", 1.0, outputs=["f1", "max_abs_V"])
     assert 0 < tracked.info["max_abs_V"] < 1e-12  # computed: rounding, not zero
+
+
+def test_a_native_build_without_a_compiler_says_so_in_one_line(monkeypatch, capsys, tmp_path):
+    """No C compiler (or no cmake): `cvfmu build --native` fails at once with one line that
+    names what is missing and the way out, before anything is derived or built."""
+    import shutil
+
+    from cvfmu import cli
+
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    monkeypatch.delenv("CC", raising=False)
+    code = cli.main(["build", "--native", "models/benchmarks/pendulum.py", "--dest",
+                     str(tmp_path)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1   # the command line's exit code for bad use
+    assert "needs a C compiler (cc, gcc or clang) and cmake" in err[0]
+    assert "without --native" in err[0]
+    assert not list(tmp_path.iterdir())
