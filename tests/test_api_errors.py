@@ -66,3 +66,25 @@ def test_a_native_build_without_a_compiler_says_so_in_one_line(monkeypatch, caps
     assert "needs a C compiler (cc, gcc or clang) and cmake" in err[0]
     assert "without --native" in err[0]
     assert not list(tmp_path.iterdir())
+
+
+def test_start_values_take_the_fmus_names_too():
+    """`start={"q1_0": ...}` is what the FMU calls `start={"q1": ...}`: the same run; both
+    for one quantity is refused, naming it."""
+    by_name = cvfmu.simulate("fourbar", 1.0, start={"q1": 0.9, "u1": 1.5})
+    by_fmu_name = cvfmu.simulate("fourbar", 1.0, start={"q1_0": 0.9, "u1_0": 1.5})
+    np.testing.assert_array_equal(by_name["q1"], by_fmu_name["q1"])
+    assert by_name["q1"][0] == 0.9
+    with pytest.raises(cvfmu.errors.ParameterError, match="start value of q1 given twice"):
+        cvfmu.simulate("fourbar", 1.0, start={"q1": 0.9, "q1_0": 0.8})
+    with pytest.raises(cvfmu.errors.ParameterError, match=r"each also as <name>_0"):
+        cvfmu.simulate("fourbar", 1.0, start={"q9_0": 0.1})
+
+
+def test_the_command_line_says_its_version(capsys):
+    from cvfmu import cli
+
+    with pytest.raises(SystemExit) as ended:
+        cli.main(["--version"])
+    assert ended.value.code == 0
+    assert capsys.readouterr().out.strip() == f"cvfmu {cvfmu.__version__}"

@@ -180,7 +180,10 @@ def _report(args) -> int:
 
 
 def main(argv=None) -> int:
+    from . import __version__
+
     parser = argparse.ArgumentParser(prog="cvfmu", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"cvfmu {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("build", help="build the built-in FMUs (FourBar, Tricycle, Beam, "
                                      "SpeedController, PathDriver), or FMUs of model files")

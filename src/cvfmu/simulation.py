@@ -95,7 +95,8 @@ class Simulation:
     options : Options, optional
         How to integrate it; or give its fields as keywords (``method="none"``...).
     start : mapping of coordinate/speed name to value, optional
-        Start values; unnamed ones take the mechanism's defaults (the paper's).
+        Start values by coordinate or speed name (``q1``) or by the FMU's start-value name
+        (``q1_0``); unnamed ones take the mechanism's defaults (the paper's).
     outputs : iterable of output names, optional
         Compute only these outputs (``time`` always); the per-step diagnostics
         ``max_abs_V`` and ``max_residual`` are tracked only if named. None: all.
@@ -164,10 +165,21 @@ class Simulation:
         u = np.array([s.start for s in mech.speeds], dtype=float)
         index = {s.name: (q, i) for i, s in enumerate(mech.coordinates)}
         index.update({s.name: (u, i) for i, s in enumerate(mech.speeds)})
+        # the FMU's names of the same start values (q1_0 for q1) are taken as well
+        index.update({f"{name}_0": where for name, where in list(index.items())})
+        given = {}
+        for key, value in (start or {}).items():
+            plain = key[:-2] if key.endswith("_0") and key[:-2] in index else key
+            if plain in given:
+                raise ParameterError(f"start value of {plain} given twice ({given[plain]!r} "
+                                     f"and {key!r}); give one of them")
+            given[plain] = key
+        plain_names = [n for n in index if not n.endswith("_0") or n[:-2] not in index]
         for key, value in (start or {}).items():
             if key not in index:
                 raise ParameterError(f"unknown start value {key!r} for {mech.name}; "
-                                     f"allowed: {', '.join(index)}")
+                                     f"allowed: {', '.join(plain_names)} (each also as "
+                                     f"<name>_0, the FMU's name)")
             if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) \
                     or not math.isfinite(value):
                 raise ParameterError(f"start value `{key}` must be a finite number, "
