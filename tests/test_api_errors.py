@@ -88,3 +88,42 @@ def test_the_command_line_says_its_version(capsys):
         cli.main(["--version"])
     assert ended.value.code == 0
     assert capsys.readouterr().out.strip() == f"cvfmu {cvfmu.__version__}"
+
+
+def test_inputs_take_a_csv_file_a_table_or_a_function_of_time(tmp_path):
+    """The same torque history three ways gives the same run; each is sampled at the start
+    of an output interval and held over it, as an FMU host does (so a ramp given as a
+    function equals the table of its samples)."""
+    ramp = lambda t: 0.01 * t  # noqa: E731
+    times = np.arange(0.0, 2.01, 0.1)
+    csv = tmp_path / "torque.csv"
+    rows = "".join(f"{float(t)!r},{float(ramp(t))!r}\n" for t in times)
+    csv.write_text("time,torque\n" + rows)
+    runs = [cvfmu.simulate("fourbar", 2.0, output_interval=0.1, inputs={"torque": spec},
+                           parameters={"crank_torque": True})
+            for spec in (ramp, (times, ramp(times)), str(csv))]
+    for other in runs[1:]:
+        np.testing.assert_allclose(other["q1"], runs[0]["q1"], rtol=0, atol=1e-13)
+    constant = cvfmu.simulate("fourbar", 2.0, output_interval=0.1, inputs={"torque": 0.0},
+                              parameters={"crank_torque": True})
+    assert np.max(np.abs(runs[0]["u1"] - constant["u1"])) > 1e-4  # the torque acted
+
+
+@pytest.mark.parametrize("spec, words", [
+    ("nowhere.csv", ["torque", "no CSV file", "nowhere.csv"]),
+    (("a", "b"), ["torque", "must hold numbers"]),
+    (([0.0, 1.0], [1.0]), ["torque", "same length"]),
+    (lambda t: 1 / 0, ["torque", "ZeroDivisionError", "t = 0"]),
+    ({"time": [0]}, ["torque", "a CSV file path", "a function of time"]),
+])
+def test_a_bad_input_form_names_the_input_and_the_forms_allowed(spec, words):
+    with pytest.raises(cvfmu.errors.ParameterError) as info:
+        cvfmu.simulate("fourbar", 1.0, output_interval=0.1, inputs={"torque": spec},
+                       parameters={"crank_torque": True})
+    for word in words:
+        assert word in str(info.value)
+
+
+def test_a_varying_input_needs_an_output_interval():
+    with pytest.raises(cvfmu.errors.ParameterError, match="give `output_interval`"):
+        cvfmu.simulate("fourbar", 1.0, inputs={"torque": lambda t: t})

@@ -15,6 +15,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .errors import CvfmuError, ParameterError, StepFailure
+from .input_signals import input_function
 from .integrators import INTEGRATORS, make_solver, real_stability_limit, retarget
 from .methods import METHODS, make_method
 from .mechanisms import mechanism_class
@@ -370,11 +371,14 @@ class SimulationResult(np.ndarray):
 def simulate(mechanism: str, t_end: float, *, method: str = "reimpose",
              integrator: str = "kutta_merson", rtol: float = 1e-8, atol: float = 1e-10,
              output_interval: float | None = None, parameters: Mapping[str, Any] | None = None,
-             start: Mapping[str, float] | None = None, inputs: Mapping[str, float] | None = None,
+             start: Mapping[str, float] | None = None, inputs: Mapping[str, Any] | None = None,
              consistent_start: bool | None = None, project_positions: bool = False,
              alpha=0.0, beta=0.0, outputs=None) -> SimulationResult:
     """Simulate a mechanism of the paper from 0 to ``t_end``.
 
+    ``inputs`` maps an input's name to a number, a CSV file, a ``(time, values)`` table or a
+    function of time (:mod:`cvfmu.input_signals`); a varying input is sampled at the start of
+    each output interval and held over it.
     ``outputs`` names the outputs to compute and record (None: all).
     ``output_interval=None`` records after every accepted integration step; otherwise
     outputs are recorded on the grid k * output_interval, each reached exactly.
@@ -390,8 +394,22 @@ def simulate(mechanism: str, t_end: float, *, method: str = "reimpose",
                      start=start, consistent_start=consistent_start,
                      project_positions=project_positions, alpha=alpha, beta=beta,
                      outputs=outputs)
-    for name, value in (inputs or {}).items():
-        sim.set_input(name, value)
+    signals = {}
+    for name, spec in (inputs or {}).items():
+        if name not in sim.inputs:  # before the form: the name is the likelier slip
+            raise ParameterError(f"unknown input {name!r} for {sim.mech.name}; allowed: "
+                                 f"{', '.join(sim.inputs) or 'none (it has no inputs)'}")
+        signals[name] = input_function(name, spec)
+    varying = sorted(n for n, (_, constant) in signals.items() if not constant)
+    if varying and output_interval is None:
+        raise ParameterError(f"input `{varying[0]}` varies in time: give `output_interval` "
+                             f"(each input is held over one interval, as an FMU host does)")
+
+    def apply_inputs(t):
+        for name, (value, _) in signals.items():
+            sim.set_input(name, value(t))
+
+    apply_inputs(0.0)
     rows = [sim.outputs()]
     status, message = "ok", ""
     try:
@@ -404,6 +422,8 @@ def simulate(mechanism: str, t_end: float, *, method: str = "reimpose",
             if not math.isclose(grid[-1], t_end, rel_tol=1e-12):
                 grid.append(t_end)
             for t in grid:
+                if varying:
+                    apply_inputs(sim.t)
                 sim.advance_to(t)
                 rows.append(sim.outputs())
                 if sim.stopped:

@@ -1,0 +1,77 @@
+"""An input of the Python API as a function of time, from any of the forms a user has at hand.
+
+``inputs={"torque": ...}`` of :func:`cvfmu.simulate` takes a number (held), the path of a CSV
+file (header ``time,<input>``, comma separated, linearly interpolated, held beyond its ends: the
+scenario files' convention), a ``(time, values)`` pair of sequences, or a function of time.
+Like an FMU host, the simulation samples each input at the start of every output interval and
+holds it over that interval.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .errors import ParameterError
+
+FORMS = ("a number, a CSV file path (columns time,<input>), a (time, values) pair of "
+         "sequences, or a function of time")
+
+
+def input_function(name: str, spec) -> tuple[Callable[[float], float], bool]:
+    """(the input as a function of time, whether it is constant)."""
+    if isinstance(spec, (int, float, np.number)) and not isinstance(spec, bool):
+        value = float(spec)
+        return (lambda t: value), True
+    if isinstance(spec, (str, Path)):
+        return _table(name, *_csv_columns(name, Path(spec))), False
+    if callable(spec):
+        return _checked_call(name, spec), False
+    if isinstance(spec, (tuple, list)) and len(spec) == 2:
+        return _table(name, spec[0], spec[1]), False
+    raise ParameterError(f"input `{name}` must be {FORMS}; got {type(spec).__name__} "
+                         f"{spec!r:.60}")
+
+
+def _csv_columns(name: str, path: Path):
+    if not path.is_file():
+        raise ParameterError(f"input `{name}`: no CSV file {path}")
+    try:
+        data = np.genfromtxt(path, delimiter=",", names=True)
+    except ValueError as exc:
+        raise ParameterError(f"input `{name}`: {path} is not a CSV table ({exc})") from None
+    if data.dtype.names is None or "time" not in data.dtype.names \
+            or name not in data.dtype.names:
+        raise ParameterError(f"input `{name}`: {path} needs the columns time and {name} in "
+                             f"its header, found {', '.join(data.dtype.names or ())}")
+    return np.atleast_1d(data["time"]), np.atleast_1d(data[name])
+
+
+def _table(name: str, times, values) -> Callable[[float], float]:
+    try:
+        t, x = np.asarray(times, dtype=float), np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"input `{name}`: the (time, values) table must hold numbers")
+    if t.ndim != 1 or t.shape != x.shape or t.size < 1:
+        raise ParameterError(f"input `{name}`: time and values must be sequences of the same "
+                             f"length, got {t.shape} and {x.shape}")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(x))) or np.any(np.diff(t) < 0):
+        raise ParameterError(f"input `{name}`: time must be finite and non-decreasing and the "
+                             f"values finite")
+    return lambda time: float(np.interp(time, t, x))
+
+
+def _checked_call(name: str, function) -> Callable[[float], float]:
+    def value(t: float) -> float:
+        try:
+            x = float(function(t))
+        except Exception as exc:  # noqa: BLE001 - the user's function: say whose it is
+            raise ParameterError(f"input `{name}`: the function raised at t = {t:g} s: "
+                                 f"{type(exc).__name__}: {exc}") from None
+        if not math.isfinite(x):
+            raise ParameterError(f"input `{name}`: the function gave {x!r} at t = {t:g} s")
+        return x
+
+    return value
