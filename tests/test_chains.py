@@ -154,8 +154,8 @@ def test_bad_chain_input_is_one_line_naming_the_ssp_and_the_connection(fmus, tmp
     edit, item, problem = BAD[case]
     ssp = make_chain(fmus, tmp_path, "fourbar_pi", edit)
     for command in ("validate", "run"):
-        out = subprocess.run([sys.executable, "-m", "cvfmu.cli", command, str(ssp),
-                              "--results", str(tmp_path / "results")],
+        results = ["--results", str(tmp_path / "results")] if command == "run" else []
+        out = subprocess.run([sys.executable, "-m", "cvfmu.cli", command, str(ssp), *results],
                              capture_output=True, text=True, timeout=120)
         assert out.returncode != 0
         lines = out.stderr.strip().splitlines()

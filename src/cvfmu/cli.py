@@ -211,7 +211,11 @@ def main(argv=None) -> int:
                                                      "number of problems")):
         p = sub.add_parser(name, help=text)
         p.add_argument("scenarios", nargs="+", help="TOML scenario files, or .ssp chains")
-        p.add_argument("--fmus", default="fmus", help="folder of built FMUs (default fmus)")
+        p.add_argument("--fmus", default="fmus", help="folder of built FMUs (default fmus; "
+                       "fmus/native for the native ones)")
+        p.set_defaults(func=func)
+        if name == "validate":  # the options below are the run's own
+            continue
         p.add_argument("--results", default="results", help="output folder (default results)")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
         p.add_argument("--engine", default="fmpy", help="for .ssp chains: fmpy, libcosim, "
@@ -220,17 +224,18 @@ def main(argv=None) -> int:
                        "communication step [s] (default: the SSD's baseStepSize)")
         p.add_argument("--stop", type=float, default=None, help="for .ssp chains: the stop "
                        "time [s] (default: the SSD's DefaultExperiment)")
-        p.set_defaults(func=func)
     p = sub.add_parser("study", help="work-precision study of a scene: methods x integrators x "
                                      "tolerances, in parallel, resumable")
     p.add_argument("scenarios", nargs="+", help="TOML scenario files (with a [study] table), "
                                                 "or row files with --regenerate")
-    p.add_argument("--fmus", default="fmus")
-    p.add_argument("--results", default="results")
+    p.add_argument("--fmus", default="fmus", help="folder of built FMUs (default fmus; "
+                   "fmus/native for the native ones)")
+    p.add_argument("--results", default="results", help="output folder: the study goes to "
+                   "RESULTS/study/<scene>/ (default results)")
     p.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
     p.add_argument("--scheduler", default=None, help="a Dask scheduler address to run on")
     p.add_argument("--regenerate", action="store_true", help="run row files again")
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_study)
     p = sub.add_parser("host-env", help="print the environment a C/C++ host needs to load "
                                         "cvfmu's FMUs (eval \"$(cvfmu host-env)\")")
