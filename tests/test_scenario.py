@@ -172,3 +172,25 @@ def test_an_impossible_four_bar_is_refused_before_a_run_with_its_reason(fmus, tm
     err = capsys.readouterr().err
     assert "cannot close in any position: lD = 1 m > lA + lB + lC = 0.3 m" in err
     assert "np.float64" not in err
+
+
+def test_an_input_is_recorded_as_the_fmu_was_given_it(fmus, tmp_path):
+    """`outputs` may name an input: its column at each communication point is the value the
+    FMU held over the step that ended there (sampled at the step's start, a CSV input
+    interpolated linearly, as the scene format says)."""
+    import numpy as np
+
+    (tmp_path / "torque.csv").write_text("time,torque\n0.0,0.0\n2.0,0.02\n")
+    scene = write(tmp_path, "recorded.toml", f"""
+fmu = "{fmus['FourBar']}"
+stop_time = 2.0
+step = 0.1
+outputs = ["q1", "torque"]
+[inputs]
+torque = "torque.csv"
+""")
+    results = tmp_path / "results"
+    assert main(["run", "--quiet", str(scene), "--results", str(results)]) == 0
+    data = np.genfromtxt(results / "recorded" / "default.csv", delimiter=",", names=True)
+    held = 0.01 * np.concatenate([[0.0], data["time"][:-1]])
+    np.testing.assert_allclose(data["torque"], held, rtol=0, atol=1e-15)

@@ -6,7 +6,7 @@ outputs to record, variants (one run each) and checks (bounds the runner evaluat
     fmu = "FourBar"              # fmus/FourBar.fmu, or a path to a .fmu from this file
     stop_time = 1000.0           # s
     step = 1.0                   # communication step, s
-    outputs = ["f1", "KE", "V2", "V3"]
+    outputs = ["f1", "KE", "V2", "V3"]   # an input too: the value held over each step
     [parameters]                 # FMU parameters for every variant
     rtol = 1e-8
     [inputs]                     # constant, {time = [...], values = [...]}, or "file.csv"
@@ -390,10 +390,12 @@ def _check_against_fmu(s: Scenario) -> list[str]:
     variables = {v.name: v for v in read_model_description(str(s.fmu)).modelVariables}
     by_causality = lambda c: sorted(n for n, v in variables.items() if v.causality == c)
     problems = []
-    for name in s.outputs:
-        if name not in variables or variables[name].causality != "output":
-            problems.append(f"{where}: outputs: {name!r} is not an output of {s.fmu.name}; "
-                            f"outputs are {', '.join(by_causality('output'))}")
+    for name in s.outputs:  # an input is recorded too: the value the FMU was given
+        if name not in variables or variables[name].causality not in ("output", "input"):
+            inputs = by_causality("input")
+            problems.append(f"{where}: outputs: {name!r} is not an output or input of "
+                            f"{s.fmu.name}; outputs are {', '.join(by_causality('output'))}"
+                            + (f"; inputs {', '.join(inputs)}" if inputs else ""))
     checked = set(s.outputs) | set(COUNTERS)
     for v in s.variants:
         for c in v.checks:
