@@ -253,3 +253,18 @@ def test_do_step_before_initialization_is_refused_not_fatal(fmus):
     host.step(0.1)
     assert host.get("n_steps")[0] > 0
     host.close()
+
+
+def test_the_model_description_says_ranges_and_base_units(fmus):
+    """An FMU says what it accepts: each parameter's range as min/max (a positive length has
+    min 0; the value 0 itself is refused by the check), and each unit's SI base units."""
+    from fmpy import read_model_description
+
+    variables = {v.name: v for v in read_model_description(str(fmus["FourBar"])).modelVariables}
+    assert float(variables["lA"].min) == 0.0 and variables["lA"].max is None
+    beam = {v.name: v for v in read_model_description(str(fmus["Beam"])).modelVariables}
+    assert (int(beam["n_modes"].min), int(beam["n_modes"].max)) == (0, 6)
+    md = read_model_description(str(fmus["Tricycle"]))
+    units = {u.name: u.baseUnit for u in md.unitDefinitions}
+    assert (units["J"].kg, units["J"].m, units["J"].s) == (1, 2, -2)
+    assert (units["m/s"].m, units["m/s"].s) == (1, -1)

@@ -9,6 +9,7 @@ the cvfmu annotation), so that ``fmpy validate`` finds no problems.
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import shutil
 import tempfile
@@ -119,7 +120,9 @@ def build_unit(name: str, kind: str, target, experiment, dest: Path, fmi_version
         if fmi_version == 2:
             fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=files,
                                             **CAPABILITIES))
-            complete_model_description(fmu, core.units, core.effects, core.violations)
+            kind_class = core.mech_class if kind == "mechanism" else core.partner_class
+            complete_model_description(fmu, core.units, core.effects, core.violations,
+                                       parameter_bounds(kind_class.Parameters))
         else:
             from .extras import require
 
@@ -171,12 +174,40 @@ def build_all(dest: Path | None = None, fmi_version: int = 2) -> list[Path]:
             for name, (kind, target, experiment) in BUILT_IN.items()]
 
 
+#: SI base-unit exponents of the units cvfmu's FMUs use (FMI <BaseUnit>); "1" is unitless
+BASE_UNITS = {
+    "1": {}, "s": {"s": 1}, "m": {"m": 1}, "kg": {"kg": 1}, "rad": {"rad": 1},
+    "1/s": {"s": -1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
+    "rad/s": {"rad": 1, "s": -1}, "N": {"kg": 1, "m": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2}, "J": {"kg": 1, "m": 2, "s": -2},
+    "N.m2": {"kg": 1, "m": 3, "s": -2}, "N/m": {"kg": 1, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1}, "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1}, "kg.m2": {"kg": 1, "m": 2},
+    "kg/m": {"kg": 1, "m": -1},
+}
+
+
+def parameter_bounds(parameters_class) -> dict[str, tuple]:
+    """name -> (min, max) of each parameter with a range (None where open); a positive one
+    has min 0 (FMI's bounds are inclusive: the value 0 itself is still refused)."""
+    bounds = {}
+    for field in dataclasses.fields(parameters_class):
+        meta = field.metadata
+        low = meta.get("minimum")
+        if meta.get("positive") and low is None:
+            low = 0.0
+        high = meta.get("maximum")
+        if low is not None or high is not None:
+            bounds[field.name] = (low, high)
+    return bounds
+
+
 def complete_model_description(fmu: Path, units: dict[str, str], effects_of=None,
-                               violations=()) -> None:
-    """Add UnitDefinitions, unit attributes, InitialUnknowns and the cvfmu annotation
-    (:mod:`cvfmu.annotation`) to the FMU's XML."""
+                               violations=(), bounds=None) -> None:
+    """Add UnitDefinitions (with base units), unit attributes, parameter ranges,
+    InitialUnknowns and the cvfmu annotation (:mod:`cvfmu.annotation`) to the FMU's XML."""
     _rewrite_model_description(fmu, lambda root: _complete(root, units, effects_of or {},
-                                                           violations))
+                                                           violations, bounds or {}))
 
 
 def _rewrite_model_description(fmu: Path, change) -> None:
@@ -195,11 +226,14 @@ def _rewrite_model_description(fmu: Path, change) -> None:
     tmp.replace(fmu)
 
 
-def _complete(root, units, effects_of, violations) -> None:
+def _complete(root, units, effects_of, violations, bounds) -> None:
     used = sorted({u for u in units.values() if u})
     definitions = ElementTree.Element("UnitDefinitions")
     for unit in used:
-        ElementTree.SubElement(definitions, "Unit", name=unit)
+        element = ElementTree.SubElement(definitions, "Unit", name=unit)
+        if unit in BASE_UNITS:
+            ElementTree.SubElement(element, "BaseUnit",
+                                   {k: str(v) for k, v in BASE_UNITS[unit].items()})
     position = list(root).index(root.find("CoSimulation")) + 1
     root.insert(position, definitions)
     annotate(root, effects_of, violations)
@@ -209,6 +243,14 @@ def _complete(root, units, effects_of, violations) -> None:
         unit = units.get(variable.get("name"), "")
         if real is not None and unit:
             real.set("unit", unit)
+        number = real if real is not None else variable.find("Integer")
+        if number is not None and variable.get("name") in bounds:
+            low, high = bounds[variable.get("name")]
+            kind = float if number is real else int
+            if low is not None:
+                number.set("min", repr(kind(low)))
+            if high is not None:
+                number.set("max", repr(kind(high)))
         if variable.get("causality") == "output":
             outputs.append(index)
     structure = root.find("ModelStructure")
