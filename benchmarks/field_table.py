@@ -35,11 +35,11 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tests"))
 
 import reference_andrews  # noqa: E402
+import reference_caraxis  # noqa: E402
 import reference_nfourbar  # noqa: E402
 import reference_pendulum  # noqa: E402
 
-CARAXIS = {"xl": 0.493455784275402809122e-1, "yl": 0.496989460230171153861,
-           "xr": 0.104174252488542151681e1, "yr": 0.373911027265361256927}
+CARAXIS = {k: reference_caraxis.REFERENCE[k] for k in reference_caraxis.POSITIONS}
 ANDREWS = ["beta", "Theta", "gamma", "Phi", "delta", "Omega", "epsilon"]
 
 

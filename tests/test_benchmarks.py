@@ -10,18 +10,14 @@ import pytest
 from fmpy import simulate_fmu
 
 import reference_andrews as andrews
+import reference_caraxis
 from cvfmu.build import build_model_fmu
 
 ROOT = Path(__file__).resolve().parent.parent
 TIGHT = {"integrator": "DOP853", "rtol": 1e-12, "atol": 1e-14}
 ANDREWS_Q = ["beta", "Theta", "gamma", "Phi", "delta", "Omega", "epsilon"]
 
-#: the test set's 21-digit car axis reference at t = 3 (R/ex_reference.R of deTestSet)
-CARAXIS_REFERENCE = {
-    "xl": 0.493455784275402809122e-1, "yl": 0.496989460230171153861,
-    "xr": 0.104174252488542151681e1, "yr": 0.373911027265361256927,
-    "vxl": -0.770583684040972357970e-1, "vyl": 0.744686658723778553466e-2,
-    "vxr": 0.175568157537232222276e-1, "vyr": 0.770341043779251976443}
+CARAXIS_REFERENCE = reference_caraxis.REFERENCE
 
 
 def _end(result, names):

@@ -13,9 +13,11 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
+from cvfmu.native.build import compiler
+
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = ROOT / "models"
-HAVE_TOOLS = bool((shutil.which("cc") or shutil.which("gcc")) and shutil.which("cmake"))
+HAVE_TOOLS = bool(compiler() and shutil.which("cmake"))  # what cvfmu build --native needs
 pytestmark = [pytest.mark.integration,
               pytest.mark.skipif(not HAVE_TOOLS, reason="no C compiler or cmake on this "
                                  "machine: native FMUs cannot be built here")]

@@ -166,21 +166,20 @@ class Simulation:
         u = np.array([s.start for s in mech.speeds], dtype=float)
         index = {s.name: (q, i) for i, s in enumerate(mech.coordinates)}
         index.update({s.name: (u, i) for i, s in enumerate(mech.speeds)})
+        names = list(index)
         # the FMU's names of the same start values (q1_0 for q1) are taken as well
         index.update({f"{name}_0": where for name, where in list(index.items())})
-        given = {}
+        given = {}  # where each quantity was set: by which of its two names
         for key, value in (start or {}).items():
-            plain = key[:-2] if key.endswith("_0") and key[:-2] in index else key
+            if key not in index:
+                raise ParameterError(f"unknown start value {key!r} for {mech.name}; "
+                                     f"allowed: {', '.join(names)} (each also as "
+                                     f"<name>_0, the FMU's name)")
+            plain = key if key in names else key[:-2]
             if plain in given:
                 raise ParameterError(f"start value of {plain} given twice ({given[plain]!r} "
                                      f"and {key!r}); give one of them")
             given[plain] = key
-        plain_names = [n for n in index if not n.endswith("_0") or n[:-2] not in index]
-        for key, value in (start or {}).items():
-            if key not in index:
-                raise ParameterError(f"unknown start value {key!r} for {mech.name}; "
-                                     f"allowed: {', '.join(plain_names)} (each also as "
-                                     f"<name>_0, the FMU's name)")
             if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) \
                     or not math.isfinite(value):
                 raise ParameterError(f"start value `{key}` must be a finite number, "

@@ -84,10 +84,9 @@ def _kinds(model, layout) -> dict[str, tuple[str, int]]:
 TYPES = {"Real": "T_REAL", "Integer": "T_INTEGER", "Boolean": "T_BOOLEAN", "String": "T_STRING"}
 
 
-def _c_double(x) -> str:
-    if x is None:
-        return "-HUGE_VAL"
-    return repr(float(x))
+def _c_bound(value, open_end: str) -> str:
+    """A range's end as C: the value, or ``open_end`` (-HUGE_VAL, HUGE_VAL) where there is none."""
+    return open_end if value is None else repr(float(value))
 
 
 def fmu_table(model, root, guid: str) -> str:
@@ -106,8 +105,7 @@ def fmu_table(model, root, guid: str) -> str:
         kind, index = kinds[name]
         vtype = TYPES[next(child.tag for child in variable)]
         b = bounds.get(name, {})
-        low = _c_double(b.get("minimum"))
-        high = "HUGE_VAL" if b.get("maximum") is None else repr(float(b["maximum"]))
+        low, high = _c_bound(b.get("minimum"), "-HUGE_VAL"), _c_bound(b.get("maximum"), "HUGE_VAL")
         rows.append(f'    {{"{name}", {kind}, {index}, {vtype}, {int(bool(b.get("positive")))}'
                     f', {low}, {high}}},')
 

@@ -8,14 +8,12 @@ is cached beside the Python module, under a key of the model's content and of th
 from __future__ import annotations
 
 import hashlib
-import os
-import tempfile
 from pathlib import Path
 
 import sympy as sm
 from sympy.printing.c import C99CodePrinter
 
-from ..symbolic.cache import _generator_key, cache_dir
+from ..symbolic.cache import _generator_key, cache_dir, write_atomically
 from ..symbolic.model import Equations, Model
 
 #: the signature of each function, as in cvfmu_model.h (after the name)
@@ -146,11 +144,6 @@ def _key(model: Model) -> str:
 def generated_c_path(model: Model) -> Path:
     """The cached C source of ``model``, printed now if it is not there yet."""
     path = cache_dir() / f"{model.name}_{_key(model)[:20]}.c"
-    if path.exists():
-        return path
-    source = generate_c(model)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".tmp", delete=False) as tmp:
-        tmp.write(source)
-    os.replace(tmp.name, path)
+    if not path.exists():
+        write_atomically(path, generate_c(model))
     return path

@@ -40,10 +40,14 @@ def generated_path(model: Model) -> tuple[Path, bool]:
     path = cache_dir() / f"{model.name}_{key[:20]}.py"
     if path.exists():
         return path, False
-    source = generate(model, key)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    # written beside and renamed: two builds at once never read half a file
-    with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".tmp", delete=False) as tmp:
-        tmp.write(source)
-    os.replace(tmp.name, path)
+    write_atomically(path, generate(model, key))
     return path, True
+
+
+def write_atomically(path: Path, text: str) -> None:
+    """Write ``text`` beside ``path`` and rename it there: two builds at once never read
+    half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.NamedTemporaryFile("w", dir=path.parent, suffix=".tmp", delete=False) as tmp:
+        tmp.write(text)
+    os.replace(tmp.name, path)
