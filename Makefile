@@ -4,12 +4,12 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test fmus study bench clean
+.PHONY: demo test docs fmus study bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --quiet --upgrade pip
-	$(BIN)/pip install --quiet -e '.[all,test]'
+	$(BIN)/pip install --quiet -e '.[all,test,docs]'
 	touch $(STAMP)
 
 fmus: $(STAMP)
@@ -44,6 +44,11 @@ bench: fmus
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# the user's guide as HTML; a warning fails the build (tests/test_docs.py builds it the same way)
+docs: $(STAMP)
+	$(BIN)/python -m sphinx -W --keep-going -q -b html docs build/docs/html
+	@echo "the guide: build/docs/html/index.html"
 
 clean:
 	rm -rf $(VENV) results fmus/*.fmu fmus/fmi3 fmus/native scenarios/chains/*.ssp

@@ -1,6 +1,6 @@
 """What a cvfmu FMU says about itself beyond FMI: its effects and violation measures.
 
-Written at build time into the model description as a vendor annotation,
+Written at build time into the model description as a vendor annotation::
 
     <VendorAnnotations><Tool name="cvfmu"><Mechanism>
       <Effect name="gravity" parameter="gravity"/> ...

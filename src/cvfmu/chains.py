@@ -7,9 +7,9 @@ SSD reader (schema-validated), reads each FMU's model description and checks eve
 connection and parameter binding; each problem is one line naming the ``.ssp``, the
 connection or binding, and what is wrong (:class:`ChainError`).
 
-Conventions the engines rely on (see the README's engine table):
+Conventions the engines rely on (see the engine table of the guide's hosts page):
 
-* parameter bindings are inline ``ssv:ParameterSet``s on the components, all with one name
+* parameter bindings are inline ``ssv:ParameterSet`` elements on the components, all with one name
   (ecos applies a parameter set only when it is named at initialization);
 * the communication step is the ``osp:FixedStepAlgorithm baseStepSize`` annotation of the
   DefaultExperiment (libcosim reads it from there); ``--step`` overrides it;

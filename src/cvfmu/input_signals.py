@@ -4,7 +4,8 @@
 file (header ``time,<input>``, comma separated, linearly interpolated, held beyond its ends: the
 scenario files' convention), a ``(time, values)`` pair of sequences, or a function of time.
 Like an FMU host, the simulation samples each input at the start of every output interval and
-holds it over that interval.
+holds it over that interval. A scene's ``[inputs]`` read their tables with the same
+:func:`csv_columns` and :func:`checked_table`, so both refuse the same files with the same words.
 """
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ def input_function(name: str, spec) -> tuple[Callable[[float], float], bool]:
         value = float(spec)
         return (lambda t: value), True
     if isinstance(spec, (str, Path)):
-        return _table(name, *_csv_columns(name, Path(spec))), False
+        return _table(name, *csv_columns(name, Path(spec))), False
     if callable(spec):
         return _checked_call(name, spec), False
     if isinstance(spec, (tuple, list)) and len(spec) == 2:
@@ -35,7 +36,8 @@ def input_function(name: str, spec) -> tuple[Callable[[float], float], bool]:
                          f"{spec!r:.60}")
 
 
-def _csv_columns(name: str, path: Path):
+def csv_columns(name: str, path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """(time, values) of input ``name`` from a CSV file with the header ``time,<name>``."""
     if not path.is_file():
         raise ParameterError(f"input `{name}`: no CSV file {path}")
     try:
@@ -46,10 +48,11 @@ def _csv_columns(name: str, path: Path):
             or name not in data.dtype.names:
         raise ParameterError(f"input `{name}`: {path} needs the columns time and {name} in "
                              f"its header, found {', '.join(data.dtype.names or ())}")
-    return np.atleast_1d(data["time"]), np.atleast_1d(data[name])
+    return checked_table(name, np.atleast_1d(data["time"]), np.atleast_1d(data[name]))
 
 
-def _table(name: str, times, values) -> Callable[[float], float]:
+def checked_table(name: str, times, values) -> tuple[np.ndarray, np.ndarray]:
+    """(time, values) as float arrays, refused unless of one length, finite and in time order."""
     try:
         t, x = np.asarray(times, dtype=float), np.asarray(values, dtype=float)
     except (TypeError, ValueError):
@@ -60,6 +63,11 @@ def _table(name: str, times, values) -> Callable[[float], float]:
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(x))) or np.any(np.diff(t) < 0):
         raise ParameterError(f"input `{name}`: time must be finite and non-decreasing and the "
                              f"values finite")
+    return t, x
+
+
+def _table(name: str, times, values) -> Callable[[float], float]:
+    t, x = checked_table(name, times, values)
     return lambda time: float(np.interp(time, t, x))
 
 

@@ -43,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from . import annotation
+from . import annotation, input_signals
 from .errors import ScenarioError
 from .fmpy_logging import default_logger_restored
 from .simulation import COUNTERS as SIMULATION_COUNTERS
@@ -320,8 +320,11 @@ def _start_problems(s: Scenario) -> list[str]:
                     found[variant.name] = _initialization_errors(unzipped, md, start)
     finally:
         shutil.rmtree(unzipped, ignore_errors=True)
-    # a problem every variant has comes from the common parameters: said once
-    common = [m for m in next(iter(found.values()), []) if all(m in f for f in found.values())]
+    # a problem every variant has comes from the common parameters: said once (a lone
+    # variant with parameters of its own is named, its values may be the cause)
+    lone_variant_own = len(s.variants) == 1 and bool(s.variants[0].parameters)
+    common = [] if lone_variant_own else [
+        m for m in next(iter(found.values()), []) if all(m in f for f in found.values())]
     problems = [f"{s.path}: parameters: {m}" for m in common]
     for name, messages in found.items():
         problems += [f"{s.path}: variant '{name}': {m}" for m in messages if m not in common]
@@ -439,7 +442,7 @@ def _check_against_fmu(s: Scenario) -> list[str]:
         try:
             input_table(s, name, spec)
         except ValueError as exc:
-            problems.append(f"{where}: inputs: {name!r}: {exc}")
+            problems.append(f"{where}: inputs: {exc}")  # the message names the input
     return problems
 
 
@@ -480,24 +483,13 @@ def effect_values(spec: list, available: dict) -> dict[str, Any]:
 
 
 def input_table(s: Scenario, name: str, spec) -> tuple[np.ndarray, np.ndarray]:
-    """(time, values) of one input from a constant, an inline table or a CSV file."""
+    """(time, values) of one input from a constant, an inline table or a CSV file (a path
+    from the scenario file's folder); a ValueError names the input where it is refused."""
     if isinstance(spec, (int, float)) and not isinstance(spec, bool):
         return np.array([0.0, s.stop_time]), np.array([float(spec)] * 2)
     if isinstance(spec, dict) and set(spec) == {"time", "values"}:
-        t, x = np.asarray(spec["time"], float), np.asarray(spec["values"], float)
-    elif isinstance(spec, str):
-        csv_path = s.path.parent / spec
-        if not csv_path.is_file():
-            raise ValueError(f"no CSV file {csv_path}")
-        data = np.genfromtxt(csv_path, delimiter=",", names=True)
-        if "time" not in data.dtype.names or name not in data.dtype.names:
-            raise ValueError(f"{csv_path} needs columns 'time' and {name!r}")
-        t, x = data["time"], data[name]
-    else:
-        raise ValueError(f"{spec!r} must be a number, {{time = [...], values = [...]}} or a "
-                         f"CSV file name")
-    if t.shape != x.shape or t.ndim != 1 or t.size < 1:
-        raise ValueError("time and values must be lists of the same length")
-    if np.any(np.diff(t) < 0) or not np.all(np.isfinite(t)):
-        raise ValueError("time must be finite and non-decreasing")
-    return t, x
+        return input_signals.checked_table(name, spec["time"], spec["values"])
+    if isinstance(spec, str):
+        return input_signals.csv_columns(name, s.path.parent / spec)
+    raise ValueError(f"input `{name}` = {spec!r} must be a number, {{time = [...], values = "
+                     f"[...]}} or a CSV file name")

@@ -100,7 +100,9 @@ class Simulation:
         (``q1_0``); unnamed ones take the mechanism's defaults (the paper's).
     outputs : iterable of output names, optional
         Compute only these outputs (``time`` always); the per-step diagnostics
-        ``max_abs_V`` and ``max_residual`` are tracked only if named. None: all.
+        ``max_abs_V`` and ``max_residual`` are tracked only if named. An input named here is
+        recorded as the value held over the step that ends at the row's time. None: all
+        outputs (no inputs).
         Names this configuration does not have raise, unless ``strict_outputs`` is False.
     """
 
@@ -150,6 +152,7 @@ class Simulation:
             self.wanted = None
             self.output_names = every
         else:
+            every += list(self.inputs)  # an input only where named: the value held over the step
             self.wanted = set(outputs) | {"time"}
             unknown = sorted(self.wanted - set(every))
             if unknown and strict_outputs:
@@ -322,7 +325,10 @@ class Simulation:
         values.update(self._counters())
         if self.has_event:
             values.update(stopped=float(self.stopped), t_event=self.t_event)
-        return values if wanted is None else {k: v for k, v in values.items() if k in wanted}
+        if wanted is None:
+            return values
+        values.update(self.inputs)
+        return {k: v for k, v in values.items() if k in wanted}
 
     @property
     def notes(self) -> list[str]:
@@ -383,6 +389,15 @@ def simulate(mechanism: str, t_end: float, *, method: str = "reimpose",
     outputs are recorded on the grid k * output_interval, each reached exactly.
     A failed step ends the run early: the rows up to the last good time are returned
     with ``info['status'] == 'failed'`` and the reason in ``info['message']``.
+
+    Examples
+    --------
+    The paper's four-bar over 10 s, re-imposed after every step, stays on its constraints:
+
+    >>> import cvfmu
+    >>> r = cvfmu.simulate("fourbar", 10.0, integrator="DOP853", output_interval=1.0)
+    >>> r.info["status"], bool(r.info["max_abs_V"] < 1e-15), len(r)
+    ('ok', True, 11)
     """
     cls = mechanism_class(mechanism)
     t_end = float(t_end)

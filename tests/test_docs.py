@@ -1,0 +1,138 @@
+"""The user's guide (docs/): it builds without a warning, its examples run, its quick start works
+as written, and its tables of keys and columns name what the code reads and writes."""
+import doctest
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+DOCS = ROOT / "docs"
+PAGES_WITH_EXAMPLES = sorted(p.name for p in DOCS.glob("*.md") if ">>>" in p.read_text())
+DOCTEST_FLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
+
+
+def sphinx_build(source: Path, out: Path) -> subprocess.CompletedProcess:
+    pytest.importorskip("sphinx", reason="the guide needs cvfmu[docs] (make test installs it)")
+    pytest.importorskip("myst_parser", reason="the guide needs cvfmu[docs] (make test installs it)")
+    return subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b",
+                           "html", str(source), str(out)], capture_output=True, text=True)
+
+
+def test_the_guide_builds_without_a_warning_and_holds_the_api_reference(tmp_path):
+    built = sphinx_build(DOCS, tmp_path / "html")
+    assert built.returncode == 0, built.stderr
+    assert built.stderr == ""
+    api = (tmp_path / "html" / "api.html").read_text()
+    for name in ("cvfmu.simulate", "cvfmu.Simulation", "cvfmu.symbolic.Model",
+                 "cvfmu.scenario.load", "cvfmu.study.run_study"):
+        assert f'id="{name}"' in api, f"{name} missing from the API reference"
+
+
+def test_a_warning_fails_the_guide_build(tmp_path):
+    """The build that `make docs` and the test above run treats a warning as an error."""
+    source = tmp_path / "docs"
+    shutil.copytree(DOCS, source, ignore=shutil.ignore_patterns("img"))
+    (source / "index.md").write_text((source / "index.md").read_text()
+                                     + "\n```{toctree}\nno_such_page\n```\n")
+    built = sphinx_build(source, tmp_path / "html")
+    assert built.returncode != 0
+    assert "no_such_page" in built.stderr
+
+
+@pytest.fixture
+def top_folder(fmus, tmp_path, monkeypatch):
+    """A folder laid out as the top of a checkout (fmus/ built, scenarios/, models/), as the
+    guide's examples assume."""
+    (tmp_path / "fmus").symlink_to(next(iter(fmus.values())).parent)
+    for folder in ("scenarios", "models"):
+        (tmp_path / folder).symlink_to(ROOT / folder)
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+@pytest.mark.parametrize("page", PAGES_WITH_EXAMPLES)
+def test_every_example_of_the_guide_runs(page, top_folder):
+    failed, attempted = doctest.testfile(str(DOCS / page), module_relative=False,
+                                         optionflags=DOCTEST_FLAGS)
+    assert attempted > 0
+    assert failed == 0, f"{failed} of {attempted} examples of docs/{page} failed (above)"
+
+
+def test_the_docstring_examples_run():
+    import cvfmu.simulation
+
+    failed, attempted = doctest.testmod(cvfmu.simulation, optionflags=DOCTEST_FLAGS)
+    assert attempted > 0
+    assert failed == 0
+
+
+def quick_start_commands() -> list[str]:
+    text = (DOCS / "quickstart.md").read_text()
+    blocks = re.findall(r"```console\n(.*?)```", text, flags=re.S)
+    return [line[2:] for block in blocks for line in block.splitlines()
+            if line.startswith("$ ")]
+
+
+@pytest.mark.integration
+def test_the_quick_start_runs_as_written(tmp_path):
+    """Its commands, literally, in a fresh folder with the quick start's scene; then what the
+    page says was written is there and says what the page says."""
+    shutil.copytree(ROOT / "scenarios" / "quickstart", tmp_path / "scenarios" / "quickstart")
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    commands = quick_start_commands()
+    assert commands[0] == "cvfmu build" and any(c.startswith("cvfmu study") for c in commands)
+    for command in commands:
+        done = subprocess.run(command, shell=True, cwd=tmp_path, env=env, capture_output=True,
+                              text=True)
+        assert done.returncode == 0, f"{command}:\n{done.stdout}\n{done.stderr}"
+    scene = tmp_path / "results" / "fourbar_torque"
+    for name in ("none.csv", "reimpose.csv", "summary.json", "violation.png",
+                 "invariants.png", "motion.png"):
+        assert (scene / name).is_file(), name
+    study = tmp_path / "results" / "study" / "fourbar_torque"
+    for name in ("study.csv", "study.md", "work_precision.png"):
+        assert (study / name).is_file(), name
+    # what step 3 says of the violation: `none` creeps up from rounding, `reimpose` stays at it
+    summary = {v["variant"]: v for v in json.loads((scene / "summary.json").read_text())
+               ["variants"]}
+    assert 1e-13 < summary["none"]["max_abs_V"] < 1e-9
+    assert summary["reimpose"]["max_abs_V"] < 1e-15
+    # the torque recorded is the CSV's pulse as held over each step
+    run = np.genfromtxt(scene / "reimpose.csv", delimiter=",", names=True)
+    assert run["torque"].min() == pytest.approx(-2e-4, abs=1e-12)
+    assert run["torque"][run["time"] <= 2.0].max() == 0.0
+
+
+def documented_names(page: str, heading: str) -> set[str]:
+    """The backquoted names in the first column of the table under a heading of a page."""
+    text = (DOCS / page).read_text()
+    section = text.split(f"## {heading}\n", 1)[1].split("\n## ", 1)[0]
+    rows = [line for line in section.splitlines() if line.startswith("| `")]
+    return {name.strip("[]") for row in rows for name in
+            re.findall(r"`([^`]+)`", row.split("|")[1])}
+
+
+def test_the_guide_names_every_key_a_scenario_may_have():
+    from cvfmu import scenario
+
+    assert documented_names("scenarios.md", "Every key") == set(scenario.TOP_KEYS)
+
+
+def test_the_guide_names_every_study_key_and_column():
+    from cvfmu import study
+
+    assert documented_names("studies.md", "The `[study]` keys") == set(study.DEFAULTS)
+    columns = documented_names("studies.md", "`study.csv`, column by column")
+    rows = study.table_rows([{"start_values": {"method": "none", "integrator": "DOP853",
+                                               "rtol": 1e-6},
+                              "status": "ok", "key": "k", "invariant_errors": {"f1": 0.0}}])
+    written = {re.sub(r"^err_f1$", "err_<invariant>", c) for c in rows[0]}
+    assert written <= columns
+    assert columns - written == {"err_energy_balance"}  # written only with an energy balance
