@@ -127,3 +127,15 @@ def test_a_bad_input_form_names_the_input_and_the_forms_allowed(spec, words):
 def test_a_varying_input_needs_an_output_interval():
     with pytest.raises(cvfmu.errors.ParameterError, match="give `output_interval`"):
         cvfmu.simulate("fourbar", 1.0, inputs={"torque": lambda t: t})
+
+
+def test_an_input_named_in_outputs_is_recorded_as_held_over_each_interval():
+    """The row at t_k holds the value sampled at t_(k-1) (the start of the interval that ends
+    there); the first row the value at 0."""
+    interval = 0.25
+    r = cvfmu.simulate("fourbar", 2.0, output_interval=interval,
+                       inputs={"torque": lambda t: 1e-4 * t}, outputs=["torque", "q1"],
+                       parameters={"crank_torque": True})
+    sampled_at = np.concatenate([[0.0], r["time"][:-1]])
+    np.testing.assert_allclose(r["torque"], 1e-4 * sampled_at, rtol=0, atol=1e-18)
+    assert "torque" not in cvfmu.simulate("fourbar", 0.5).dtype.names  # only where named

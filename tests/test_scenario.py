@@ -194,3 +194,36 @@ torque = "torque.csv"
     data = np.genfromtxt(results / "recorded" / "default.csv", delimiter=",", names=True)
     held = 0.01 * np.concatenate([[0.0], data["time"][:-1]])
     np.testing.assert_allclose(data["torque"], held, rtol=0, atol=1e-15)
+
+
+def test_a_csv_input_with_a_non_finite_value_is_refused_naming_the_file(fmus, tmp_path, capsys):
+    """A scene's CSV tables are checked as the API's are: a NaN is refused before the run,
+    the line naming the scene, the input and the CSV file."""
+    (tmp_path / "torque.csv").write_text("time,torque\n0.0,0.0\n1.0,nan\n")
+    scene = write(tmp_path, "nan_input.toml", f"""
+fmu = "{fmus['FourBar']}"
+stop_time = 2.0
+step = 0.1
+outputs = ["q1"]
+[inputs]
+torque = "torque.csv"
+""")
+    assert main(["validate", str(scene)]) == 1
+    err = capsys.readouterr().err
+    assert "nan_input.toml: inputs: input `torque`" in err
+    assert "torque.csv" in err and "values finite" in err
+
+
+def test_a_lone_variants_own_bad_value_is_named_as_the_variants(fmus, tmp_path, capsys):
+    scene = write(tmp_path, "lone.toml", f"""
+fmu = "{fmus['FourBar']}"
+stop_time = 1.0
+step = 0.1
+outputs = ["q1"]
+[[variants]]
+name = "fast"
+parameters = {{ rtol = -1e-6 }}
+""")
+    assert main(["validate", str(scene)]) == 1
+    assert "lone.toml: variant 'fast': `rtol` must be a positive finite number, got -1e-06" \
+        in capsys.readouterr().err

@@ -48,20 +48,23 @@ def csv_columns(name: str, path: Path) -> tuple[np.ndarray, np.ndarray]:
             or name not in data.dtype.names:
         raise ParameterError(f"input `{name}`: {path} needs the columns time and {name} in "
                              f"its header, found {', '.join(data.dtype.names or ())}")
-    return checked_table(name, np.atleast_1d(data["time"]), np.atleast_1d(data[name]))
+    return checked_table(name, np.atleast_1d(data["time"]), np.atleast_1d(data[name]),
+                         source=path)
 
 
-def checked_table(name: str, times, values) -> tuple[np.ndarray, np.ndarray]:
-    """(time, values) as float arrays, refused unless of one length, finite and in time order."""
+def checked_table(name: str, times, values, source=None) -> tuple[np.ndarray, np.ndarray]:
+    """(time, values) as float arrays, refused unless of one length, finite and in time order
+    (``source``: the file they came from, named in the refusal)."""
+    where = f"input `{name}`" + (f" ({source})" if source is not None else "")
     try:
         t, x = np.asarray(times, dtype=float), np.asarray(values, dtype=float)
     except (TypeError, ValueError):
-        raise ParameterError(f"input `{name}`: the (time, values) table must hold numbers")
+        raise ParameterError(f"{where}: the (time, values) table must hold numbers")
     if t.ndim != 1 or t.shape != x.shape or t.size < 1:
-        raise ParameterError(f"input `{name}`: time and values must be sequences of the same "
+        raise ParameterError(f"{where}: time and values must be sequences of the same "
                              f"length, got {t.shape} and {x.shape}")
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(x))) or np.any(np.diff(t) < 0):
-        raise ParameterError(f"input `{name}`: time must be finite and non-decreasing and the "
+        raise ParameterError(f"{where}: time must be finite and non-decreasing and the "
                              f"values finite")
     return t, x
 
