@@ -139,3 +139,17 @@ def test_an_input_named_in_outputs_is_recorded_as_held_over_each_interval():
     sampled_at = np.concatenate([[0.0], r["time"][:-1]])
     np.testing.assert_allclose(r["torque"], 1e-4 * sampled_at, rtol=0, atol=1e-18)
     assert "torque" not in cvfmu.simulate("fourbar", 0.5).dtype.names  # only where named
+
+
+def test_every_option_of_every_subcommand_is_described():
+    import argparse
+
+    from cvfmu import cli
+
+    parser = cli.make_parser()
+    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    assert set(commands.choices) == {"build", "run", "validate", "study", "host-env", "report"}
+    for name, sub in commands.choices.items():
+        for action in sub._actions:
+            if not isinstance(action, argparse._HelpAction):
+                assert action.help, f"cvfmu {name} {action.dest}: no help text"

@@ -179,7 +179,8 @@ def _report(args) -> int:
     return 0
 
 
-def main(argv=None) -> int:
+def make_parser() -> argparse.ArgumentParser:
+    """The command line's parser: every subcommand with every option it takes, each described."""
     from . import __version__
 
     parser = argparse.ArgumentParser(prog="cvfmu", description=__doc__)
@@ -241,9 +242,15 @@ def main(argv=None) -> int:
                                         "cvfmu's FMUs (eval \"$(cvfmu host-env)\")")
     p.set_defaults(func=_host_env)
     p = sub.add_parser("report", help="write results/report.md from the run summaries")
-    p.add_argument("--results", default="results")
+    p.add_argument("--results", default="results",
+                   help="the folder the scenes were run into (default results); the report "
+                        "goes to RESULTS/report.md")
     p.set_defaults(func=_report)
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = make_parser().parse_args(argv)
     try:
         return args.func(args)
     except (FileNotFoundError, ValueError, CvfmuError) as exc:
