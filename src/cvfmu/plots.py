@@ -1,6 +1,17 @@
-"""matplotlib figures written as PNG (no display needed)."""
+"""matplotlib figures of runs and studies, written as PNG (no display needed).
+
+Each figure is built by a ``*_figure`` function that returns it, so a test can look at its
+axes, and written by the ``*_plot`` function of the same name, which saves and closes it.
+
+Every axis names its quantity with a unit in brackets, taken from the FMU's model
+description (:func:`variable_units`; ``[-]`` for a dimensionless quantity). A figure of
+several panels has one legend, below them. On a log axis an exact zero has no place: values
+at or below a floor at the rounding level (:func:`rounding_floor`) are drawn on it; a dotted
+line marks it, its value is written under it and the legend's title says what lies there.
+"""
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from .extras import require
@@ -11,117 +22,479 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-FLOOR = 1e-20  # |V| of exactly 0 drawn at this level on the log axis
+from . import annotation  # noqa: E402
+from .scenario import COUNTERS, EVENT_OUTPUTS  # noqa: E402
+
+EPS = np.finfo(float).eps
+DIMENSIONLESS = "-"
+UNKNOWN_UNIT = "unit unknown"
+DPI = 110
+
+# what the motion figure shows: the mechanism's coordinates (lengths, angles) where a run
+# records any, else its speeds; never the bookkeeping outputs or the energies
+COORDINATE_UNITS = {"m", "rad", "deg"}
+SPEED_UNITS = {"m/s", "rad/s", "deg/s"}
+ENERGY_UNITS = {"J"}  # kinetic and potential energy, work: every energy is declared in J
+BOOKKEEPING = set(COUNTERS) | set(EVENT_OUTPUTS) | {"n_refused"}
+MAX_MOTION_PANELS = 4
+STILL = 1e-9  # an output whose range is below this, relative to its size, does not move
 
 
-def _finish_panels(fig, axes, title: str, path: Path) -> None:
-    """Title and legend on the top panel, time on the bottom one; write the PNG."""
-    axes[0, 0].set_title(title)
-    axes[0, 0].legend(fontsize=8)
-    axes[-1, 0].set_xlabel("time [s]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+# -- units ----------------------------------------------------------------------------------
+
+def variable_units(fmu: Path | str) -> dict[str, str]:
+    """{variable name: unit} of an FMU, from its model description ("" where a variable
+    declares none: counters, flags). ``max_abs_V``, the largest |V_k| over the violation
+    measures, gets their unit ("m/s or rad/s" where they differ)."""
+    import fmpy
+
+    md = fmpy.read_model_description(str(fmu))
+    units = {}
+    for v in md.modelVariables:
+        declared = v.declaredType.unit if v.declaredType is not None else None
+        units[v.name] = v.unit or declared or ""
+    violations = annotation.read(fmu)["violations"]
+    if violations:
+        units["max_abs_V"] = common_unit(units.get(n, UNKNOWN_UNIT) for n in violations)
+    return units
+
+
+def common_unit(units) -> str:
+    """One unit for a quantity made of several: theirs if they agree, else each named."""
+    distinct = list(dict.fromkeys(shown_unit(u) for u in units))
+    return " or ".join(distinct) if distinct else UNKNOWN_UNIT
+
+
+def shown_unit(unit: str | None) -> str:
+    """A unit as an axis shows it: "-" for a dimensionless quantity."""
+    if unit is None:
+        return UNKNOWN_UNIT
+    return DIMENSIONLESS if unit in ("", "1") else unit
+
+
+def unit_of(units: dict, name: str) -> str:
+    return shown_unit(units[name]) if name in units else UNKNOWN_UNIT
+
+
+# -- floors on log axes ---------------------------------------------------------------------
+
+def rounding_floor(scale: float = 1.0) -> float:
+    """Where a log axis stops: machine epsilon times the scale of the plotted quantity, one
+    unit in the last place of a number of that size. An error below it is an exact zero or
+    a rounding of the last digit; drawn lower (at 1e-20, say) it would only make spikes.
+
+    ``scale`` is what the error is measured against: the target of ``x - target``, 1 for a
+    relative error, and 1 in SI units otherwise. That last is the size of the speeds a
+    violation measure is a difference of for a mechanism of everyday size (the four-bar's
+    0.1 rad/s, the tricycle's 60 m/s): the largest plotted value would be no measure of it,
+    since an uncorrected run's drift sets that, not the rounding of the others."""
+    return EPS * (abs(scale) if math.isfinite(scale) and scale != 0 else 1.0)
+
+
+def at_floor(values, floor: float) -> np.ndarray:
+    """|values| with everything at or below ``floor`` lifted onto it."""
+    return np.maximum(np.abs(np.asarray(values, dtype=float)), floor)
+
+
+FLOOR_LABEL = "floor (exact zero or rounding)"  # the floor's line, explained by FLOOR_NOTE
+FLOOR_NOTE = (f"dotted line: the floor, {EPS:.1e} x the quantity's scale (its target, or 1 "
+              f"in SI units); values at or below it are exact zeros or rounding, drawn on it")
+FLOOR_BAND = 0.07  # of a log axis: the empty band below the floor where its value is written
+
+
+def _mark_floor(ax, floor: float, unit: str, values, axis: str = "y") -> None:
+    """If anything lies on the floor: a dotted line there, which the figure's legend
+    explains (:data:`FLOOR_NOTE`), and its value written in a band below it, where no value
+    is ever drawn."""
+    if not any(np.any(np.abs(np.asarray(v)) <= floor) for v in values):
+        return
+    value = f"floor {floor:.2g}" + (f" {unit}" if unit not in ("", DIMENSIONLESS) else "")
+    text = dict(fontsize=6.5, color="0.3")
+    style = dict(color="0.4", lw=0.9, ls=":", zorder=1, label=FLOOR_LABEL)
+    top = (ax.get_ylim() if axis == "y" else ax.get_xlim())[1]
+    decades = math.log10(top / floor) if top > floor else 1.0
+    low = floor / 10 ** (decades * FLOOR_BAND / (1 - FLOOR_BAND))
+    if axis == "y":
+        ax.axhline(floor, **style)
+        ax.set_ylim(low, top)
+        ax.text(0.01, math.sqrt(floor * low), value, transform=ax.get_yaxis_transform(),
+                ha="left", va="center", **text)
+    else:
+        ax.axvline(floor, **style)
+        ax.set_xlim(low, top)
+        ax.text(math.sqrt(floor * low), 0.02, value, transform=ax.get_xaxis_transform(),
+                ha="center", va="bottom", rotation=90, **text)
+
+
+def _log_series(ax, series: list[tuple[str, np.ndarray, np.ndarray]], unit: str,
+                styles: dict, scale: float = 1.0) -> None:
+    """(variant, time, value) lines as |value| on a log axis, lifted onto the panel's
+    floor."""
+    values = [y for _, _, y in series]
+    floor = rounding_floor(scale)
+    for variant, t, y in series:
+        ax.semilogy(t, at_floor(y, floor), label=variant, **styles[variant])
+    _mark_floor(ax, floor, unit, values)
+
+
+def _variant_styles(variants) -> dict[str, dict]:
+    """A colour per variant, the same in every panel, and widths from wide to thin, so
+    that variants lying on top of each other still show (the first drawn is widest)."""
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    variants = list(variants)
+    widths = np.linspace(2.6, 1.0, len(variants)) if len(variants) > 1 else [1.4]
+    return {v: dict(color=colours[i % len(colours)], lw=float(w))
+            for i, (v, w) in enumerate(zip(variants, widths))}
+
+
+# -- layout ---------------------------------------------------------------------------------
+
+def _panels(n: int, height: float = 2.3, width: float = 7.5):
+    """A column of ``n`` panels over a shared time axis, laid out with room for one
+    legend below them."""
+    fig, axes = plt.subplots(n, 1, figsize=(width, height * n + 1.1), squeeze=False,
+                             sharex=True, layout="constrained")
+    return fig, list(axes[:, 0])
+
+
+def _figure_legend(fig, axes, order=None, ncols: int | None = None) -> None:
+    """One legend for the whole figure, below the panels: each label once (``order``: the
+    labels in the order wanted), titled with what the floor means where a panel has one."""
+    handles = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(label, handle)
+    floor = handles.pop(FLOOR_LABEL, None)
+    labels = [k for k in order if k in handles] if order else list(handles)
+    if not labels:
+        return
+    ncols = ncols or (len(labels) if len(labels) <= 5 else math.ceil(len(labels) / 2))
+    fig.legend([handles[k] for k in labels], labels, loc="outside lower center",
+               ncols=ncols, fontsize=8, frameon=False,
+               title=FLOOR_NOTE if floor is not None else None, title_fontsize=7.5)
+
+
+def _finish_time_panels(fig, axes, title: str) -> None:
+    for ax in axes:
+        ax.grid(True, which="both", alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(title, fontsize=11)
+    _figure_legend(fig, axes)
+
+
+def save(fig, path: Path | str) -> None:
+    """Write a figure as PNG and free it."""
+    fig.savefig(path, dpi=DPI)
     plt.close(fig)
 
 
-def violation_plot(runs: dict, violations: list[str], path: Path, title: str = "") -> None:
-    """max_k |V_k| against time, one line per variant, log scale (``violations``: the FMU's
-    violation measures, as it declares them)."""
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for name, r in runs.items():
-        cols = [c for c in violations if c in r.dtype.names]
-        if not cols:
-            continue
-        v = np.max(np.abs(np.column_stack([r[c] for c in cols])), axis=1)
-        ax.semilogy(r["time"], np.maximum(v, FLOOR), label=name)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("max |V_k|")
-    ax.set_title(f"{title}: constraint violation measure numbers")
-    ax.grid(True, which="both", alpha=0.3)
-    if ax.lines:
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+# -- the figures of a run -------------------------------------------------------------------
+
+def _largest_of(names: list[str]) -> str:
+    bars = ", ".join(f"|{n}|" for n in names)
+    return bars if len(names) == 1 else f"max({bars})"
+
+
+def violation_figure(runs: dict, violations: list[str], units: dict, title: str = ""):
+    """|V_k| against time, one line per variant, log scale (``violations``: the FMU's
+    violation measures, as it declares them). Measures of the same unit share a panel
+    (their largest is drawn); measures of different units (m/s, rad/s) get one each."""
+    recorded = [n for n in violations if any(n in r.dtype.names for r in runs.values())]
+    groups: dict[str, list[str]] = {}
+    for name in recorded:
+        groups.setdefault(unit_of(units, name), []).append(name)
+    fig, axes = _panels(max(len(groups), 1))
+    for ax, (unit, names) in zip(axes, groups.items()):
+        series = []
+        for variant, r in runs.items():
+            cols = [n for n in names if n in r.dtype.names]
+            if cols:
+                largest = np.max(np.abs(np.column_stack([r[n] for n in cols])), axis=1)
+                series.append((variant, r["time"], largest))
+        _log_series(ax, series, unit, _variant_styles(runs))
+        ax.set_ylabel(f"{_largest_of(names)} [{unit}]")
+    _finish_time_panels(fig, axes, f"{title}: constraint violation measures V_k")
+    return fig
+
+
+def violation_plot(runs: dict, violations: list[str], path: Path, title: str = "",
+                   units: dict | None = None) -> None:
+    save(violation_figure(runs, violations, units or {}, title), path)
 
 
 def invariant_error(result, name: str, target) -> tuple[np.ndarray, str]:
+    """(error, its formula): ``name/name(0) - 1`` for target "initial", else name - target."""
     x = result[name]
     if target == "initial":
         with np.errstate(divide="ignore", invalid="ignore"):
             return x / x[0] - 1.0, f"{name}/{name}(0) - 1"
-    return x - float(target), f"{name} - {target:g}"
+    return x - float(target), f"{name} - {float(target):g}"
 
 
-def invariant_plot(runs: dict, invariants: dict, path: Path, title: str = "") -> None:
-    """|invariant error| against time, one panel per invariant, log scale."""
-    fig, axes = plt.subplots(len(invariants), 1, figsize=(7, 2.8 * len(invariants)),
-                             squeeze=False, sharex=True)
-    for ax, (name, target) in zip(axes[:, 0], invariants.items()):
-        label = name
+def invariant_figure(runs: dict, invariants: dict, units: dict, title: str = ""):
+    """|invariant error| against time, one panel per invariant, log scale. A relative error
+    (target "initial") is dimensionless; ``x - target`` has the unit of x."""
+    fig, axes = _panels(len(invariants))
+    for ax, (name, target) in zip(axes, invariants.items()):
+        relative = target == "initial"
+        unit = DIMENSIONLESS if relative else unit_of(units, name)
+        series, formula = [], name
         for variant, r in runs.items():
-            err, label = invariant_error(r, name, target)
-            ax.semilogy(r["time"], np.maximum(np.abs(err), FLOOR), label=variant)
-        ax.set_ylabel(f"|{label}|")
-        ax.grid(True, which="both", alpha=0.3)
-    _finish_panels(fig, axes, f"{title}: invariant errors", path)
+            err, formula = invariant_error(r, name, target)
+            series.append((variant, r["time"], err))
+        # a relative error is measured against 1, x - target against the target
+        _log_series(ax, series, unit, _variant_styles(runs),
+                    scale=1.0 if relative else abs(float(target)))
+        ax.set_ylabel(f"|{formula}| [{unit}]")
+    _finish_time_panels(fig, axes, f"{title}: invariant errors")
+    return fig
 
 
-def output_plot(runs: dict, outputs: list, path: Path, title: str = "", log: bool = False):
+def invariant_plot(runs: dict, invariants: dict, path: Path, title: str = "",
+                   units: dict | None = None) -> None:
+    save(invariant_figure(runs, invariants, units or {}, title), path)
+
+
+def output_figure(runs: dict, outputs: list, units: dict, title: str = "", log: bool = False):
     """Chosen outputs against time, one panel per output, one line per variant."""
-    fig, axes = plt.subplots(len(outputs), 1, figsize=(7, 2.6 * len(outputs)), squeeze=False,
-                             sharex=True)
-    for ax, name in zip(axes[:, 0], outputs):
+    fig, axes = _panels(len(outputs))
+    styles = _variant_styles(runs)
+    for ax, name in zip(axes, outputs):
+        unit = unit_of(units, name)
+        if log:
+            _log_series(ax, [(v, r["time"], r[name]) for v, r in runs.items()], unit, styles)
+        else:
+            for variant, r in runs.items():
+                ax.plot(r["time"], r[name], label=variant, **styles[variant])
+        ax.set_ylabel(f"|{name}| [{unit}]" if log else f"{name} [{unit}]")
+    _finish_time_panels(fig, axes, title)
+    return fig
+
+
+def output_plot(runs: dict, outputs: list, path: Path, title: str = "", log: bool = False,
+                units: dict | None = None) -> None:
+    save(output_figure(runs, outputs, units or {}, title, log), path)
+
+
+def motion_variables(runs: dict, units: dict, violations, exclude=()) -> list[str]:
+    """The recorded outputs that show the motion: coordinates (lengths, angles) where there
+    are any, else speeds, else what is left once the violation measures, the counters and
+    diagnostics, the energies, ``exclude`` (inputs, constraints) and whatever keeps still
+    in every run (a loop closure held by the FMU) are taken out; at most MAX_MOTION_PANELS
+    of them, in the order recorded."""
+    recorded = list(dict.fromkeys(n for r in runs.values() for n in r.dtype.names))
+
+    def moves(name):
+        x = np.concatenate([r[name] for r in runs.values() if name in r.dtype.names])
+        x = x[np.isfinite(x)]
+        return x.size > 0 and np.ptp(x) > STILL * max(1.0, float(np.max(np.abs(x))))
+
+    left = [n for n in recorded if n != "time" and n not in BOOKKEEPING
+            and n not in violations and n not in exclude
+            and units.get(n) not in ENERGY_UNITS and moves(n)]
+    coordinates = [n for n in left if units.get(n) in COORDINATE_UNITS]
+    speeds = [n for n in left if units.get(n) in SPEED_UNITS]
+    return (coordinates or speeds or left)[:MAX_MOTION_PANELS]
+
+
+def motion_figure(runs: dict, coordinates: list[str], inputs: dict, units: dict,
+                  title: str = ""):
+    """The motion against time: a panel per coordinate (a line per variant) and a panel per
+    input the scene applies, ``inputs`` = {name: (step edges, value held over each step)},
+    drawn as the FMU held it, constant over each communication step."""
+    fig, axes = _panels(max(len(coordinates) + len(inputs), 1), height=1.8)
+    styles = _variant_styles(runs)
+    for ax, name in zip(axes, coordinates):
         for variant, r in runs.items():
-            y = np.maximum(np.abs(r[name]), FLOOR) if log else r[name]
-            (ax.semilogy if log else ax.plot)(r["time"], y, label=variant)
-        ax.set_ylabel(f"|{name}|" if log else name)
-        ax.grid(True, which="both", alpha=0.3)
-    _finish_panels(fig, axes, title, path)
+            if name in r.dtype.names:
+                ax.plot(r["time"], r[name], label=variant, **styles[variant])
+        ax.set_ylabel(f"{name} [{unit_of(units, name)}]")
+    for ax, (name, (edges, held)) in zip(axes[len(coordinates):], inputs.items()):
+        ax.stairs(held, edges, color="black", lw=1.2, baseline=None)
+        ax.set_ylabel(f"{name} [{unit_of(units, name)}]")
+        ax.set_title(f"input {name}, as applied (held over each communication step)",
+                     fontsize=8, loc="left")
+    _finish_time_panels(fig, axes, f"{title}: motion")
+    return fig
 
 
-def work_precision_plot(rows: list[dict], path: Path, title: str = "") -> None:
-    """CPU time against each error measure, one line per method and integrator, log-log."""
+def motion_plot(runs: dict, coordinates: list[str], inputs: dict, path: Path,
+                title: str = "", units: dict | None = None) -> None:
+    save(motion_figure(runs, coordinates, inputs, units or {}, title), path)
+
+
+# -- the work-precision figure of a study ---------------------------------------------------
+
+def _rtol_text(rtol: float) -> str:
+    """1e-08 -> "1e-8"; 2.5e-07 -> "2.5e-7"."""
+    mantissa, exponent = f"{rtol:.6e}".split("e")
+    return f"{mantissa.rstrip('0').rstrip('.')}e{int(exponent)}"
+
+
+def study_axis_labels(row: dict) -> dict[str, str]:
+    """The x axis label of each measure of a study, in words with its unit, from one of its
+    rows (its FMU, compared outputs, invariants, energy balance)."""
+    fmu = Path(row.get("fmu", ""))
+    units = variable_units(fmu) if fmu.is_file() else {}
+    compare = row.get("compare") or []
+    labels = {
+        "max_abs_V": "largest constraint violation\n"
+                     f"max |V_k| [{unit_of(units, 'max_abs_V')}]",
+        "reference_error": f"largest error against the reference\nmax |x - x_ref|, x in "
+                           f"{', '.join(compare)} "
+                           f"[{common_unit(unit_of(units, n) for n in compare)}]",
+        "mescd": "mixed significant correct digits\nmescd [-]",
+    }
+    for name, target in (row.get("invariants") or {}).items():
+        if target == "initial":
+            labels[f"err_{name}"] = f"error of {name}\nmax |{name}/{name}(0) - 1| [-]"
+        else:
+            labels[f"err_{name}"] = (f"error of {name}\nmax |{name} - {float(target):g}| "
+                                     f"[{unit_of(units, name)}]")
+    balance = row.get("energy_balance")
+    if balance:
+        energy, work = balance["energy"], " - ".join(balance["work"])
+        labels["err_energy_balance"] = (
+            f"error of the energy balance\nmax |{energy} - {energy}(0) - {work} "
+            f"+ projection_energy| [{unit_of(units, energy)}]")
+    return labels
+
+
+def _default_label(measure: str) -> str:
+    if measure == "mescd":
+        return "mixed significant correct digits\nmescd [-]"
+    return f"{measure.replace('err_', 'error of ')} [{UNKNOWN_UNIT}]"
+
+
+# the same colour for a method in every study; methods not named here take the next ones
+METHOD_COLOURS = {"none": "C0", "baumgarte": "C1", "reimpose": "C2", "eliminate": "C3"}
+INTEGRATOR_MARKERS = "osD^vP*X"
+INTEGRATOR_LINES = ["-", "--", ":", "-."]
+RTOL_FONTSIZE = 5.5
+
+
+def work_precision_figure(rows: list[dict], title: str = "", labels: dict | None = None):
+    """CPU time against each error measure, log-log (mescd on a linear axis, as the test set
+    draws it): a colour per method, a marker per integrator, each point labelled with its
+    rtol. ``labels``: each measure's axis label (:func:`study_axis_labels`)."""
+    labels = labels or {}
     measures = [m for m in ["max_abs_V", "reference_error"] + sorted(
         {k for r in rows for k in r if k.startswith("err_")}) + ["mescd"] if any(
         np.isfinite(r.get(m, np.nan)) for r in rows)]
-    fig, axes = plt.subplots(1, len(measures), figsize=(4.2 * len(measures), 3.8),
-                             squeeze=False)
-    series = {}
+    series: dict[tuple[str, str], list[dict]] = {}
     for r in rows:
         if r.get("status") == "ok":
             series.setdefault((r["method"], r["integrator"]), []).append(r)
-    for ax, measure in zip(axes[0], measures):
-        for (method, integrator), points in sorted(series.items()):
-            points = sorted(points, key=lambda r: -r["rtol"])
+    for points in series.values():
+        points.sort(key=lambda p: -p["rtol"])  # loosest first
+    methods = list(dict.fromkeys([m for m in METHOD_COLOURS if any(m == k for k, _ in series)]
+                                 + [m for m, _ in series]))
+    integrators = list(dict.fromkeys(i for _, i in series))
+    spare = (f"C{i}" for i in range(len(METHOD_COLOURS), 10))
+    colours = {m: METHOD_COLOURS.get(m) or next(spare, "0.3") for m in methods}
+    markers = {i: INTEGRATOR_MARKERS[n % len(INTEGRATOR_MARKERS)]
+               for n, i in enumerate(integrators)}
+    lines = {i: INTEGRATOR_LINES[n % len(INTEGRATOR_LINES)] for n, i in enumerate(integrators)}
+
+    ncols = min(len(measures), 3) or 1
+    nrows = max(math.ceil(len(measures) / ncols), 1)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(4.6 * ncols, 3.6 * nrows + 1.2),
+                             squeeze=False, layout="constrained")
+    panels = list(axes.flat)[:len(measures)]
+    for ax in list(axes.flat)[len(measures):]:
+        ax.set_visible(False)
+    drawn = {}  # panel -> [(colour, [(x, cpu, rtol)])] for the rtol labels
+    for ax, measure in zip(panels, measures):
+        linear = measure == "mescd"
+        values = [[p.get(measure, np.nan) for p in points] for points in series.values()]
+        floor = None if linear else rounding_floor()
+        drawn[ax] = []
+        for (method, integrator), points in series.items():
+            x = np.array([p.get(measure, np.nan) for p in points], dtype=float)
+            x = x if linear else at_floor(x, floor)
             cpu = [p["cpu_time"] for p in points]
-            if measure == "mescd":  # digits: a linear axis, as the test set draws it
-                ax.semilogy([p.get(measure, np.nan) for p in points], cpu, marker="o", ms=3,
-                            label=f"{method} / {integrator}")
-                continue
-            x = np.maximum([p.get(measure, np.nan) for p in points], FLOOR)
-            ax.loglog(x, cpu, marker="o", ms=3, label=f"{method} / {integrator}")
-        ax.set_xlabel("mixed significant correct digits (mescd)" if measure == "mescd"
-                      else measure.replace("err_", "error of "))
+            ax.plot(x, cpu, color=colours[method], marker=markers[integrator], ms=4,
+                    ls=lines[integrator], lw=1.1, label=f"{method} / {integrator}")
+            drawn[ax].append((colours[method], [(xi, yi, p["rtol"])
+                                                for xi, yi, p in zip(x, cpu, points)]))
+        ax.set_yscale("log")
+        if not linear:
+            ax.set_xscale("log")
+            _mark_floor(ax, floor, "", values, axis="x")
+        ax.set_xlabel(labels.get(measure, _default_label(measure)), fontsize=8)
         ax.set_ylabel("CPU time [s]")
         ax.grid(True, which="both", alpha=0.3)
-    axes[0, 0].legend(fontsize=6)
-    fig.suptitle(f"{title}: what accuracy costs in time (points: rtol)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    fig.suptitle(f"{title}: what accuracy costs in time (each point labelled with its rtol)",
+                 fontsize=11)
+    # entries integrator-major in as many columns as integrators: a row per method
+    _figure_legend(fig, panels, order=[f"{m} / {i}" for i in integrators for m in methods],
+                   ncols=len(integrators))
+    fig.draw_without_rendering()  # the panels' final size, for labels that do not overlap
+    for ax, lines_drawn in drawn.items():
+        _label_rtols(ax, lines_drawn)
+    return fig
 
 
-def chain_plot(results: dict, signals: list[str], path: Path, title: str = "") -> None:
+def _label_rtols(ax, lines_drawn) -> None:
+    """Each point's rtol beside it where it fits: the loosest and tightest point of each line
+    first, then those between; a label that would cover a point or a label already placed
+    tries the other sides of its point, and is left out if none is free."""
+    to_pixels = ax.figure.dpi / 72
+    height = RTOL_FONTSIZE * 1.2 * to_pixels
+    frame = ax.get_window_extent()
+    finite = [(colour, x, y, rtol) for colour, points in lines_drawn
+              for x, y, rtol in points if np.isfinite(x) and np.isfinite(y)]
+    centres = [ax.transData.transform((x, y)) for _, x, y, _ in finite]
+    marker = 2.5 * to_pixels
+    taken = [(cx - marker, cy - marker, cx + marker, cy + marker) for cx, cy in centres]
+
+    def free(box):
+        x0, y0, x1, y1 = box
+        inside = frame.x0 <= x0 and x1 <= frame.x1 and frame.y0 <= y0 and y1 <= frame.y1
+        return inside and not any(x0 < b[2] and b[0] < x1 and y0 < b[3] and b[1] < y1
+                                  for b in taken)
+
+    candidates = []
+    for colour, points in lines_drawn:
+        for n, (x, y, rtol) in enumerate(points):
+            if np.isfinite(x) and np.isfinite(y):
+                candidates.append((0 if n in (0, len(points) - 1) else 1, colour, x, y, rtol))
+    for _, colour, x, y, rtol in sorted(candidates, key=lambda c: c[0]):
+        text = _rtol_text(rtol)
+        width = 0.6 * RTOL_FONTSIZE * len(text) * to_pixels
+        cx, cy = ax.transData.transform((x, y))
+        for ha, va, dx, dy in (("left", "bottom", 3, 1), ("left", "top", 3, -1),
+                               ("right", "bottom", -3, 1), ("right", "top", -3, -1)):
+            x0 = cx + dx * to_pixels - (width if ha == "right" else 0)
+            y0 = cy + dy * to_pixels - (height if va == "top" else 0)
+            box = (x0, y0, x0 + width, y0 + height)
+            if free(box):
+                taken.append(box)
+                ax.annotate(text, (x, y), xytext=(dx, dy), textcoords="offset points",
+                            ha=ha, va=va, fontsize=RTOL_FONTSIZE, color=colour)
+                break
+
+
+def work_precision_plot(rows: list[dict], path: Path, title: str = "",
+                        labels: dict | None = None) -> None:
+    save(work_precision_figure(rows, title, labels), path)
+
+
+# -- chains ---------------------------------------------------------------------------------
+
+def chain_figure(results: dict, signals: list[str], title: str = ""):
     """The signals a chain passes between its FMUs against time: one panel per signal,
     one line per engine (they should lie on top of each other)."""
-    fig, axes = plt.subplots(len(signals), 1, figsize=(7, 1.9 * len(signals) + 0.6),
-                             sharex=True, squeeze=False)
+    fig, axes = _panels(len(signals), height=1.9)
     styles = ["-", "--", ":"]
-    for ax, signal in zip(axes[:, 0], signals):
+    for ax, signal in zip(axes, signals):
         for (engine, r), style in zip(results.items(), styles * len(results)):
             if len(r.time):
                 ax.plot(r.time, r[signal], style, label=engine)
         ax.set_ylabel(signal, fontsize=8)
-        ax.grid(True, alpha=0.3)
-    _finish_panels(fig, axes, f"{title}: the signals between the FMUs, per engine", path)
+    _finish_time_panels(fig, axes, f"{title}: the signals between the FMUs, per engine")
+    return fig
+
+
+def chain_plot(results: dict, signals: list[str], path: Path, title: str = "") -> None:
+    save(chain_figure(results, signals, title), path)

@@ -155,13 +155,50 @@ def run(s: Scenario, results: Path | str = "results", progress: bool = True) -> 
     except MissingExtra as exc:  # the CSV files and the summary are written; say why no PNG
         print(f"{s.name}: no plots: {exc}")
         return summary
+    if not runs:
+        return summary
+    units = plots.variable_units(s.fmu)
     violations = annotation.read(s.fmu)["violations"]
-    if runs and any(name in r.dtype.names for r in runs.values() for name in violations):
-        plots.violation_plot(runs, violations, out / "violation.png", title=s.name)
-        if s.invariants:
-            plots.invariant_plot(runs, s.invariants, out / "invariants.png", title=s.name)
-        for plot in s.plots:
-            plots.output_plot(runs, plot["outputs"], out / f"{plot['name']}.png",
-                              title=plot.get("title", f"{s.name}: {plot['name']}"),
-                              log=plot.get("log", False))
+    if any(name in r.dtype.names for r in runs.values() for name in violations):
+        plots.violation_plot(runs, violations, out / "violation.png", s.name, units)
+    if s.invariants:
+        plots.invariant_plot(runs, s.invariants, out / "invariants.png", s.name, units)
+    for plot in s.plots:
+        plots.output_plot(runs, plot["outputs"], out / f"{plot['name']}.png",
+                          title=plot.get("title", f"{s.name}: {plot['name']}"),
+                          log=plot.get("log", False), units=units)
+    # an invariant held at a fixed value (the four-bar's f1 = 0.6) is a constraint, not motion
+    held = {n for n, target in s.invariants.items() if target != "initial"}
+    coordinates = plots.motion_variables(runs, units, violations,
+                                         exclude=set(_fmu_inputs(s)) | held)
+    plots.motion_plot(runs, coordinates, _applied_inputs(s, runs), out / "motion.png",
+                      s.name, units)
     return summary
+
+
+def _fmu_inputs(s: Scenario) -> list[str]:
+    import fmpy
+
+    return [v.name for v in fmpy.read_model_description(str(s.fmu)).modelVariables
+            if v.causality == "input"]
+
+
+def _applied_inputs(s: Scenario, runs: dict) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Each input the scene applies as the FMU held it over the communication steps of the
+    longest run: {name: (step edges, value held over each step)}. Where the scene's
+    `outputs` name the input its recorded column says it (the row at the end of a step holds
+    the value of that step); else it is the scene's table at each step's start, which is
+    what fmpy set."""
+    longest = max(runs.values(), key=len)
+    edges = longest["time"]
+    applied = {}
+    if len(edges) < 2:
+        return applied
+    for name, spec in s.inputs.items():
+        if name in longest.dtype.names:
+            held = longest[name][1:]
+        else:
+            table_time, table_values = input_table(s, name, spec)
+            held = np.interp(edges[:-1], table_time, table_values)
+        applied[name] = (edges, held)
+    return applied

@@ -4,7 +4,7 @@
 file, each point an FMU run through fmpy, in parallel over the machine's cores (or on a Dask
 cluster with ``--scheduler ADDRESS``). Every point is one row: the inputs that define it
 (FMU, stop time, step, every start value) and what it measured (CPU time, steps, RHS
-evaluations, max |V|, max |G u - g|, the invariant errors, the error against a reference
+evaluations, max ``|V|``, max ``|G u - g|``, the invariant errors, the error against a reference
 solution). Finished rows are kept as files, so an interrupted study resumes where it
 stopped, and any row can be run again from itself (:func:`run_point`).
 
@@ -21,8 +21,8 @@ The scenario's ``[study]`` table (all keys optional)::
     published = {beta = 15.81077119629904, Theta = -15.75637105984298}  # at stop_time
 
 Accuracy at the end is also given as the test set's mixed significant correct digits,
-mescd = -log10(max_i |y_i - y_ref,i| / (atol/rtol + |y_ref,i|)) over the `compare` outputs
-(or the `published` ones), against the `published` end values where given (a test set's
+``mescd = -log10(max_i |y_i - y_ref,i| / (atol/rtol + |y_ref,i|))`` over the ``compare``
+outputs (or the ``published`` ones), against the `published` end values where given (a test set's
 reference) and against the computed reference otherwise.
 
 The reference is computed with its own integrator and tolerance (never the point's), cached
@@ -328,7 +328,8 @@ def write_outputs(rows: list[dict], out: Path, name: str) -> None:
     for e in flat:
         lines.append("| " + " | ".join(_cell(e.get(c, "")) for c in columns) + " |")
     (out / "study.md").write_text("\n".join(lines) + "\n")
-    plots.work_precision_plot(flat, out / "work_precision.png", title=name)
+    plots.work_precision_plot(flat, out / "work_precision.png", title=name,
+                              labels=plots.study_axis_labels(rows[0]) if rows else None)
 
 
 def _cell(x) -> str:
