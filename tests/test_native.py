@@ -112,9 +112,10 @@ def test_the_other_methods_equal_python_too(native, model_fmus, method):
 def test_the_native_fmu_has_the_python_fmus_variables_and_no_python(native, fmus):
     ours = read_model_description(str(native["FourBar"]))
     theirs = read_model_description(str(fmus["FourBar"]))
-    # the units are the symbolic model's (its KE in J, the hand-written one's in N.m)
-    assert ([(v.name, v.valueReference, v.type, v.causality) for v in ours.modelVariables]
-            == [(v.name, v.valueReference, v.type, v.causality)
+    # units included: KE is in J in both (one unit per quantity)
+    assert ([(v.name, v.valueReference, v.type, v.causality, v.unit)
+             for v in ours.modelVariables]
+            == [(v.name, v.valueReference, v.type, v.causality, v.unit)
                 for v in theirs.modelVariables])
     assert validate_fmu(str(native["FourBar"])) == []
     with zipfile.ZipFile(native["FourBar"]) as archive:

@@ -12,8 +12,10 @@ from cvfmu.simulation import Simulation
 from conftest import EPS
 
 # derandomized: CI sees the same examples every run (derandomize=False explores new ones)
+# (the four-bar's assume()s keep only closable, non-degenerate linkages, about half of what is
+# drawn; hypothesis once judged that too much filtering in a full run: it is the test's design)
 SETTINGS = settings(max_examples=20, deadline=None, derandomize=True,
-                    suppress_health_check=[HealthCheck.too_slow])
+                    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 
 
 def watch(sim):

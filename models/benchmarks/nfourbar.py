@@ -54,6 +54,8 @@ def nfourbar(N: int = N_DEFAULT) -> Model:
         start=start,
         # the first crank's angle is the one independent coordinate
         dependent_coordinates=q[1:], dependent_speeds=u[1:],
+        units={**{s: "rad" for s in [*a, *p]}, **{s: "m" for s in [*x, *y]},
+               **{s: "rad/s" for s in [*w, *wp]}, **{s: "m/s" for s in [*vx, *vy]}},
         default_experiment=(0.0, 20.0, 0.01))
 
 

@@ -42,16 +42,23 @@ def annotate(root: ElementTree.Element, effects: dict[str, str], violations) -> 
 
 
 def read(fmu: Path | str) -> dict:
-    """{"cvfmu": built by cvfmu, "effects": {effect: parameter}, "violations": [names]} of
-    an FMU (empty for an FMU that cvfmu did not build)."""
+    """:func:`read_root` of an FMU's model description."""
     with zipfile.ZipFile(fmu) as archive:
-        root = ElementTree.fromstring(archive.read("modelDescription.xml"))
-    found = {"cvfmu": False, "effects": {}, "violations": []}
+        return read_root(ElementTree.fromstring(archive.read("modelDescription.xml")))
+
+
+def read_root(root: ElementTree.Element) -> dict:
+    """{"cvfmu": built by cvfmu, "effects": {effect: parameter}, "violations": [names],
+    "numbers": {violation: its constraint number}} of a model description's root (empty for
+    an FMU that cvfmu did not build)."""
+    found = {"cvfmu": False, "effects": {}, "violations": [], "numbers": {}}
     holders = [t for t in root.iterfind("VendorAnnotations/Tool") if t.get("name") == TOOL]
     holders += [a for a in root.iterfind("Annotations/Annotation") if a.get("type") == TOOL]
     for tool in holders:
         found["cvfmu"] = True
         found["effects"].update({e.get("name"): e.get("parameter")
                                  for e in tool.iterfind("Mechanism/Effect")})
-        found["violations"] += [v.get("name") for v in tool.iterfind("Mechanism/Violation")]
+        for v in tool.iterfind("Mechanism/Violation"):
+            found["violations"].append(v.get("name"))
+            found["numbers"][v.get("name")] = v.get("number")
     return found

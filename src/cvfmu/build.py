@@ -5,7 +5,9 @@ copy's contents and to the FMU (``cvfmu_<digest>``) and an entry script written 
 a module name unique to the script, so FMUs never share code in one host process, whatever
 it loaded before. pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0) packs them; the FMI 2.0
 model description is then completed with what pythonfmu leaves out (units, InitialUnknowns,
-the cvfmu annotation), so that ``fmpy validate`` finds no problems.
+the cvfmu annotation), so that ``fmpy validate`` finds no problems; the FMI 3.0 one with the
+parameters' ranges and the annotation. Last, ``documentation/index.html`` is written from the
+final model description (:mod:`cvfmu.fmu_documentation`).
 """
 from __future__ import annotations
 
@@ -20,7 +22,8 @@ from xml.etree import ElementTree
 from pythonfmu import FmuBuilder
 
 from .annotation import annotate
-from .fmu_core import MechanismCore, PartnerCore
+from .fmu_core import BASE_UNITS, MechanismCore, PartnerCore
+from .fmu_documentation import add_documentation
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 NOT_PACKED = ("native",)  # the native FMUs' builder and C runtime: no Python FMU runs them
@@ -87,11 +90,13 @@ def clean_package(folder, name: str) -> Path:
 
 
 def build_unit(name: str, kind: str, target, experiment, dest: Path, fmi_version: int = 2,
-               what: str = "", generated: Path | None = None) -> Path:
+               what: str = "", generated: Path | None = None,
+               model_file: str | None = None) -> Path:
     """Build one sealed FMU ``dest/<name>.fmu`` for a mechanism or partner (``kind``).
 
     ``target`` is a registry name, or with ``generated`` the mechanism class of that generated
-    module, which the FMU then carries beside its entry script.
+    module, which the FMU then carries beside its entry script; ``model_file`` names the
+    symbolic model's file in the FMU's documentation.
     """
     if fmi_version not in BINDINGS:
         raise ValueError(f"--fmi must be 2 or 3, got {fmi_version!r}")
@@ -117,21 +122,22 @@ def build_unit(name: str, kind: str, target, experiment, dest: Path, fmi_version
         files = [clean_package(tmp, package)]
         if generated is not None:
             files.append(Path(shutil.copyfile(generated, Path(tmp) / generated.name)))
+        bounds = parameter_bounds((core.mech_class if kind == "mechanism"
+                                   else core.partner_class).Parameters)
         if fmi_version == 2:
             fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=files,
                                             **CAPABILITIES))
-            kind_class = core.mech_class if kind == "mechanism" else core.partner_class
-            complete_model_description(fmu, core.units, core.effects, core.violations,
-                                       parameter_bounds(kind_class.Parameters))
+            complete_model_description(fmu, core.units, core.effects, core.violations, bounds)
         else:
             from .extras import require
 
             Fmu3Builder = require("pythonfmu3", "fmi3", "cvfmu build --fmi 3").FmuBuilder
             fmu = Path(Fmu3Builder.build_FMU(script, dest=dest, project_files=files,
                                              **CAPABILITIES3))
-            _rewrite_model_description(fmu, lambda root: annotate(root, core.effects,
-                                                                  core.violations))
+            _rewrite_model_description(fmu, lambda root: _complete3(root, core.effects,
+                                                                    core.violations, bounds))
     add_licences(fmu, "pythonfmu" if fmi_version == 2 else "pythonfmu3")
+    add_documentation(fmu, model_file=model_file)
     return fmu
 
 
@@ -157,13 +163,14 @@ def build_model_fmu(model, dest: Path, fmi_version: int = 2) -> Path:
     """
     from .symbolic import compile_model, load_model_file
 
-    origin = Path(model).name if not hasattr(model, "derive") else "a Model object"
-    if not hasattr(model, "derive"):
+    model_file = None if hasattr(model, "derive") else Path(model).name
+    if model_file is not None:
         model = load_model_file(model)
     cls, generated = compile_model(model)
     return build_unit(model.name, "mechanism", cls, model.default_experiment, dest,
-                      fmi_version, what=f"the symbolic model {model.name} ({origin!r})",
-                      generated=generated)
+                      fmi_version, what=f"the symbolic model {model.name} "
+                                        f"({model_file or 'a Model object'!r})",
+                      generated=generated, model_file=model_file)
 
 
 def build_all(dest: Path | None = None, fmi_version: int = 2) -> list[Path]:
@@ -172,19 +179,6 @@ def build_all(dest: Path | None = None, fmi_version: int = 2) -> list[Path]:
     dest = Path(dest) if dest else (Path("fmus") if fmi_version == 2 else Path("fmus/fmi3"))
     return [build_unit(name, kind, target, experiment, dest, fmi_version)
             for name, (kind, target, experiment) in BUILT_IN.items()]
-
-
-#: SI base-unit exponents of the units cvfmu's FMUs use (FMI <BaseUnit>); "1" is unitless
-BASE_UNITS = {
-    "1": {}, "s": {"s": 1}, "m": {"m": 1}, "kg": {"kg": 1}, "rad": {"rad": 1},
-    "1/s": {"s": -1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
-    "rad/s": {"rad": 1, "s": -1}, "N": {"kg": 1, "m": 1, "s": -2},
-    "N.m": {"kg": 1, "m": 2, "s": -2}, "J": {"kg": 1, "m": 2, "s": -2},
-    "N.m2": {"kg": 1, "m": 3, "s": -2}, "N/m": {"kg": 1, "s": -2},
-    "N.s/m": {"kg": 1, "s": -1}, "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
-    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1}, "kg.m2": {"kg": 1, "m": 2},
-    "kg/m": {"kg": 1, "m": -1},
-}
 
 
 def parameter_bounds(parameters_class) -> dict[str, tuple]:
@@ -244,16 +238,35 @@ def _complete(root, units, effects_of, violations, bounds) -> None:
         if real is not None and unit:
             real.set("unit", unit)
         number = real if real is not None else variable.find("Integer")
-        if number is not None and variable.get("name") in bounds:
-            low, high = bounds[variable.get("name")]
-            kind = float if number is real else int
-            if low is not None:
-                number.set("min", repr(kind(low)))
-            if high is not None:
-                number.set("max", repr(kind(high)))
+        if number is not None:
+            _set_range(number, bounds.get(variable.get("name")), float if number is real
+                       else int)
         if variable.get("causality") == "output":
             outputs.append(index)
     structure = root.find("ModelStructure")
     initial = ElementTree.SubElement(structure, "InitialUnknowns")
     for index in outputs:
         ElementTree.SubElement(initial, "Unknown", index=str(index))
+
+
+def _complete3(root, effects_of, violations, bounds) -> None:
+    """The FMI 3.0 model description's completion: the parameters' ranges (pythonfmu3 0.3.4's
+    variables take no min or max) and the cvfmu annotation; pythonfmu3 writes the units, base
+    units included, and the initial unknowns itself."""
+    for variable in root.find("ModelVariables"):
+        if variable.tag in ("Float64", "Int32"):
+            _set_range(variable, bounds.get(variable.get("name")),
+                       float if variable.tag == "Float64" else int)
+    for unit in root.iterfind("UnitDefinitions/Unit"):
+        base = unit.find("BaseUnit")
+        if base is not None and unit.get("name") not in BASE_UNITS:
+            unit.remove(base)  # pythonfmu3 writes an empty one, which would say unitless
+    annotate(root, effects_of, violations)
+
+
+def _set_range(number, bounds, kind) -> None:
+    """min and max on a number's element (FMI 2.0's Real or Integer, FMI 3.0's variable),
+    where ``bounds`` (low, high) has them; None leaves that end open."""
+    for attribute, value in zip(("min", "max"), bounds or (None, None)):
+        if value is not None:
+            number.set(attribute, repr(kind(value)))

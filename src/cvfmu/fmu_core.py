@@ -37,16 +37,46 @@ from .partners import partner_class
 from .simulation import Options, Simulation, make_parameters
 
 PARAMETER, INPUT, OUTPUT = "parameter", "input", "output"
+
+
+def choices_description(label: str, choices) -> str:
+    """The description of a string option with a fixed set of values, ``label: a, b, c``.
+    pythonfmu has no Enumeration variable and hosts set these options by name, so they stay
+    strings and their choices are said here (read back by :func:`described_choices` for the
+    FMU's documentation)."""
+    return f"{label}: {', '.join(choices)}"
+
+
+def described_choices(description: str) -> list[str]:
+    """The choices a :func:`choices_description` names."""
+    return description.partition(": ")[2].split(", ")
+
+
 OPTIONS = (
-    ("method", str, "reimpose", "constraint method: " + ", ".join(METHODS)),
+    ("method", str, "reimpose", choices_description("constraint method", METHODS)),
     ("project_positions", bool, False, "also project q onto Phi(q) = 0 (holonomic only)"),
-    ("integrator", str, "kutta_merson", "integrator: " + ", ".join(INTEGRATORS)),
+    ("integrator", str, "kutta_merson", choices_description("integrator", INTEGRATORS)),
     ("rtol", float, 1e-8, "relative tolerance of the integrator"),
     ("atol", float, 1e-10, "absolute tolerance of the integrator"),
     ("outputs", str, "", "outputs to compute, separated by spaces or commas (empty: all); "
                          "the others are not computed and read 0"),
 )
 COUNTS = ("n_steps", "n_rhs")
+#: the string options whose values are one of a fixed set (see :func:`choices_description`)
+CHOICE_OPTIONS = ("method", "integrator")
+
+#: SI base-unit exponents of the units cvfmu's FMUs use (FMI <BaseUnit>); "1" is unitless.
+#: One unit per quantity: energy is "J", torque "N.m" (same base units, another quantity).
+BASE_UNITS = {
+    "1": {}, "s": {"s": 1}, "m": {"m": 1}, "kg": {"kg": 1}, "rad": {"rad": 1},
+    "1/s": {"s": -1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
+    "rad/s": {"rad": 1, "s": -1}, "N": {"kg": 1, "m": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2}, "J": {"kg": 1, "m": 2, "s": -2},
+    "N.m2": {"kg": 1, "m": 3, "s": -2}, "N/m": {"kg": 1, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1}, "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1}, "kg.m2": {"kg": 1, "m": 2},
+    "kg/m": {"kg": 1, "m": -1},
+}
 
 
 @dataclasses.dataclass(frozen=True)

@@ -18,7 +18,7 @@ import numpy as np
 from pythonfmu3 import (Boolean, Dimension, Fmi3Causality, Fmi3Slave, Fmi3Status,
                         Fmi3Variability, Float64, Int32, String, Unit)
 
-from .fmu_core import INPUT, OUTPUT, PARAMETER, MechanismCore, PartnerCore
+from .fmu_core import BASE_UNITS, INPUT, OUTPUT, PARAMETER, MechanismCore, PartnerCore
 from .slave import CoreCalls, _balance_entry_module_refcount
 
 TYPES = {float: Float64, int: Int32, bool: Boolean, str: String}
@@ -44,7 +44,9 @@ class Fmi3Binding(CoreCalls, Fmi3Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        # pythonfmu3's __init__ sets these on the instance, hiding the entry class's values
         self.author, self.license = type(self).author, type(self).license
+        self.default_experiment = getattr(type(self), "default_experiment", None)
         self.register_variable(Float64("time", causality=Fmi3Causality.independent,
                                        variability=Fmi3Variability.continuous,
                                        description="simulation time [s]", unit="s",
@@ -59,8 +61,8 @@ class Fmi3Binding(CoreCalls, Fmi3Slave):
         for group in ("q", "u"):
             if self._rows(group, OUTPUT):
                 self._register_array(group, group, OUTPUT)
-        self.register_units([Unit(u) for u in sorted({u for u in core.units.values() if u}
-                                                     | {"s"})])
+        self.register_units([Unit(u, **BASE_UNITS.get(u, {}))
+                             for u in sorted({u for u in core.units.values() if u} | {"s"})])
 
     def make_core(self, model_name, log):
         raise NotImplementedError  # MechanismSlave3 and PartnerSlave3 say which core

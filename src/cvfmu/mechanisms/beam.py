@@ -116,7 +116,7 @@ class BeamParameters:
                              maximum=1.5)
     F: float = parameter(0.36 * KGF, "N", "drive force along the tangent at O-hat-S, t > 0")
     g: float = parameter(9.81, "m/s2", "gravitational acceleration along -n2", minimum=0.0)
-    zeta: float = parameter(0.02, "", "modal damping ratio (with structural_damping)",
+    zeta: float = parameter(0.02, "1", "modal damping ratio (with structural_damping)",
                             minimum=0.0)
     gravity: bool = switch(True, "effect gravity: the weight of the beam along -n2",
                            effect="gravity")

@@ -72,7 +72,7 @@ class FourBar(Mechanism):
                   violation_measure(3, "rad/s", "u3 - C31 u1, Eq. (13)"))
     dependent = (1, 2)
     extra_outputs = (Signal("f1", "m", "lA cos q1 + lB cos q2 + lC cos q3 (equals lD)"),
-                     Signal("KE", "N.m", "kinetic energy"),
+                     Signal("KE", "J", "kinetic energy"),
                      Signal("energy", "J", "kinetic + gravity potential energy"))
     # relative angular speeds at the pins O, A-B, B-C and C-hat: w = J u
     PIN_RATES = np.array([[1.0, 0, 0], [-1, 1, 0], [0, -1, 1], [0, 0, 1]])

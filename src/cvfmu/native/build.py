@@ -7,7 +7,8 @@ co-simulation interface in C (``runtime/cvfmu_fmi2.c``), the integrators and the
 references, units and annotation alike (its model description is the template), so the native
 FMU is a drop-in replacement. ``sources/`` and the source-file list in the model description
 let fmpy (``fmpy.build.build_platform_binary``) or any FMI tool compile it elsewhere; the
-linux64 binary is compiled here through fmpy's CMake project.
+linux64 binary is compiled here through fmpy's CMake project. ``documentation/index.html``
+is written from the native model description, which names the native runtime's choices.
 """
 from __future__ import annotations
 
@@ -19,6 +20,8 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 from ..errors import CvfmuError
+from ..fmu_core import choices_description
+from ..fmu_documentation import add_documentation
 
 RUNTIME = Path(__file__).resolve().parent / "runtime"
 #: the runtime's files (the FMI headers come from fmpy's copy of the standard's)
@@ -150,9 +153,10 @@ def _native_description(root, guid: str) -> None:
         ElementTree.SubElement(files, "File", name=name)
     for variable in root.find("ModelVariables"):
         if variable.get("name") == "method":
-            variable.set("description", "constraint method: " + ", ".join(NATIVE_METHODS))
+            variable.set("description", choices_description("constraint method",
+                                                            NATIVE_METHODS))
         elif variable.get("name") == "integrator":
-            variable.set("description", "integrator: " + ", ".join(NATIVE_INTEGRATORS))
+            variable.set("description", choices_description("integrator", NATIVE_INTEGRATORS))
 
 
 def build_native_fmu(model, dest: Path, name: str | None = None) -> Path:
@@ -167,7 +171,8 @@ def build_native_fmu(model, dest: Path, name: str | None = None) -> Path:
     from .ccode import generated_c_path
 
     require_toolchain()
-    if not hasattr(model, "derive"):
+    model_file = None if hasattr(model, "derive") else Path(model).name
+    if model_file is not None:
         model = load_model_file(model)
     if name is not None:
         model.name = name
@@ -211,6 +216,7 @@ def build_native_fmu(model, dest: Path, name: str | None = None) -> Path:
                     archive.write(path, path.relative_to(unzipped).as_posix())
         tmp_fmu.replace(fmu)
     add_native_licences(fmu)
+    add_documentation(fmu, model_file=model_file)
     return fmu
 
 
