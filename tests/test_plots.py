@@ -204,3 +204,19 @@ def test_units_and_study_labels_come_from_the_model_description(fmus):
     assert labels["reference_error"].endswith("[rad or rad/s]")
     assert labels["err_f1"].endswith("max |f1 - 0.6| [m]")
     assert labels["err_KE"].endswith("max |KE/KE(0) - 1| [-]")
+
+
+def test_a_chains_signals_carry_their_units_and_one_legend():
+    class Recorded:  # what an engine's run gives: time and the signals by name
+        time = np.linspace(0.0, 1.0, 5)
+
+        def __getitem__(self, name):
+            return np.zeros(5)
+
+    runs = {"fmpy": Recorded(), "libcosim": Recorded()}
+    fig = plots.chain_figure(runs, ["plant.u1", "controller.torque"], "chain",
+                             units={"plant.u1": "rad/s", "controller.torque": "N.m"})
+    assert [ax.get_ylabel() for ax in fig.axes] == ["plant.u1 [rad/s]",
+                                                    "controller.torque [N.m]"]
+    assert len(fig.legends) == 1 and not any(ax.get_legend() for ax in fig.axes)
+    plots.plt.close(fig)

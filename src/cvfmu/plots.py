@@ -482,19 +482,23 @@ def work_precision_plot(rows: list[dict], path: Path, title: str = "",
 
 # -- chains ---------------------------------------------------------------------------------
 
-def chain_figure(results: dict, signals: list[str], title: str = ""):
+def chain_figure(results: dict, signals: list[str], title: str = "",
+                 units: dict | None = None):
     """The signals a chain passes between its FMUs against time: one panel per signal,
-    one line per engine (they should lie on top of each other)."""
+    one line per engine (they should lie on top of each other); ``units``: by
+    ``component.variable``, from the FMUs' model descriptions."""
+    units = units or {}
     fig, axes = _panels(len(signals), height=1.9)
     styles = ["-", "--", ":"]
     for ax, signal in zip(axes, signals):
         for (engine, r), style in zip(results.items(), styles * len(results)):
             if len(r.time):
                 ax.plot(r.time, r[signal], style, label=engine)
-        ax.set_ylabel(signal, fontsize=8)
+        ax.set_ylabel(f"{signal} [{unit_of(units, signal)}]", fontsize=8)
     _finish_time_panels(fig, axes, f"{title}: the signals between the FMUs, per engine")
     return fig
 
 
-def chain_plot(results: dict, signals: list[str], path: Path, title: str = "") -> None:
-    save(chain_figure(results, signals, title), path)
+def chain_plot(results: dict, signals: list[str], path: Path, title: str = "",
+               units: dict | None = None) -> None:
+    save(chain_figure(results, signals, title, units), path)
