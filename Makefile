@@ -42,8 +42,9 @@ bench: fmus
 		scenarios/benchmarks/bricard.toml --results results
 	for script in benchmarks/*.py; do $(BIN)/python $$script || exit 1; done
 
+# the tests spread over the cores (each worker builds the FMUs its tests need)
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto
 
 # the user's guide as HTML; a warning fails the build (tests/test_docs.py builds it the same way)
 docs: $(STAMP)
