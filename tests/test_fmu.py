@@ -262,6 +262,7 @@ def test_the_model_description_says_ranges_and_base_units(fmus):
 
     variables = {v.name: v for v in read_model_description(str(fmus["FourBar"])).modelVariables}
     assert float(variables["lA"].min) == 0.0 and variables["lA"].max is None
+    assert float(variables["rtol"].min) == float(variables["atol"].min) == 0.0  # tolerances
     beam = {v.name: v for v in read_model_description(str(fmus["Beam"])).modelVariables}
     assert (int(beam["n_modes"].min), int(beam["n_modes"].max)) == (0, 6)
     md = read_model_description(str(fmus["Tricycle"]))

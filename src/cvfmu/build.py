@@ -22,7 +22,7 @@ from xml.etree import ElementTree
 from pythonfmu import FmuBuilder
 
 from .annotation import annotate
-from .fmu_core import BASE_UNITS, MechanismCore, PartnerCore
+from .fmu_core import BASE_UNITS, OPTION_BOUNDS, MechanismCore, PartnerCore
 from .fmu_documentation import add_documentation
 
 PACKAGE_DIR = Path(__file__).resolve().parent
@@ -124,6 +124,8 @@ def build_unit(name: str, kind: str, target, experiment, dest: Path, fmi_version
             files.append(Path(shutil.copyfile(generated, Path(tmp) / generated.name)))
         bounds = parameter_bounds((core.mech_class if kind == "mechanism"
                                    else core.partner_class).Parameters)
+        if kind == "mechanism":
+            bounds.update(OPTION_BOUNDS)
         if fmi_version == 2:
             fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=files,
                                             **CAPABILITIES))

@@ -61,6 +61,9 @@ OPTIONS = (
     ("outputs", str, "", "outputs to compute, separated by spaces or commas (empty: all); "
                          "the others are not computed and read 0"),
 )
+#: the options' ranges (min, max) for the model description; Options refuses values outside
+#: (a tolerance must be positive: min 0 inclusive, as FMI writes it, 0 itself refused)
+OPTION_BOUNDS = {"rtol": (0.0, None), "atol": (0.0, None)}
 COUNTS = ("n_steps", "n_rhs")
 #: the string options whose values are one of a fixed set (see :func:`choices_description`)
 CHOICE_OPTIONS = ("method", "integrator")
