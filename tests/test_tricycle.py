@@ -97,3 +97,68 @@ def test_position_is_integrated_only_when_asked_and_runs_on_the_steering_circle(
     spread = np.max(np.abs(centre[2:] - centre[2]), axis=0)
     assert np.all(spread < 1e-7 * np.hypot(*rel)), spread
     assert r["heading"][-1] > 2 * math.pi  # at least one full turn, so the test has teeth
+
+
+@pytest.mark.integration
+def test_a_steered_run_does_not_depend_on_the_integrators_steps(fmus):
+    """q4 moves the constraints: each new steering angle is imposed at the instant it is set
+    (before the step integrates), so integrators of different step sequences give one motion.
+    Imposed only after the first internal step, they ended metres apart."""
+    import fmpy
+
+    signal = np.array([(t, 0.3 * math.sin(0.5 * t)) for t in np.arange(0.0, 2.01, 0.05)],
+                      dtype=[("time", float), ("q4", float)])
+    ends = {}
+    for integrator in ("kutta_merson", "DOP853", "RK45"):
+        r = fmpy.simulate_fmu(str(fmus["Tricycle"]), stop_time=2.0, output_interval=0.05,
+                              input=signal, output=["x", "y", "u1"],
+                              start_values={"steer_input": True, "track_position": True,
+                                            "consistent_start": True, "integrator": integrator,
+                                            "rtol": 1e-10, "atol": 1e-12})
+        ends[integrator] = np.array([r["x"][-1], r["y"][-1]])
+    # (imposed after the first internal step instead, they ended 1 to 6 m apart in x)
+    for integrator in ("DOP853", "RK45"):
+        assert np.max(np.abs(ends[integrator] - ends["kutta_merson"])) < 1e-6, integrator
+
+
+@pytest.mark.integration
+def test_consistent_start_completes_the_dependent_speeds_from_u1(fmus):
+    """u2 = tan(q4)/2 u1 and u3 = tan(q4)/L u1 (the no-slip geometry above) at t = 0."""
+    from fmu_host import Host
+
+    host = Host(fmus["Tricycle"], start_values={"consistent_start": True, "u1_0": 2.0,
+                                                "L": 1.5})
+    u1, u2, u3, V2, V3 = host.get("u1", "u2", "u3", "V2", "V3")
+    host.close()
+    assert (u1, V2, V3) == (2.0, 0.0, 0.0)
+    assert u2 == pytest.approx(math.tan(Q4) / 2 * 2.0, rel=1e-15)
+    assert u3 == pytest.approx(math.tan(Q4) / 1.5 * 2.0, rel=1e-15)
+
+
+@pytest.mark.integration
+def test_a_steering_input_without_steer_input_is_said_unused_once(fmus):
+    """Without steer_input the tricycle keeps q4 at its start: a host that sets it is told
+    (a Warning naming the input and the effect, once), and the motion is the unsteered one."""
+    from fmu_host import Host
+
+    runs = {}
+    for steer in (0.3, None):
+        host = Host(fmus["Tricycle"], start_values={"track_position": True})
+        for k in range(4):
+            if steer is not None:
+                host.set("q4", steer * (k + 1))
+            host.step(0.25)
+        runs[steer] = (host.get("heading")[0], [m for s, m in host.log if s == 1])
+        host.close()
+    heading, warnings = runs[0.3]
+    assert heading == runs[None][0]
+    told = [m for m in warnings if "input `q4`" in m]
+    assert len(told) == 1 and "steer_input" in told[0] and "is not used" in told[0]
+
+
+def test_the_api_refuses_a_varying_steering_the_tricycle_would_not_read():
+    import cvfmu
+
+    with pytest.raises(cvfmu.ParameterError, match="switch on steer_input"):
+        cvfmu.simulate("tricycle", 1.0, output_interval=0.1,
+                       inputs={"q4": lambda t: 0.1 * t})

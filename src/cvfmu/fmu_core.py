@@ -275,6 +275,7 @@ class MechanismCore(UnitCore):
         self.output_names = [v.name for v in self.layout if v.role == OUTPUT]
         self.sim: Simulation | None = None
         self.notes_told = 0  # the simulation's notes logged so far
+        self.unused_inputs_told: set[str] = set()  # inputs set in vain, each said once
 
     def current_time(self) -> float:
         return 0.0 if self.sim is None else float(self.sim.t)
@@ -328,6 +329,23 @@ class MechanismCore(UnitCore):
         for s in signals:
             self.sim.set_input(s.name, self.values[s.name])
 
+    def _tell_unused_inputs(self, t: float) -> None:
+        """An input these parameters leave unread (the tricycle's q4 without steer_input)
+        keeps its start value; a host that changes it is told so once, by a Warning."""
+        active = {s.name for s in self.sim.mech.active_inputs()}
+        for signal in self.sim.mech.inputs:
+            name = signal.name
+            if name in active or name in self.unused_inputs_told:
+                continue
+            if self.values[name] != self.sim.inputs[name]:
+                self.unused_inputs_told.add(name)
+                self.log("warning", f"{self.model_name}: input `{name}` = {self.values[name]!r} "
+                                    f"{signal.unit} at t = {t:.9g} s is not used: with these "
+                                    f"parameters it keeps its start value "
+                                    f"{self.sim.inputs[name]!r} {signal.unit} (the effect "
+                                    f"that reads it is off: "
+                                    f"{' or '.join(self.sim.mech.effects_reading(name))})")
+
     def _publish(self):
         """Copy the simulation's outputs to the FMU's; outputs this configuration does not
         have (modes beyond n_modes, say) keep their value 0."""
@@ -358,6 +376,7 @@ class MechanismCore(UnitCore):
             self.log("error", f"do_step from t = {current_time:.9g} s, but the FMU is at "
                            f"t = {sim.t:.9g} s")
             return False
+        self._tell_unused_inputs(current_time)
         try:
             self._apply_inputs(sim.mech.active_inputs())
             sim.advance_to(current_time + step_size)

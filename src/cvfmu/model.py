@@ -235,12 +235,34 @@ class Mechanism(abc.ABC):
 
     def consistent_start(self, q: np.ndarray, u: np.ndarray,
                          w: tuple) -> tuple[np.ndarray, np.ndarray]:
-        """Complete the dependent q and u from the independent ones (default: as given)."""
+        """Complete the dependent q and u from the independent ones.
+
+        This default completes the speeds only, for velocity constraints (the tricycle's):
+        the dependent speeds are those the violation measures are numbered by (V_k for u_k),
+        solved from G_D u_D = g - G_I u_I at q. A mechanism with holonomic constraints closes
+        its coordinates first (its own override).
+        """
+        dependent = [v.number - 1 for v in self.violations]
+        if not dependent:
+            return q, u
+        independent = [i for i in range(len(u)) if i not in dependent]
+        G, g = self.constraints(0.0, q, w)
+        try:
+            u_dependent = np.linalg.solve(G[:, dependent], g - G[:, independent] @ u[independent])
+        except np.linalg.LinAlgError:
+            raise ParameterError(f"{self.name}: the dependent speeds cannot be completed at the "
+                                 f"start: their constraint columns are singular there") from None
+        u = np.array(u, dtype=float)
+        u[dependent] = u_dependent
         return q, u
 
     def active_inputs(self) -> tuple[Signal, ...]:
         """Inputs a host may change during the run (the others keep their start value)."""
         return self.inputs
+
+    def effects_reading(self, name: str) -> list[str]:
+        """The effects that make input ``name`` active (none: it is always read)."""
+        return []
 
     def check_inputs(self, w: tuple) -> None:
         """Raise :class:`ParameterError` if input values ``w`` are out of range."""

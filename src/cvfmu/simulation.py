@@ -244,6 +244,8 @@ class Simulation:
         started = time.process_time()
         try:
             self.mech.check_inputs(self.w)
+            if self._inputs_changed and self.n_steps > 0:  # before any step: the start
+                self._impose_now()
             solver = self._solver_towards(t_target)
             while solver.status == "running":
                 t_prev, y_prev = solver.t, solver.y.copy()
@@ -291,6 +293,23 @@ class Simulation:
             self._step(self.solver)
         self.t, self.y = float(self.solver.t), self.solver.y
         self.stopped, self.t_event = True, self.t
+
+    def _impose_now(self) -> None:
+        """The method's post-step correction at the current time, after an input changed.
+
+        An input the constraints depend on (the tricycle's steering q4) moves the constraint
+        manifold at this instant; imposing here, as after a step, keeps the motion from
+        depending on where the integrator's first step ends. For an input that moves no
+        constraint the state is already on the manifold and this changes nothing. Inputs set
+        before the first step belong to the start, which is integrated as given (the paper's
+        tricycle starts off its constraints on purpose).
+        """
+        if self.method.post_step is None:
+            return
+        self.y = self.method.post_step(self.t, self.y, self.w)
+        self.projection_energy += self.method.energy_change
+        if self.solver is not None:
+            self.solver.y = self.y  # _solver_towards re-evaluates f(t, y) there
 
     def _solver_towards(self, t_target):
         if self.solver is None:
@@ -415,6 +434,14 @@ def simulate(mechanism: str, t_end: float, *, method: str = "reimpose",
                                  f"{', '.join(sim.inputs) or 'none (it has no inputs)'}")
         signals[name] = input_function(name, spec)
     varying = sorted(n for n, (_, constant) in signals.items() if not constant)
+    read = {s.name for s in sim.mech.active_inputs()}
+    for name in varying:
+        if name not in read:  # the FMU would hold it at its start value: say so, as it does
+            effects = sim.mech.effects_reading(name)
+            hint = (f"switch on {' or '.join(effects)} (parameters={{{effects[0]!r}: True}})"
+                    if effects else "the effect that reads it is off")
+            raise ParameterError(f"input `{name}` varies in time, but with these parameters "
+                                 f"{sim.mech.name} reads it only at the start: {hint}")
     if varying and output_interval is None:
         raise ParameterError(f"input `{varying[0]}` varies in time: give `output_interval` "
                              f"(each input is held over one interval, as an FMU host does)")

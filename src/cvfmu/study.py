@@ -19,6 +19,7 @@ The scenario's ``[study]`` table (all keys optional)::
     reference = {integrator = "DOP853", rtol = 1e-12, method = "reimpose"}
     energy_balance = {energy = "energy", work = ["W_F"]}  # E - E0 - W + removed energy
     published = {beta = 15.81077119629904, Theta = -15.75637105984298}  # at stop_time
+    step = 1.0                        # the communication step of every point (the scene's)
 
 Accuracy at the end is also given as the test set's mixed significant correct digits,
 ``mescd = -log10(max_i |y_i - y_ref,i| / (atol/rtol + |y_ref,i|))`` over the ``compare``
@@ -49,7 +50,7 @@ DEFAULTS = {"methods": ["none", "baumgarte", "reimpose"],
             "integrators": ["kutta_merson", "DOP853", "Radau"],
             "rtols": [1e-5, 1e-7, 1e-9], "atol_per_rtol": 1e-2, "compare": None,
             "reference": {"integrator": "DOP853", "rtol": 1e-12, "method": "reimpose"},
-            "energy_balance": None, "published": None}
+            "energy_balance": None, "published": None, "step": None}
 METRICS = ("cpu_time", "n_steps", "n_rhs", "max_abs_V", "max_residual", "reference_error",
            "mescd")
 
@@ -65,6 +66,10 @@ def study_spec(s: scenarios.Scenario, raw: dict) -> dict:
             problems.append(f"{where}: key `{key}` = {spec[key]!r} must be a non-empty list")
     if not problems and not all(isinstance(r, (int, float)) and r > 0 for r in spec["rtols"]):
         problems.append(f"{where}: key `rtols` = {spec['rtols']!r} must hold positive numbers")
+    step = spec["step"]
+    if step is not None and not (isinstance(step, (int, float)) and 0 < step <= s.stop_time):
+        problems.append(f"{where}: key `step` = {step!r} must be a communication step in s, "
+                        f"positive and at most stop_time = {s.stop_time!r}")
     if spec["compare"] is None:
         spec["compare"] = [n for n in s.outputs if n.startswith(("q", "u", "x"))][:3]
     missing = [n for n in spec["compare"] if n not in s.outputs]
@@ -116,7 +121,7 @@ def _variant_parameters(s, method):
 
 def _row(s, spec, start):
     row = {"scene": s.name, "fmu": str(Path(s.fmu).resolve()), "stop_time": s.stop_time,
-           "step": s.step, "outputs": list(dict.fromkeys(s.outputs)),
+           "step": float(spec["step"] or s.step), "outputs": list(dict.fromkeys(s.outputs)),
            "compare": spec["compare"], "invariants": s.invariants,
            "energy_balance": spec["energy_balance"], "start_values": start,
            "reference": spec["reference"], "published": spec["published"],
@@ -223,6 +228,10 @@ def run_point(row: dict, cache: Path | str) -> dict:
         work = sum(result[w] for w in balance["work"])
         out["invariant_errors"]["energy_balance"] = float(np.max(np.abs(
             E - E[0] - work + result["projection_energy"])))
+    if out["status"] == "failed":  # measured over a run that did not reach stop_time:
+        # no accuracy to report (a refused run's zeros would read as perfect)
+        out.update({m: math.nan for m in METRICS if m != "cpu_time"})
+        out["invariant_errors"] = {k: math.nan for k in out["invariant_errors"]}
     return out
 
 

@@ -130,6 +130,10 @@ class GeneratedMechanism(Mechanism):
         return tuple(s for s, needs in zip(self.inputs, rules)
                      if needs is None or any(self.on[k] for k in needs))
 
+    def effects_reading(self, name):
+        needs = self.layout["input_effects"][[s.name for s in self.inputs].index(name)]
+        return [self.layout["effects"][k]["name"] for k in needs or ()]
+
     def check_inputs(self, w):
         super().check_inputs(w)
         for spec, value in zip(self.layout["inputs"], w):

@@ -1186,10 +1186,23 @@ int cvfmu_sim_advance_to(cvfmu_sim *s, double t_target)
     size_t size = cvfmu_sim_state_size(s);
     cvfmu_sim_get_state(s, s->saved);
     int failed = 0;
-    if (!s->has_solver) {
+    /* Simulation._impose_now: an input the constraints depend on (a steering angle) moved
+     * the manifold at this instant; imposing here keeps the motion from depending on where
+     * the integrator's first step ends; inputs set before the first step are the start's */
+    if (s->inputs_changed && s->n_steps > 0 && s->method == CVFMU_METHOD_REIMPOSE) {
+        if (reimpose(s, s->t, s->y, s->ymoved)) {
+            failed = 1;
+        } else {
+            memcpy(s->y, s->ymoved, sizeof(double) * (size_t)s->ny);
+            if (s->has_solver)
+                memcpy(s->sy, s->y, sizeof(double) * (size_t)s->ny);
+            s->projection_energy += s->energy_change;
+        }
+    }
+    if (!failed && !s->has_solver) {
         if (make_solver(s, t_target, s->h))
             failed = 1;
-    } else {
+    } else if (!failed) {
         s->t_bound = t_target;  /* retarget: history kept */
         s->finished = 0;
         if (s->inputs_changed && rhs(s, s->st, s->sy, s->sf))
