@@ -34,3 +34,22 @@ def test_bad_values_are_printed_by_a_default_fmpy_host(fmus, start, expected):
     assert done.returncode == 0, done.stderr[-2000:]  # no crash
     assert expected in done.stderr
     assert done.stderr.startswith("FourBar: error: ")
+
+
+EXITS = """
+import sys, fmpy
+fmpy.simulate_fmu(sys.argv[1], stop_time=0.2)
+slaves = [m for name, m in sys.modules.items() if name.startswith("cvfmu_") and name.endswith(".slave")]
+print(sorted(p.rsplit("/", 1)[-1] for m in slaves for p in m._FINALIZED_AT_EXIT))
+"""
+
+
+def test_a_python_host_exits_cleanly_after_running_an_fmu(fmus):
+    """pythonfmu frees its interpreter state twice at exit (a static pointer's destructor and
+    the library's); the slave resets it from Python's atexit first. Before, about one host in
+    twenty aborted at exit ("corrupted double-linked list"); ten in a row exit 0 now."""
+    for _ in range(10):
+        done = subprocess.run([sys.executable, "-c", EXITS, str(fmus["FourBar"])],
+                              capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stderr[-2000:]
+        assert done.stdout.strip() == "['FourBar.so']"

@@ -8,9 +8,11 @@ messages onto log statuses.
 """
 from __future__ import annotations
 
+import atexit
 import ctypes
 import os
 import sys
+import threading
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
 from pythonfmu.enums import Fmi2Status
@@ -72,6 +74,34 @@ class CoreCalls:
         self.core.set_state(state)
 
 
+_FINALIZED_AT_EXIT: set[str] = set()  # FMU libraries whose interpreter state is reset early
+
+
+def _reset_interpreter_state_at_exit(resources: str, model_identifier: str,
+                                     platform: str = "linux64") -> None:
+    """In a Python host, reset pythonfmu's interpreter state from Python's atexit.
+
+    pythonfmu 0.7.0 (and pythonfmu3 0.3.4 alike; ``platform``: the FMI version's name of the
+    binaries folder) keeps that state in a static shared_ptr that is released twice at exit:
+    by its own destructor (a C++ exit handler) and again by the library's destructor
+    ``finalizePythonInterpreter``, which assigns to the destroyed pointer. That double free
+    aborted a Python host at exit now and then ("corrupted double-linked list", seen in about
+    one run in twenty). Calling ``finalizePythonInterpreter`` first, while the pointer is
+    alive, leaves both with nothing to free. Only where the host made the interpreter and
+    calls from its main thread: in a C host pythonfmu's own thread owns the interpreter, and
+    the host calls the function itself (see the guide's C hosts).
+    """
+    library = os.path.join(os.path.dirname(os.path.abspath(resources)), "binaries", platform,
+                           f"{model_identifier}.so")
+    if (not sys.platform.startswith("linux") or library in _FINALIZED_AT_EXIT
+            or threading.current_thread() is not threading.main_thread()
+            or not os.path.isfile(library)):
+        return
+    handle = ctypes.CDLL(library)  # the host's handle: the library stays loaded until exit
+    atexit.register(handle.finalizePythonInterpreter)
+    _FINALIZED_AT_EXIT.add(library)
+
+
 class Fmi2Binding(CoreCalls, Fmi2Slave):
     """Registers a core's variable table through pythonfmu and hands it the FMI calls."""
 
@@ -85,6 +115,8 @@ class Fmi2Binding(CoreCalls, Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        if self.resources:
+            _reset_interpreter_state_at_exit(self.resources, self.modelName)
         self.core = self.make_core(self.modelName, self._log)
         self.description = self.core.description
         for v in self.core.layout:

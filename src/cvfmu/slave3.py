@@ -19,7 +19,7 @@ from pythonfmu3 import (Boolean, Dimension, Fmi3Causality, Fmi3Slave, Fmi3Status
                         Fmi3Variability, Float64, Int32, String, Unit)
 
 from .fmu_core import BASE_UNITS, INPUT, OUTPUT, PARAMETER, MechanismCore, PartnerCore
-from .slave import CoreCalls, _balance_entry_module_refcount
+from .slave import CoreCalls, _balance_entry_module_refcount, _reset_interpreter_state_at_exit
 
 TYPES = {float: Float64, int: Int32, bool: Boolean, str: String}
 ROLES = {  # role -> kind -> (causality, variability)
@@ -44,6 +44,8 @@ class Fmi3Binding(CoreCalls, Fmi3Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        if self.resources:
+            _reset_interpreter_state_at_exit(self.resources, self.modelName, "x86_64-linux")
         # pythonfmu3's __init__ sets these on the instance, hiding the entry class's values
         self.author, self.license = type(self).author, type(self).license
         self.default_experiment = getattr(type(self), "default_experiment", None)
