@@ -100,8 +100,9 @@ def test_a_steered_native_tricycle_imposes_each_new_angle_as_python_does(native,
     """The steering moves the constraints: both FMUs impose each new q4 at the instant it is
     set (Simulation._impose_now, its C twin in cvfmu_sim_advance_to), so they agree to
     rounding through a steered run."""
-    # from the model's start angle 0.1984 rad: a different angle set at initialization takes
-    # the native FMU one more first step than the Python one (values equal; left as it is)
+    # from the model's start angle 0.1984 rad: from q4 = 0 the start is a straight line whose
+    # error estimates are rounding, and the two initial step sizes part on it (one step more
+    # in the native FMU, values equal to rounding)
     signal = np.array([(t, 0.1984 + 0.2 * np.sin(t), 10.0) for t in np.arange(0.0, 3.01, 0.1)],
                       dtype=[("time", float), ("q4", float), ("F", float)])
     runs = [simulate_fmu(str(fmu), stop_time=3.0, output_interval=0.1, input=signal,

@@ -322,7 +322,8 @@ class MechanismCore(UnitCore):
             raise ParameterError(problems)
         wanted = [n for n in str(values["outputs"]).replace(",", " ").split()]
         return Simulation(mech, options, outputs=(wanted + list(COUNTS)) if wanted else None,
-                          strict_outputs=False, start=self.start_values(mech))
+                          strict_outputs=False, start=self.start_values(mech),
+                          inputs={s.name: self.values[s.name] for s in mech.inputs})
 
     def _apply_inputs(self, signals):
         """Hand input values to the simulation; at start all, later the active ones only."""

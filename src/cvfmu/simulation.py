@@ -98,6 +98,9 @@ class Simulation:
     start : mapping of coordinate/speed name to value, optional
         Start values by coordinate or speed name (``q1``) or by the FMU's start-value name
         (``q1_0``); unnamed ones take the mechanism's defaults (the paper's).
+    inputs : mapping of input name to value, optional
+        The inputs' values at the start (the others take their start values); the
+        consistent start completes the state with these.
     outputs : iterable of output names, optional
         Compute only these outputs (``time`` always); the per-step diagnostics
         ``max_abs_V`` and ``max_residual`` are tracked only if named. An input named here is
@@ -108,7 +111,8 @@ class Simulation:
 
     def __init__(self, mechanism, options: Options | None = None, *,
                  start: Mapping[str, float] | None = None, t0: float = 0.0, outputs=None,
-                 strict_outputs: bool = True, **option_values):
+                 strict_outputs: bool = True, inputs: Mapping[str, float] | None = None,
+                 **option_values):
         known = [f.name for f in dataclasses.fields(Options)]
         unknown = sorted(set(option_values) - set(known))
         if unknown:
@@ -123,6 +127,8 @@ class Simulation:
         self.options = options
         self.mech = mechanism
         self.inputs = {s.name: float(s.start) for s in mechanism.inputs}  # held over a step
+        for name, value in (inputs or {}).items():
+            self.set_input(name, value)
         self.w = tuple(self.inputs.values())
         self.integrator = options.integrator
         self.rtol, self.atol = options.rtol, options.atol
@@ -192,7 +198,7 @@ class Simulation:
         if consistent_start is None:
             consistent_start = mech.consistent_start_default
         if consistent_start:
-            q, u = mech.consistent_start(q, u, mech.input_start())
+            q, u = mech.consistent_start(q, u, self.w)
         return q, u
 
     # -- inputs ------------------------------------------------------------------------------
@@ -423,16 +429,17 @@ def simulate(mechanism: str, t_end: float, *, method: str = "reimpose",
     if not (math.isfinite(t_end) and t_end > 0):
         raise ParameterError(f"`t_end` must be a positive finite time in s, got {t_end!r}")
     mech = cls(make_parameters(cls.Parameters, parameters))
+    known = [s.name for s in mech.inputs]
+    signals = {}
+    for name, spec in (inputs or {}).items():
+        if name not in known:  # before the form: the name is the likelier slip
+            raise ParameterError(f"unknown input {name!r} for {mech.name}; allowed: "
+                                 f"{', '.join(known) or 'none (it has no inputs)'}")
+        signals[name] = input_function(name, spec)
     sim = Simulation(mech, method=method, integrator=integrator, rtol=rtol, atol=atol,
                      start=start, consistent_start=consistent_start,
                      project_positions=project_positions, alpha=alpha, beta=beta,
-                     outputs=outputs)
-    signals = {}
-    for name, spec in (inputs or {}).items():
-        if name not in sim.inputs:  # before the form: the name is the likelier slip
-            raise ParameterError(f"unknown input {name!r} for {sim.mech.name}; allowed: "
-                                 f"{', '.join(sim.inputs) or 'none (it has no inputs)'}")
-        signals[name] = input_function(name, spec)
+                     outputs=outputs, inputs={n: f(0.0) for n, (f, _) in signals.items()})
     varying = sorted(n for n, (_, constant) in signals.items() if not constant)
     read = {s.name for s in sim.mech.active_inputs()}
     for name in varying:
