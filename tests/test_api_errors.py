@@ -153,3 +153,18 @@ def test_every_option_of_every_subcommand_is_described():
         for action in sub._actions:
             if not isinstance(action, argparse._HelpAction):
                 assert action.help, f"cvfmu {name} {action.dest}: no help text"
+
+
+@pytest.mark.parametrize("text, words", [
+    ("# a comment\ntime,torque\n0,0\n", ["first line must be the header time,torque",
+                                          "Line #2"]),
+    ("time,torque\n0,0\n2,1\n1,1\n", ["row 3 of the table (time 1.0, value 1.0)"]),
+])
+def test_a_malformed_csv_input_says_what_to_fix(tmp_path, text, words):
+    csv = tmp_path / "torque.csv"
+    csv.write_text(text)
+    with pytest.raises(cvfmu.errors.ParameterError) as info:
+        cvfmu.simulate("fourbar", 1.0, output_interval=0.1, inputs={"torque": str(csv)})
+    assert "torque.csv" in str(info.value)
+    for word in words:
+        assert word in str(info.value)

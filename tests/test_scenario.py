@@ -227,3 +227,23 @@ parameters = {{ rtol = -1e-6 }}
     assert main(["validate", str(scene)]) == 1
     assert "lone.toml: variant 'fast': `rtol` must be a positive finite number, got -1e-06" \
         in capsys.readouterr().err
+
+
+def test_a_misspelt_check_output_is_named_with_its_likely_spelling(fmus, tmp_path, capsys):
+    scene = write(tmp_path, "typo.toml", f"""
+fmu = "{fmus['FourBar']}"
+stop_time = 1.0
+step = 0.1
+outputs = ["q1"]
+[[checks]]
+output = "max_abs_v"
+max = 1e-12
+[[plots]]
+name = "speed"
+outputs = ["u1"]
+""")
+    assert main(["validate", str(scene)]) == 2
+    err = capsys.readouterr().err
+    assert "check: 'max_abs_v' is not an output or input of FourBar.fmu; did you mean " \
+           "'max_abs_V'?" in err
+    assert "plots 'speed': 'u1' needs it among `outputs` (add it there)" in err

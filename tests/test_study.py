@@ -157,16 +157,25 @@ def test_a_rerun_after_the_input_file_or_the_fmu_changed_recomputes(fmus, tmp_pa
 
 
 def test_a_failed_point_reports_no_accuracy(fmus, tmp_path):
-    """A point the FMU refuses (an unknown method) is a failed row whose measures are NaN,
-    not the zeros of a run that never moved."""
+    """A point the FMU refuses (here a row edited to an unknown method) is a failed row whose
+    measures are NaN, not the zeros of a run that never moved."""
     path = tmp_path / "refused.toml"
-    path.write_text(SCENE.format(fmu=fmus["FourBar"]).replace(
-        'methods = ["none", "reimpose"]', 'methods = ["reimpose", "warp"]').replace(
-        'integrators = ["kutta_merson", "DOP853"]', 'integrators = ["DOP853"]').replace(
-        "rtols = [1e-5, 1e-7, 1e-9]", "rtols = [1e-6]"))
-    rows = {r["start_values"]["method"]: r for r in
-            study.run_study(path, tmp_path / "results", workers=1, progress=False)}
-    assert rows["reimpose"]["status"] == "ok" and rows["warp"]["status"] == "failed"
+    path.write_text(SCENE.format(fmu=fmus["FourBar"]))
+    s, spec = study.load(path)
+    row = study.points(s, spec)[0]
+    row["start_values"]["method"] = "warp"
+    out = study.run_point(row, tmp_path / "references")
+    assert out["status"] == "failed"
     for measure in ("max_abs_V", "max_residual", "reference_error", "mescd"):
-        assert np.isnan(rows["warp"][measure]), measure
-    assert all(np.isnan(e) for e in rows["warp"]["invariant_errors"].values())
+        assert np.isnan(out[measure]), measure
+    assert all(np.isnan(e) for e in out["invariant_errors"].values())
+
+
+def test_a_study_naming_a_method_the_fmu_lacks_is_refused_before_it_runs(fmus, tmp_path):
+    path = tmp_path / "unknown.toml"
+    path.write_text(SCENE.format(fmu=fmus["FourBar"]).replace(
+        'methods = ["none", "reimpose"]', 'methods = ["reimpose", "warp"]'))
+    with pytest.raises(study.ScenarioError) as refused:
+        study.load(path)
+    assert "key `methods` names ['warp']" in str(refused.value)
+    assert "none, baumgarte, reimpose, eliminate" in str(refused.value)

@@ -1,4 +1,4 @@
-"""The command line: cvfmu build | run | validate | study | report."""
+"""The command line: cvfmu build | run | validate | study | host-env | report."""
 from __future__ import annotations
 
 import argparse
@@ -63,9 +63,17 @@ def _load_all(paths, fmu_dir):
 
 def _validate(args) -> int:
     from .chains import ChainError, load
+    from .study import study_spec
 
     chains = [p for p in args.scenarios if str(p).endswith(".ssp")]
     loaded, problems = _load_all([p for p in args.scenarios if p not in chains], args.fmus)
+    for s in list(loaded):  # a scene's [study] is checked with it
+        if s.study:
+            try:
+                study_spec(s, s.study)
+            except ScenarioError as exc:
+                problems += exc.problems
+                loaded.remove(s)
     for path in chains:
         try:
             chain = load(path)
@@ -76,7 +84,8 @@ def _validate(args) -> int:
     for line in problems:
         print(line, file=sys.stderr)
     for s in loaded:
-        print(f"{s.path}: ok ({len(s.variants)} variants)")
+        count = len(s.variants)
+        print(f"{s.path}: ok ({count} variant{'s' if count != 1 else ''})")
     return min(len(problems), 255)  # an exit status wraps at 256
 
 
@@ -119,7 +128,7 @@ def _run(args) -> int:
         summary = runner.run(loaded[0], args.results, progress=not args.quiet)
         for v in summary["variants"]:
             checks = v.get("checks", [])
-            bad = [c["check"] for c in checks if not c["passed"]]
+            bad = [f"{c['check']} (worst {c['worst']:.3g})" for c in checks if not c["passed"]]
             failures += bool(bad) or not v["as_expected"]
             state = v["status"] if v["status"] == "ok" else f"failed: {v['message'][:200]}"
             if v["expect_failure"] is not None:

@@ -42,8 +42,12 @@ def csv_columns(name: str, path: Path) -> tuple[np.ndarray, np.ndarray]:
         raise ParameterError(f"input `{name}`: no CSV file {path}")
     try:
         data = np.genfromtxt(path, delimiter=",", names=True)
-    except ValueError as exc:
-        raise ParameterError(f"input `{name}`: {path} is not a CSV table ({exc})") from None
+    except ValueError as exc:  # numpy's message lists every bad line: keep the first
+        first = next((line.strip() for line in str(exc).splitlines() if "Line #" in line),
+                     str(exc).splitlines()[0])
+        raise ParameterError(f"input `{name}`: {path} is not a CSV table: its first line must "
+                             f"be the header time,{name} and every other line hold one number "
+                             f"per column ({first})") from None
     if data.dtype.names is None or "time" not in data.dtype.names \
             or name not in data.dtype.names:
         raise ParameterError(f"input `{name}`: {path} needs the columns time and {name} in "
@@ -63,9 +67,13 @@ def checked_table(name: str, times, values, source=None) -> tuple[np.ndarray, np
     if t.ndim != 1 or t.shape != x.shape or t.size < 1:
         raise ParameterError(f"{where}: time and values must be sequences of the same "
                              f"length, got {t.shape} and {x.shape}")
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(x))) or np.any(np.diff(t) < 0):
+    bad = ~(np.isfinite(t) & np.isfinite(x))
+    bad[1:] |= np.diff(t) < 0
+    if np.any(bad):
+        row = int(np.argmax(bad))
         raise ParameterError(f"{where}: time must be finite and non-decreasing and the "
-                             f"values finite")
+                             f"values finite; row {row + 1} of the table (time "
+                             f"{float(t[row])!r}, value {float(x[row])!r}) is not")
     return t, x
 
 

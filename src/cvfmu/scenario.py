@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import difflib
 import os
 import itertools
 import math
@@ -400,18 +401,25 @@ def _check_against_fmu(s: Scenario) -> list[str]:
                             f"{s.fmu.name}; outputs are {', '.join(by_causality('output'))}"
                             + (f"; inputs {', '.join(inputs)}" if inputs else ""))
     checked = set(s.outputs) | set(COUNTERS)
+    recordable = sorted(n for n, v in variables.items() if v.causality in ("output", "input"))
+
+    def unrecorded(what: str, name: str) -> str | None:
+        """Why ``name`` cannot be read from the runs, with what to do about it."""
+        if name in checked:
+            return None
+        if name in recordable:
+            return f"{where}: {what}: {name!r} needs it among `outputs` (add it there)"
+        close = difflib.get_close_matches(name, recordable + COUNTERS, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else \
+            f"; outputs and inputs are {', '.join(recordable)}"
+        return f"{where}: {what}: {name!r} is not an output or input of {s.fmu.name}{hint}"
+
     for v in s.variants:
-        for c in v.checks:
-            if c.output not in checked:
-                problems.append(f"{where}: check on {c.output!r} needs it among `outputs`")
-    for key in s.invariants:
-        if key not in checked:
-            problems.append(f"{where}: invariants: {key!r} needs it among `outputs`")
+        problems += filter(None, (unrecorded("check", c.output) for c in v.checks))
+    problems += filter(None, (unrecorded("invariants", key) for key in s.invariants))
     for plot in s.plots:
-        for key in plot["outputs"]:
-            if key not in checked:
-                problems.append(f"{where}: plots '{plot['name']}': {key!r} needs it among "
-                                f"`outputs`")
+        problems += filter(None, (unrecorded(f"plots '{plot['name']}'", key)
+                                  for key in plot["outputs"]))
     tables = [("parameters", s.parameters)] + [(f"variants '{v.name}' parameters",
                                                 v.parameters) for v in s.variants]
     for label, table in tables:

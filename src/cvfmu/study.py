@@ -66,6 +66,13 @@ def study_spec(s: scenarios.Scenario, raw: dict) -> dict:
             problems.append(f"{where}: key `{key}` = {spec[key]!r} must be a non-empty list")
     if not problems and not all(isinstance(r, (int, float)) and r > 0 for r in spec["rtols"]):
         problems.append(f"{where}: key `rtols` = {spec['rtols']!r} must hold positive numbers")
+    for key, option in (("methods", "method"), ("integrators", "integrator")):
+        allowed = _choices(s.fmu, option)
+        unknown = [x for x in spec[key] if allowed and x not in allowed] \
+            if isinstance(spec[key], list) else []
+        if unknown:
+            problems.append(f"{where}: key `{key}` names {unknown}, which {s.fmu.name} does not "
+                            f"have; its {option} choices are {', '.join(allowed)}")
     step = spec["step"]
     if step is not None and not (isinstance(step, (int, float)) and 0 < step <= s.stop_time):
         problems.append(f"{where}: key `step` = {step!r} must be a communication step in s, "
@@ -90,6 +97,18 @@ def study_spec(s: scenarios.Scenario, raw: dict) -> dict:
     if problems:
         raise ScenarioError(problems)
     return spec
+
+
+def _choices(fmu, option: str) -> list[str]:
+    """The values an FMU's string option takes, as its model description lists them."""
+    from fmpy import read_model_description
+
+    from .fmu_core import described_choices
+
+    for v in read_model_description(str(fmu)).modelVariables:
+        if v.name == option and v.description:
+            return described_choices(v.description)
+    return []
 
 
 def load(path: Path | str, fmu_dir: Path | str = "fmus") -> tuple[scenarios.Scenario, dict]:
@@ -220,7 +239,8 @@ def run_point(row: dict, cache: Path | str) -> dict:
     out["invariant_errors"] = {}
     for name, target in row["invariants"].items():
         x = result[name]
-        err = x / x[0] - 1 if target == "initial" else x - float(target)
+        with np.errstate(divide="ignore", invalid="ignore"):  # x(0) = 0: a refused run
+            err = x / x[0] - 1 if target == "initial" else x - float(target)
         out["invariant_errors"][name] = float(np.max(np.abs(err)))
     balance = row.get("energy_balance")
     if balance:
