@@ -158,7 +158,8 @@ def test_every_option_of_every_subcommand_is_described():
 @pytest.mark.parametrize("text, words", [
     ("# a comment\ntime,torque\n0,0\n", ["first line must be the header time,torque",
                                           "Line #2"]),
-    ("time,torque\n0,0\n2,1\n1,1\n", ["row 3 of the table (time 1.0, value 1.0)"]),
+    ("time,torque\n0,0\n2,1\n1,1\n",
+     ["row 3 of the table, line 4 of the file (time 1.0, value 1.0)"]),
 ])
 def test_a_malformed_csv_input_says_what_to_fix(tmp_path, text, words):
     csv = tmp_path / "torque.csv"

@@ -105,16 +105,22 @@ def test_a_steered_native_tricycle_imposes_each_new_angle_as_python_does(native,
     # in the native FMU, values equal to rounding)
     signal = np.array([(t, 0.1984 + 0.2 * np.sin(t), 10.0) for t in np.arange(0.0, 3.01, 0.1)],
                       dtype=[("time", float), ("q4", float), ("F", float)])
-    runs = [simulate_fmu(str(fmu), stop_time=3.0, output_interval=0.1, input=signal,
-                         start_values={"integrator": "DOP853", "rtol": 1e-10,
-                                       "atol": 1e-12},
-                         output=["x", "y", "u1", "projection_energy", "n_steps"])
-            for fmu in (native["TricycleSym"], model_fmus["TricycleSym"])]
+    def run(fmu, integrator):
+        return simulate_fmu(str(fmu), stop_time=3.0, output_interval=0.1, input=signal,
+                            start_values={"integrator": integrator, "rtol": 1e-10,
+                                          "atol": 1e-12, "consistent_start": True},
+                            output=["x", "y", "u1", "projection_energy", "n_steps"])
+
+    runs = [run(fmu, "DOP853") for fmu in (native["TricycleSym"], model_fmus["TricycleSym"])]
     np.testing.assert_array_equal(runs[0]["n_steps"], runs[1]["n_steps"])
     for name in ("x", "y", "u1", "projection_energy"):
         scale = np.maximum(1.0, np.abs(runs[1][name]))
         assert np.max(np.abs(runs[0][name] - runs[1][name]) / scale) < 1e-9, name
-    assert runs[1]["projection_energy"][-1] > 0  # the new angles were imposed
+    # the native runtime on its own: another integrator's steps give the same motion (imposed
+    # only after each first internal step, the ends would part by metres)
+    other = run(native["TricycleSym"], "kutta_merson")
+    assert max(abs(other["x"][-1] - runs[0]["x"][-1]), abs(other["y"][-1] - runs[0]["y"][-1])) \
+        < 1e-6
 
 
 @pytest.mark.parametrize("method", ["none", "baumgarte"])

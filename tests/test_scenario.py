@@ -247,3 +247,16 @@ outputs = ["u1"]
     assert "check: 'max_abs_v' is not an output or input of FourBar.fmu; did you mean " \
            "'max_abs_V'?" in err
     assert "plots 'speed': 'u1' needs it among `outputs` (add it there)" in err
+
+
+def test_a_constant_input_that_is_not_finite_is_refused(fmus, tmp_path, capsys):
+    scene = write(tmp_path, "nan_constant.toml", f"""
+fmu = "{fmus['FourBar']}"
+stop_time = 1.0
+step = 0.1
+outputs = ["q1"]
+[inputs]
+torque = nan
+""")
+    assert main(["validate", str(scene)]) == 1
+    assert "inputs: input `torque`: time must be finite" in capsys.readouterr().err

@@ -162,3 +162,54 @@ def test_the_api_refuses_a_varying_steering_the_tricycle_would_not_read():
     with pytest.raises(cvfmu.ParameterError, match="switch on steer_input"):
         cvfmu.simulate("tricycle", 1.0, output_interval=0.1,
                        inputs={"q4": lambda t: 0.1 * t})
+
+
+@pytest.mark.integration
+def test_a_steering_angle_set_before_the_first_step_belongs_to_the_start(fmus):
+    """A host that sets q4 after initialization, before its first doStep (libcosim and ecos
+    set inputs before every step), gets the start of the host that set it during
+    initialization: the consistent start is made again with it."""
+    from fmu_host import Host
+
+    start = {"steer_input": True, "track_position": True, "consistent_start": True,
+             "integrator": "DOP853", "rtol": 1e-10, "atol": 1e-12}
+    ends = []
+    for during_initialization in (True, False):
+        host = Host(fmus["Tricycle"], start_values={**start, "q4": 0.5}
+                    if during_initialization else start)
+        for _ in range(20):
+            host.set("q4", 0.5)
+            host.step(0.1)
+        ends.append(host.get("x", "y", "V2", "V3"))
+        host.close()
+    assert ends[0] == pytest.approx(ends[1], rel=1e-12, abs=1e-12)
+
+
+def test_a_failed_step_keeps_the_new_input_for_its_retry():
+    """A step that fails after an input changed is retried with that change still pending:
+    the retry imposes it, as the first attempt would have."""
+    from cvfmu import Simulation
+    from cvfmu.errors import StepFailure
+
+    def steered():
+        sim = Simulation(Tricycle(Tricycle.Parameters(steer_input=True, track_position=True)),
+                         integrator="DOP853", rtol=1e-10, atol=1e-12, consistent_start=True)
+        sim.advance_to(0.1)
+        sim.set_input("q4", 0.5)
+        return sim
+
+    clean, failing = steered(), steered()
+    step, calls = failing._step, []
+
+    def fail_once(solver):
+        if not calls:
+            calls.append(1)
+            raise StepFailure("injected")
+        step(solver)
+
+    failing._step = fail_once
+    with pytest.raises(StepFailure):
+        failing.advance_to(1.0)
+    failing.advance_to(1.0)
+    clean.advance_to(1.0)
+    assert failing.outputs()["x"] == pytest.approx(clean.outputs()["x"], rel=1e-13)

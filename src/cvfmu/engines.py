@@ -135,8 +135,9 @@ def run_and_record(chain: Chain, engines: list[str], results: Path, step: float 
                 report(f"{chain.name}: {a} and {b} differ by at most {gap:.3g}")
     if runs:
         signals = list(dict.fromkeys(".".join(c.start) for c in chain.connections))
-        units = {f"{c.name}.{v.name}": v.unit or "" for c in chain.components.values()
-                 for v in c.model.modelVariables}
+        units = {f"{c.name}.{v.name}": v.unit or (v.declaredType.unit if v.declaredType
+                                                   else None) or ""
+                 for c in chain.components.values() for v in c.model.modelVariables}
         chain_plot(runs, signals, folder / "signals.png", chain.name, units)
     (folder / "summary.json").write_text(json.dumps(summary, indent=1))
     return summary

@@ -71,8 +71,9 @@ def checked_table(name: str, times, values, source=None) -> tuple[np.ndarray, np
     bad[1:] |= np.diff(t) < 0
     if np.any(bad):
         row = int(np.argmax(bad))
+        line = f", line {row + 2} of the file" if source is not None else ""  # after the header
         raise ParameterError(f"{where}: time must be finite and non-decreasing and the "
-                             f"values finite; row {row + 1} of the table (time "
+                             f"values finite; row {row + 1} of the table{line} (time "
                              f"{float(t[row])!r}, value {float(x[row])!r}) is not")
     return t, x
 

@@ -256,13 +256,18 @@ class Mechanism(abc.ABC):
         u[dependent] = u_dependent
         return q, u
 
+    #: input name -> the effect (its switch parameter) without which the input is not read
+    #: during the run; an input not named here is always read
+    effect_of_input: ClassVar[dict[str, str]] = {}
+
     def active_inputs(self) -> tuple[Signal, ...]:
         """Inputs a host may change during the run (the others keep their start value)."""
-        return self.inputs
+        return tuple(s for s in self.inputs if s.name not in self.effect_of_input
+                     or getattr(self.params, self.effect_of_input[s.name]))
 
     def effects_reading(self, name: str) -> list[str]:
         """The effects that make input ``name`` active (none: it is always read)."""
-        return []
+        return [self.effect_of_input[name]] if name in self.effect_of_input else []
 
     def check_inputs(self, w: tuple) -> None:
         """Raise :class:`ParameterError` if input values ``w`` are out of range."""

@@ -494,7 +494,7 @@ def input_table(s: Scenario, name: str, spec) -> tuple[np.ndarray, np.ndarray]:
     """(time, values) of one input from a constant, an inline table or a CSV file (a path
     from the scenario file's folder); a ValueError names the input where it is refused."""
     if isinstance(spec, (int, float)) and not isinstance(spec, bool):
-        return np.array([0.0, s.stop_time]), np.array([float(spec)] * 2)
+        return input_signals.checked_table(name, [0.0, s.stop_time], [float(spec)] * 2)
     if isinstance(spec, dict) and set(spec) == {"time", "values"}:
         return input_signals.checked_table(name, spec["time"], spec["values"])
     if isinstance(spec, str):

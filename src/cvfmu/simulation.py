@@ -197,6 +197,7 @@ class Simulation:
             arr[i] = value
         if consistent_start is None:
             consistent_start = mech.consistent_start_default
+        self.consistent = bool(consistent_start)  # again if inputs change before the first step
         if consistent_start:
             q, u = mech.consistent_start(q, u, self.w)
         return q, u
@@ -247,11 +248,15 @@ class Simulation:
             raise ParameterError(f"target time {t_target!r} lies before the current time "
                                  f"{self.t!r}")
         saved = self.get_state()
+        inputs_changed = self._inputs_changed  # kept through a failure: the retry needs it
         started = time.process_time()
         try:
             self.mech.check_inputs(self.w)
-            if self._inputs_changed and self.n_steps > 0:  # before any step: the start
-                self._impose_now()
+            if self._inputs_changed:
+                if self.n_steps == 0:
+                    self._complete_start()  # inputs set before the first step: the start's
+                else:
+                    self._impose_now()
             solver = self._solver_towards(t_target)
             while solver.status == "running":
                 t_prev, y_prev = solver.t, solver.y.copy()
@@ -268,6 +273,7 @@ class Simulation:
             self.t, self.y, self.h = float(solver.t), solver.y.copy(), solver.step_size
         except Exception as exc:  # noqa: BLE001 - generated code may raise anything (math)
             self.set_state(saved)
+            self._inputs_changed = inputs_changed
             if isinstance(exc, StepFailure):
                 raise
             what = str(exc) if isinstance(exc, CvfmuError) else f"{type(exc).__name__}: {exc}"
@@ -300,6 +306,17 @@ class Simulation:
         self.t, self.y = float(self.solver.t), self.solver.y
         self.stopped, self.t_event = True, self.t
 
+    def _complete_start(self) -> None:
+        """The consistent start again, with the inputs a host set after initialization and
+        before the first step (the start belongs to them); as given without it."""
+        if not self.consistent:
+            return
+        q, u = self.method.split(self.t, self.y, self.w)
+        q, u = self.mech.consistent_start(q, u, self.w)
+        self.y = self.method.initial_state(q, u)
+        if self.solver is not None:
+            self.solver.y = self.y  # _solver_towards re-evaluates f(t, y) there
+
     def _impose_now(self) -> None:
         """The method's post-step correction at the current time, after an input changed.
 
@@ -307,8 +324,7 @@ class Simulation:
         manifold at this instant; imposing here, as after a step, keeps the motion from
         depending on where the integrator's first step ends. For an input that moves no
         constraint the state is already on the manifold and this changes nothing. Inputs set
-        before the first step belong to the start, which is integrated as given (the paper's
-        tricycle starts off its constraints on purpose).
+        before the first step belong to the start instead (:meth:`_complete_start`).
         """
         if self.method.post_step is None:
             return
@@ -448,7 +464,7 @@ def simulate(mechanism: str, t_end: float, *, method: str = "reimpose",
             hint = (f"switch on {' or '.join(effects)} (parameters={{{effects[0]!r}: True}})"
                     if effects else "the effect that reads it is off")
             raise ParameterError(f"input `{name}` varies in time, but with these parameters "
-                                 f"{sim.mech.name} reads it only at the start: {hint}")
+                                 f"{sim.mech.name} does not read it during the run: {hint}")
     if varying and output_interval is None:
         raise ParameterError(f"input `{varying[0]}` varies in time: give `output_interval` "
                              f"(each input is held over one interval, as an FMU host does)")

@@ -74,7 +74,8 @@ def study_spec(s: scenarios.Scenario, raw: dict) -> dict:
             problems.append(f"{where}: key `{key}` names {unknown}, which {s.fmu.name} does not "
                             f"have; its {option} choices are {', '.join(allowed)}")
     step = spec["step"]
-    if step is not None and not (isinstance(step, (int, float)) and 0 < step <= s.stop_time):
+    if step is not None and not (isinstance(step, (int, float)) and not isinstance(step, bool)
+                                 and 0 < step <= s.stop_time):
         problems.append(f"{where}: key `step` = {step!r} must be a communication step in s, "
                         f"positive and at most stop_time = {s.stop_time!r}")
     if spec["compare"] is None:

@@ -110,8 +110,7 @@ class FourBar(Mechanism):
             f -= self.damping_matrix @ u
         return f
 
-    def active_inputs(self):
-        return self.inputs if self.params.crank_torque else ()
+    effect_of_input = {"torque": "crank_torque"}
 
     def qdot(self, t, q, u, w):
         return u

@@ -100,14 +100,7 @@ class Tricycle(Mechanism):
     def gamma(self, t, q, u, w):
         return self.zeros
 
-    EFFECT_OF_INPUT = {"F": "drive_force", "q4": "steer_input"}
-
-    def active_inputs(self):
-        return tuple(s for s in self.inputs
-                     if getattr(self.params, self.EFFECT_OF_INPUT[s.name]))
-
-    def effects_reading(self, name):
-        return [self.EFFECT_OF_INPUT[name]]
+    effect_of_input = {"F": "drive_force", "q4": "steer_input"}
 
     def check_inputs(self, w):
         super().check_inputs(w)

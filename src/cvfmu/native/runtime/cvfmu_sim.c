@@ -48,6 +48,7 @@ struct cvfmu_sim {
     long n_steps, n_rhs;
     double max_abs_V, max_residual, projection_energy;
     int inputs_changed;
+    int consistent;  /* the consistent start was asked: again for inputs set before step 1 */
 
     /* the integrator (scipy's OdeSolver state) */
     int has_solver, finished;
@@ -1148,6 +1149,7 @@ int cvfmu_sim_init(cvfmu_sim *s, const double *p, const int *on, const double *q
             set_error(s, "start value `%s` must be a finite number, got %s", nm, num);
             return -1;
         }
+    s->consistent = consistent;
     if (consistent && consistent_start(s, s->y, s->y + nq))
         return -1;
     if (check_start(s, s->y))
@@ -1185,7 +1187,16 @@ int cvfmu_sim_advance_to(cvfmu_sim *s, double t_target)
     }
     size_t size = cvfmu_sim_state_size(s);
     cvfmu_sim_get_state(s, s->saved);
+    int inputs_changed = s->inputs_changed;  /* kept through a failure: the retry needs it */
     int failed = 0;
+    /* Simulation._complete_start: inputs set after initialization, before the first step,
+     * belong to the start */
+    if (s->inputs_changed && s->n_steps == 0 && s->consistent) {
+        if (consistent_start(s, s->y, s->y + s->nq))
+            failed = 1;
+        else if (s->has_solver)
+            memcpy(s->sy, s->y, sizeof(double) * (size_t)s->ny);
+    }
     /* Simulation._impose_now: an input the constraints depend on (a steering angle) moved
      * the manifold at this instant; imposing here keeps the motion from depending on where
      * the integrator's first step ends; inputs set before the first step are the start's */
@@ -1236,6 +1247,7 @@ int cvfmu_sim_advance_to(cvfmu_sim *s, double t_target)
         char why[ERR_LEN];
         memcpy(why, s->err_msg, ERR_LEN);
         cvfmu_sim_set_state(s, s->saved, size);
+        s->inputs_changed = inputs_changed;
         memcpy(s->err_msg, why, ERR_LEN);
         return -1;
     }
