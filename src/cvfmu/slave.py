@@ -12,7 +12,6 @@ import atexit
 import ctypes
 import os
 import sys
-import threading
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
 from pythonfmu.enums import Fmi2Status
@@ -87,15 +86,15 @@ def _reset_interpreter_state_at_exit(resources: str, model_identifier: str,
     ``finalizePythonInterpreter``, which assigns to the destroyed pointer. That double free
     aborted a Python host at exit now and then ("corrupted double-linked list", seen in about
     one run in twenty). Calling ``finalizePythonInterpreter`` first, while the pointer is
-    alive, leaves both with nothing to free. Only where the host made the interpreter and
-    calls from its main thread: in a C host pythonfmu's own thread owns the interpreter, and
-    the host calls the function itself (see the guide's C hosts).
+    alive, leaves both with nothing to free. Only where a Python program is the host (its
+    command line is known): in a C host pythonfmu's own thread made the interpreter
+    (``Py_Initialize`` leaves ``sys.orig_argv`` empty), and the host calls the function
+    itself (see the guide's C hosts).
     """
     library = os.path.join(os.path.dirname(os.path.abspath(resources)), "binaries", platform,
                            f"{model_identifier}.so")
     if (not sys.platform.startswith("linux") or library in _FINALIZED_AT_EXIT
-            or threading.current_thread() is not threading.main_thread()
-            or not os.path.isfile(library)):
+            or not sys.orig_argv or not os.path.isfile(library)):
         return
     handle = ctypes.CDLL(library)  # the host's handle: the library stays loaded until exit
     atexit.register(handle.finalizePythonInterpreter)
