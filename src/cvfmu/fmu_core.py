@@ -330,10 +330,11 @@ class MechanismCore(UnitCore):
         for s in signals:
             self.sim.set_input(s.name, self.values[s.name])
 
-    def _tell_unused_inputs(self, t: float) -> None:
-        """An input these parameters leave unread (the tricycle's q4 without steer_input)
-        keeps its start value; a host that changes it is told so once, by a Warning."""
-        active = {s.name for s in self.sim.mech.active_inputs()}
+    def _tell_unused_inputs(self, t: float, active) -> None:
+        """An input these parameters leave unread (the tricycle's q4 without steer_input,
+        ``active``: those they read) keeps its start value; a host that changes it is told
+        so once, by a Warning."""
+        active = {s.name for s in active}
         for signal in self.sim.mech.inputs:
             name = signal.name
             if name in active or name in self.unused_inputs_told:
@@ -377,9 +378,10 @@ class MechanismCore(UnitCore):
             self.log("error", f"do_step from t = {current_time:.9g} s, but the FMU is at "
                            f"t = {sim.t:.9g} s")
             return False
-        self._tell_unused_inputs(current_time)
+        active = sim.mech.active_inputs()
+        self._tell_unused_inputs(current_time, active)
         try:
-            self._apply_inputs(sim.mech.active_inputs())
+            self._apply_inputs(active)
             sim.advance_to(current_time + step_size)
         except CvfmuError as exc:
             self.log("warning", f"{self.model_name} step [{current_time:.9g}, "

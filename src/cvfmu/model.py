@@ -238,14 +238,13 @@ class Mechanism(abc.ABC):
         """Complete the dependent q and u from the independent ones.
 
         This default completes the speeds only, for velocity constraints (the tricycle's):
-        the dependent speeds are those the violation measures are numbered by (V_k for u_k),
-        solved from G_D u_D = g - G_I u_I at q. A mechanism with holonomic constraints closes
-        its coordinates first (its own override).
+        the dependent speeds u_D (:attr:`dependent`) are solved from G_D u_D = g - G_I u_I at
+        q. A mechanism with holonomic constraints closes its coordinates first (its own
+        override).
         """
-        dependent = [v.number - 1 for v in self.violations]
+        dependent, independent = list(self.dependent), list(self.independent)
         if not dependent:
             return q, u
-        independent = [i for i in range(len(u)) if i not in dependent]
         G, g = self.constraints(0.0, q, w)
         try:
             u_dependent = np.linalg.solve(G[:, dependent], g - G[:, independent] @ u[independent])

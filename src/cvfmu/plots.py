@@ -23,6 +23,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from . import annotation  # noqa: E402
+from . import scenario as scenarios  # noqa: E402
 from .scenario import COUNTERS, EVENT_OUTPUTS  # noqa: E402
 
 EPS = np.finfo(float).eps
@@ -224,11 +225,8 @@ def violation_plot(runs: dict, violations: list[str], path: Path, title: str = "
 
 def invariant_error(result, name: str, target) -> tuple[np.ndarray, str]:
     """(error, its formula): ``name/name(0) - 1`` for target "initial", else name - target."""
-    x = result[name]
-    if target == "initial":
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return x / x[0] - 1.0, f"{name}/{name}(0) - 1"
-    return x - float(target), f"{name} - {float(target):g}"
+    formula = f"{name}/{name}(0) - 1" if target == "initial" else f"{name} - {float(target):g}"
+    return scenarios.invariant_error(result[name], target), formula
 
 
 def invariant_figure(runs: dict, invariants: dict, units: dict, title: str = ""):

@@ -490,6 +490,16 @@ def effect_values(spec: list, available: dict) -> dict[str, Any]:
     return values
 
 
+def invariant_error(x: np.ndarray, target) -> np.ndarray:
+    """The error of an `[invariants]` entry over a run's history ``x``: x / x(0) - 1 for the
+    target "initial", else x - target (NaN where x(0) = 0: a relative error of nothing)."""
+    x = np.asarray(x, dtype=float)
+    if target == "initial":
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return x / x[0] - 1.0
+    return x - float(target)
+
+
 def input_table(s: Scenario, name: str, spec) -> tuple[np.ndarray, np.ndarray]:
     """(time, values) of one input from a constant, an inline table or a CSV file (a path
     from the scenario file's folder); a ValueError names the input where it is refused."""

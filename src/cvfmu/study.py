@@ -239,9 +239,7 @@ def run_point(row: dict, cache: Path | str) -> dict:
     out["mescd"] = _mescd(result, ref, row)
     out["invariant_errors"] = {}
     for name, target in row["invariants"].items():
-        x = result[name]
-        with np.errstate(divide="ignore", invalid="ignore"):  # x(0) = 0: a refused run
-            err = x / x[0] - 1 if target == "initial" else x - float(target)
+        err = scenarios.invariant_error(result[name], target)  # x(0) = 0 in a refused run
         out["invariant_errors"][name] = float(np.max(np.abs(err)))
     balance = row.get("energy_balance")
     if balance:
