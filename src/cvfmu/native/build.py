@@ -24,10 +24,10 @@ from ..fmu_core import choices_description
 from ..fmu_documentation import add_documentation
 
 RUNTIME = Path(__file__).resolve().parent / "runtime"
-#: the runtime's files (the FMI headers come from fmpy's copy of the standard's)
-RUNTIME_SOURCES = ("cvfmu_fmi2.c", "cvfmu_sim.c", "cvfmu_linalg.c")
-RUNTIME_HEADERS = ("cvfmu_model.h", "cvfmu_fmu.h", "cvfmu_sim.h", "cvfmu_linalg.h",
-                   "cvfmu_tableaux.h")
+#: the runtime's files, every one in runtime/ (the FMI headers come from fmpy's copy of the
+#: standard's)
+RUNTIME_SOURCES = tuple(sorted(path.name for path in RUNTIME.glob("*.c")))
+RUNTIME_HEADERS = tuple(sorted(path.name for path in RUNTIME.glob("*.h")))
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 MODEL_SOURCE = "model.c"
 FMU_TABLE = "fmu_table.c"
