@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cvfmu import chains, engines
+from cvfmu.chains import ssp as chains, engines
 from cvfmu.mechanisms import mechanism_class
 from cvfmu.partners import SpeedController
-from cvfmu.simulation import Simulation, make_parameters
+from cvfmu.engine.simulation import Simulation, make_parameters
 
 SSP = Path(__file__).resolve().parent.parent / "scenarios" / "chains" / "fourbar_pi.ssp"
 

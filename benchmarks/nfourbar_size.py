@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 import cvfmu
-from cvfmu.methods import MassMetric, impose
+from cvfmu.engine.methods import MassMetric, impose
 from cvfmu.symbolic import compile_model
 
 MAKER = Path(__file__).resolve().parent.parent / "models" / "benchmarks" / "nfourbar.py"

@@ -68,7 +68,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.integrate._ivp.ivp import METHODS as SCIPY_METHODS
 
-from cvfmu.build import build_model_fmu
+from cvfmu.fmi.build import build_model_fmu
 from cvfmu.symbolic import compile_model, load_model_file
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -14,7 +14,7 @@ import time
 
 import cvfmu
 from cvfmu.mechanisms import mechanism_class
-from cvfmu.simulation import Simulation
+from cvfmu.engine.simulation import Simulation
 
 SCENES = {"fourbar": dict(t_end=200.0), "tricycle": dict(t_end=120.0),
           "beam": dict(t_end=1.0, parameters={"n_modes": 6})}

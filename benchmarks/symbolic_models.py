@@ -64,7 +64,7 @@ def instantiation_time(fmu: Path, repeats: int = 5) -> tuple[float, float]:
 
 def rhs_times() -> dict[str, tuple[float, float]]:
     from cvfmu.mechanisms import FourBar
-    from cvfmu.methods import make_method
+    from cvfmu.engine.methods import make_method
     from cvfmu.symbolic import compile_model
 
     generated, _ = compile_model(ROOT / "models" / "fourbar.py")

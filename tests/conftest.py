@@ -38,7 +38,7 @@ def fourbar_reimpose_1000():
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory):
     """The built-in FMUs built into a fresh folder, by name (FourBar, Tricycle...)."""
-    from cvfmu.build import build_all
+    from cvfmu.fmi.build import build_all
 
     built = build_all(tmp_path_factory.mktemp("fmus"))
     return {p.stem: p for p in built}
@@ -47,7 +47,7 @@ def fmus(tmp_path_factory):
 @pytest.fixture(scope="session")
 def fmus3(tmp_path_factory):
     """The built-in FMUs as FMI 3.0 builds, by name."""
-    from cvfmu.build import build_all
+    from cvfmu.fmi.build import build_all
 
     return {p.stem: p for p in build_all(tmp_path_factory.mktemp("fmi3"), fmi_version=3)}
 
@@ -77,7 +77,7 @@ def run_scene(folder, name, fmus, results):
     """Run scenarios/<folder>/<name>.toml through fmpy: (summary by variant, CSV by variant)."""
     from pathlib import Path
 
-    from cvfmu import runner, scenario
+    from cvfmu.scenes import runner, scenario
 
     path = Path(__file__).resolve().parent.parent / "scenarios" / folder / f"{name}.toml"
     s = scenario.load(path, next(iter(fmus.values())).parent)

@@ -11,7 +11,7 @@ from fmpy import simulate_fmu
 
 import reference_andrews as andrews
 import reference_caraxis
-from cvfmu.build import build_model_fmu
+from cvfmu.fmi.build import build_model_fmu
 
 ROOT = Path(__file__).resolve().parent.parent
 TIGHT = {"integrator": "DOP853", "rtol": 1e-12, "atol": 1e-14}
@@ -160,7 +160,7 @@ def test_a_study_reports_the_test_sets_digits_against_its_published_values(model
     """`published` end values give each point the test set's mescd: the digits grow with
     the tolerance (about one per decade of rtol for DOP853 here) and reach 9 at rtol 1e-10;
     a published name that is not an output is refused, naming the key."""
-    from cvfmu import study
+    from cvfmu.scenes import study
     from cvfmu.errors import ScenarioError
 
     published = "\n".join(f"{k} = {v!r}" for k, v in CARAXIS_REFERENCE.items() if k[0] != "v")

@@ -22,7 +22,7 @@ HORIZON = 0.4    # [s]: the weave's phase omega T stays below pi up to 6.3 m/s (
 @pytest.fixture(scope="module")
 def bicycle_fmu(tmp_path_factory):
     """Bicycle.fmu built from the model file with a fresh cache (a first derivation)."""
-    from cvfmu.build import build_model_fmu
+    from cvfmu.fmi.build import build_model_fmu
 
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv("CVFMU_CACHE", str(tmp_path_factory.mktemp("bicycle_cache")))

@@ -10,7 +10,7 @@ import fmpy
 import numpy as np
 import pytest
 
-from cvfmu.host_env import c_host_environment
+from cvfmu.fmi.host_env import c_host_environment
 
 SOURCE = Path(__file__).resolve().parent / "c_host" / "fmi2_host.c"
 NAMES = ["q1", "q2", "q3", "u1", "u2", "u3", "V2", "V3", "KE", "max_abs_V"]

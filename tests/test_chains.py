@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cvfmu import chains, engines
+from cvfmu.chains import ssp as chains, engines
 from cvfmu.partners import PathDriver, SpeedController
 
 ROOT = Path(__file__).resolve().parent.parent

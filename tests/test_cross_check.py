@@ -18,7 +18,7 @@ MODELS = ["Beam", "FourBar", "PathDriver", "SpeedController", "Tricycle"]
 
 @pytest.fixture(scope="module")
 def cross_check_dir(fmus, tmp_path_factory):
-    from cvfmu.cross_check import write_all
+    from cvfmu.fmi.cross_check import write_all
 
     out = tmp_path_factory.mktemp("cross_check")
     write_all(sorted(fmus.values()), out / "xc")

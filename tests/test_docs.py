@@ -31,7 +31,7 @@ def test_the_guide_builds_without_a_warning_and_holds_the_api_reference(tmp_path
     assert built.stderr == ""
     api = (tmp_path / "html" / "api.html").read_text()
     for name in ("cvfmu.simulate", "cvfmu.Simulation", "cvfmu.symbolic.Model",
-                 "cvfmu.scenario.load", "cvfmu.study.run_study"):
+                 "cvfmu.scenes.scenario.load", "cvfmu.scenes.study.run_study"):
         assert f'id="{name}"' in api, f"{name} missing from the API reference"
 
 
@@ -66,9 +66,9 @@ def test_every_example_of_the_guide_runs(page, top_folder):
 
 
 def test_the_docstring_examples_run():
-    import cvfmu.simulation
+    import cvfmu.api
 
-    failed, attempted = doctest.testmod(cvfmu.simulation, optionflags=DOCTEST_FLAGS)
+    failed, attempted = doctest.testmod(cvfmu.api, optionflags=DOCTEST_FLAGS)
     assert attempted > 0
     assert failed == 0
 
@@ -120,13 +120,13 @@ def documented_names(page: str, heading: str) -> set[str]:
 
 
 def test_the_guide_names_every_key_a_scenario_may_have():
-    from cvfmu import scenario
+    from cvfmu.scenes import scenario
 
     assert documented_names("scenarios.md", "Every key") == set(scenario.TOP_KEYS)
 
 
 def test_the_guide_names_every_study_key_and_column():
-    from cvfmu import study
+    from cvfmu.scenes import study
 
     assert documented_names("studies.md", "The `[study]` keys") == set(study.DEFAULTS)
     columns = documented_names("studies.md", "`study.csv`, column by column")

@@ -141,7 +141,7 @@ def test_pythonfmu3s_default_array_setter_needs_the_workaround():
     if tuple(int(x) for x in np.__version__.split(".")[:2]) >= (2, 4):
         with pytest.raises(TypeError, match="newshape"):
             probe.set_float64([vr], [1.0, 2.0, 3.0])
-    from cvfmu.slave3 import MechanismSlave3
+    from cvfmu.fmi.fmi3 import MechanismSlave3
 
     class FourBar3(MechanismSlave3):
         mechanism = "fourbar"
@@ -153,7 +153,7 @@ def test_pythonfmu3s_default_array_setter_needs_the_workaround():
 
 
 def test_a_chain_of_fmi3_fmus_is_refused_naming_each_component(fmus3, tmp_path):
-    from cvfmu import chains
+    from cvfmu.chains import ssp as chains
     from test_chains import make_chain
 
     ssp = make_chain(fmus3, tmp_path, "fourbar_pi")
@@ -172,7 +172,7 @@ if __name__ == "__main__":
 
 
 def test_fmi3_fmus_declare_their_effects_and_violations_like_the_fmi2_ones(fmus, fmus3):
-    from cvfmu import annotation
+    from cvfmu.fmi import annotation
 
     for name in ("FourBar", "Tricycle", "Beam"):
         assert annotation.read(fmus3[name]) == annotation.read(fmus[name]), name

@@ -15,10 +15,10 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-from cvfmu.fmu_core import BASE_UNITS
-from cvfmu.fmu_documentation import ENTRY, index_html
-from cvfmu.integrators import INTEGRATORS
-from cvfmu.methods import METHODS
+from cvfmu.fmi.core import BASE_UNITS
+from cvfmu.fmi.documentation import ENTRY, index_html
+from cvfmu.engine.integrators import INTEGRATORS
+from cvfmu.engine.methods import METHODS
 from cvfmu.native.build import NATIVE_INTEGRATORS, NATIVE_METHODS, compiler
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -213,8 +213,8 @@ def test_fmi3_declares_the_fmi2_ranges_base_units_and_default_experiment(fmus, f
 
 
 def test_every_unit_of_the_built_in_fmus_has_its_base_units():
-    from cvfmu.build import BUILT_IN
-    from cvfmu.fmu_core import MechanismCore, PartnerCore
+    from cvfmu.fmi.build import BUILT_IN
+    from cvfmu.fmi.core import MechanismCore, PartnerCore
 
     for name, (kind, target, _) in BUILT_IN.items():
         core = (MechanismCore if kind == "mechanism" else PartnerCore)(target, name,

@@ -6,7 +6,7 @@ import pytest
 import sympy as sp
 
 from cvfmu.mechanisms import FourBar
-from cvfmu.methods import impose
+from cvfmu.engine.methods import impose
 from conftest import run
 
 L = 0.2

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cvfmu import scenario
+from cvfmu.scenes import scenario
 from conftest import EPS, run_scene as _run_scene
 
 pytestmark = pytest.mark.integration

@@ -4,7 +4,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.integrate._ivp.rk import rk_step
 
-from cvfmu.integrators import INTEGRATORS, KuttaMerson
+from cvfmu.engine.integrators import INTEGRATORS, KuttaMerson
 from conftest import run
 from cvfmu.mechanisms import FourBar
 

@@ -278,7 +278,7 @@ def test_the_c_host_runs_the_native_fourbar_without_preloading_python(native, tm
 def test_the_native_fourbar_drives_the_pi_chain_in_every_engine(native, fmus, tmp_path):
     """scenarios/chains/fourbar_pi with the native FourBar beside the Python SpeedController:
     fmpy, libcosim and ecos run it, and each gives what the chain of Python FMUs gives."""
-    from cvfmu import chains, engines
+    from cvfmu.chains import ssp as chains, engines
 
     folders = {}
     for kind, fourbar in (("native", native["FourBar"]), ("python", fmus["FourBar"])):

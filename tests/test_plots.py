@@ -5,7 +5,7 @@ import re
 import numpy as np
 import pytest
 
-from cvfmu import plots
+from cvfmu.scenes import plots
 
 UNIT = re.compile(r"\[[^\]]+\]")
 UNITS = {"q1": "rad", "x": "m", "u1": "m/s", "V2": "m/s", "V3": "rad/s", "KE": "J",
@@ -168,7 +168,7 @@ u1 = "initial"
 @pytest.mark.integration
 def test_a_run_writes_its_figures_with_the_fmus_units_and_the_inputs(fmus, tmp_path,
                                                                      monkeypatch):
-    from cvfmu import runner, scenario
+    from cvfmu.scenes import runner, scenario
 
     path = tmp_path / "steered.toml"
     path.write_text(STEERED.format(fmu=fmus["Tricycle"]))

@@ -7,8 +7,8 @@ import numpy as np
 from hypothesis import HealthCheck, assume, given, settings, strategies as st
 
 from cvfmu.mechanisms import Beam, FourBar, Tricycle
-from cvfmu.methods import RANK_CUTOFF
-from cvfmu.simulation import Simulation
+from cvfmu.engine.rank import RANK_CUTOFF
+from cvfmu.engine.simulation import Simulation
 from conftest import EPS
 
 # derandomized: CI sees the same examples every run (derandomize=False explores new ones)

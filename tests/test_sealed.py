@@ -184,7 +184,7 @@ TWO_BUILDS = """<?xml version="1.0" encoding="UTF-8"?>
 def test_two_builds_of_one_fmu_in_one_chain(builds, tmp_path, engine):
     """FourBar from the checkout and from the changed copy, coupled in one chain: each keeps
     its own f1 (the loop closes at lD = 0.6 m; the changed copy adds 1 m)."""
-    from cvfmu import chains, engines
+    from cvfmu.chains import ssp as chains, engines
 
     fmus, _, changed, _ = builds
     folder = tmp_path / "fmus"

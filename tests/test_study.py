@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from cvfmu import study
+from cvfmu.scenes import study
 
 pytestmark = pytest.mark.integration
 
@@ -134,7 +134,7 @@ def test_a_rerun_after_the_input_file_or_the_fmu_changed_recomputes(fmus, tmp_pa
     GUID: a changed file or a rebuilt FMU gives the numbers of a fresh results folder."""
     import shutil
 
-    from cvfmu.build import build_all
+    from cvfmu.fmi.build import build_all
 
     scene = tmp_path / "tiny.toml"
     scene.write_text(TINY.format(fmu=fmus["FourBar"]))

@@ -17,7 +17,7 @@ import cvfmu
 import reference_rolling_disk as disk_reference
 import reference_slider_crank as crank_reference
 from cvfmu.mechanisms import FourBar, Tricycle
-from cvfmu.simulation import make_parameters
+from cvfmu.engine.simulation import make_parameters
 from cvfmu.symbolic import Model, ModelError, Output, Parameter, compile_model, load_model_file
 from cvfmu.symbolic.cache import generated_path
 
@@ -345,7 +345,7 @@ def test_more_bad_models_are_refused_before_anything_is_built(case, expected, tm
 def test_an_exception_in_generated_code_refuses_the_step_and_keeps_the_state():
     """acos leaves its domain during the motion: math raises ValueError, which must become a
     refused step with the state as it was, never an exception out of an FMI call."""
-    from cvfmu.fmu_core import MechanismCore
+    from cvfmu.fmi.core import MechanismCore
 
     x, v = me.dynamicsymbols("x v")
     model = Model.from_equations("Escapes", q=[x], u=[v], M=sm.Matrix([[1]]),

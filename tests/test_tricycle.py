@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from cvfmu.mechanisms import Tricycle
-from cvfmu.methods import impose
+from cvfmu.engine.methods import impose
 from conftest import EPS, run
 
 PAPER = {"paper_c31": True}

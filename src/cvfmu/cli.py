@@ -9,8 +9,8 @@ from .errors import CvfmuError, ScenarioError
 
 
 def _build(args) -> int:
-    from .build import build_all, build_model_fmu
-    from .chains import pack_all
+    from .fmi.build import build_all, build_model_fmu
+    from .chains.ssp import pack_all
 
     if args.native:
         from .native.build import build_native_fmu
@@ -39,7 +39,7 @@ def _build(args) -> int:
     if args.fmi == 3:
         return 0  # cross-check files and chains are made from the FMI 2.0 FMUs
     if args.cross_check:
-        from .cross_check import write_all
+        from .fmi.cross_check import write_all
 
         for folder in write_all(built, Path(args.cross_check)):
             print(f"cross-check files in {folder}")
@@ -50,7 +50,7 @@ def _build(args) -> int:
 
 
 def _load_all(paths, fmu_dir):
-    from . import scenario
+    from .scenes import scenario
 
     loaded, problems = [], []
     for path in paths:
@@ -62,8 +62,8 @@ def _load_all(paths, fmu_dir):
 
 
 def _validate(args) -> int:
-    from .chains import ChainError, load
-    from .study import study_spec
+    from .chains.ssp import ChainError, load
+    from .scenes.study import study_spec
 
     chains = [p for p in args.scenarios if str(p).endswith(".ssp")]
     loaded, problems = _load_all([p for p in args.scenarios if p not in chains], args.fmus)
@@ -91,8 +91,8 @@ def _validate(args) -> int:
 
 def _run_chain(path, args) -> int:
     """Run one .ssp in each engine asked for; CSV per engine; the engines compared."""
-    from .chains import ChainError, load
-    from .engines import ENGINES, run_and_record
+    from .chains.ssp import ChainError, load
+    from .chains.engines import ENGINES, run_and_record
 
     engines = list(ENGINES) if args.engine == "all" else args.engine.split(",")
     try:
@@ -110,7 +110,7 @@ def _run_chain(path, args) -> int:
 
 
 def _run(args) -> int:
-    from . import runner
+    from .scenes import runner
 
     failures = 0
     for path in args.scenarios:
@@ -146,7 +146,7 @@ def _run(args) -> int:
 def _study(args) -> int:
     import json
 
-    from . import study
+    from .scenes import study
 
     if args.regenerate:
         for path in args.scenarios:
@@ -175,14 +175,14 @@ def _study(args) -> int:
 
 
 def _host_env(args) -> int:
-    from .host_env import shell_lines
+    from .fmi.host_env import shell_lines
 
     print(shell_lines())
     return 0
 
 
 def _report(args) -> int:
-    from .report import write_report
+    from .scenes.report import write_report
 
     print(f"wrote {write_report(args.results)}")
     return 0

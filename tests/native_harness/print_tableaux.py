@@ -1,12 +1,12 @@
 """Print the Runge-Kutta tableaux the native runtime uses as C data (17 significant digits,
-which round-trips every double): Kutta-Merson from cvfmu.integrators, RK45 and DOP853 from
+which round-trips every double): Kutta-Merson from cvfmu.engine.integrators, RK45 and DOP853 from
 scipy's own classes. Run: python tests/native_harness/print_tableaux.py > .../cvfmu_tableaux.h
 """
 import numpy as np
 import scipy
 from scipy.integrate import DOP853, RK45
 
-from cvfmu.integrators import KuttaMerson
+from cvfmu.engine.integrators import KuttaMerson
 
 
 def arr(name, values):
@@ -20,7 +20,7 @@ def arr(name, values):
 
 def main():
     print("/* Runge-Kutta tableaux as data, printed by tests/native_harness/print_tableaux.py")
-    print(f" * from cvfmu.integrators.KuttaMerson and scipy {scipy.__version__}'s RK45 and DOP853")
+    print(f" * from cvfmu.engine.integrators.KuttaMerson and scipy {scipy.__version__}'s RK45 and DOP853")
     print(" * (17 significant digits: every coefficient is the same double as in Python).")
     print(" * A is row-major n_stages x n_stages; E has n_stages + 1 entries (the last weighs")
     print(" * f(t + h, y_new)). Included by cvfmu_sim.c only. */")

@@ -1,7 +1,7 @@
 """The mechanisms: the paper's three built in, by registry name, and any symbolic model."""
 from pathlib import Path
 
-from ..model import Mechanism, registered
+from ..engine.model import Mechanism, registered
 from .beam import Beam
 from .fourbar import FourBar
 from .tricycle import Tricycle

@@ -36,7 +36,7 @@ from scipy.integrate import quad
 from scipy.optimize import brentq, root
 
 from ..errors import ParameterError
-from ..model import Mechanism, Signal, violation_measure, parameter, switch
+from ..engine.model import Mechanism, Signal, violation_measure, parameter, switch
 
 MAX_MODES = 6
 # lambda_j L of the clamped-free beam (roots of cos z cosh z = -1), the paper's table

@@ -32,7 +32,7 @@ import numpy as np
 from scipy.optimize import root
 
 from ..errors import ParameterError
-from ..model import Mechanism, Signal, violation_measure, parameter, switch
+from ..engine.model import Mechanism, Signal, violation_measure, parameter, switch
 
 
 @dataclasses.dataclass

@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from ..errors import ParameterError
-from ..model import Mechanism, Signal, violation_measure, parameter, switch
+from ..engine.model import Mechanism, Signal, violation_measure, parameter, switch
 
 
 @dataclasses.dataclass

@@ -20,8 +20,8 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 from ..errors import CvfmuError
-from ..fmu_core import choices_description
-from ..fmu_documentation import add_documentation
+from ..fmi.core import choices_description
+from ..fmi.documentation import add_documentation
 
 RUNTIME = Path(__file__).resolve().parent / "runtime"
 #: the runtime's files, every one in runtime/ (the FMI headers come from fmpy's copy of the
@@ -166,7 +166,7 @@ def build_native_fmu(model, dest: Path, name: str | None = None) -> Path:
     import fmpy
     from fmpy.build import build_platform_binary
 
-    from ..build import _rewrite_model_description, build_model_fmu
+    from ..fmi.build import _rewrite_model_description, build_model_fmu
     from ..symbolic import load_model_file
     from .ccode import generated_c_path
 
@@ -222,7 +222,7 @@ def build_native_fmu(model, dest: Path, name: str | None = None) -> Path:
 
 def add_native_licences(fmu: Path) -> None:
     """cvfmu's licence; the FMI headers carry theirs in their text."""
-    from ..build import PACKAGE_DIR
+    from ..fmi.build import PACKAGE_DIR
 
     with zipfile.ZipFile(fmu, "a", zipfile.ZIP_DEFLATED) as archive:
         archive.writestr("documentation/licenses/cvfmu.txt",

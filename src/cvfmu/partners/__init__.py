@@ -5,7 +5,7 @@ A partner is a discrete-time block: parameters, inputs and outputs as :class:`Si
 outputs at its end. Outputs never depend on the inputs of the same instant (no direct
 feedthrough), so any master's ordering (Jacobi or Gauss-Seidel) sees the same values.
 """
-from ..model import registered
+from ..engine.model import registered
 from .path_driver import PathDriver
 from .speed_controller import SpeedController
 

@@ -5,7 +5,7 @@ import math
 from typing import Any, ClassVar
 
 from ..errors import ParameterError
-from ..model import Signal, validate_parameters
+from ..engine.model import Signal, validate_parameters
 
 
 class Partner:

@@ -30,7 +30,7 @@ import math
 
 import numpy as np
 
-from ..model import Signal, parameter
+from ..engine.model import Signal, parameter
 from .base import Partner
 
 

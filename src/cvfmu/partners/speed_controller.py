@@ -16,7 +16,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from ..model import Signal, parameter
+from ..engine.model import Signal, parameter
 from .base import Partner
 
 

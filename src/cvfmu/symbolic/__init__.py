@@ -4,7 +4,7 @@ Describe the mechanism with ``sympy.physics.mechanics`` (a ``System``) or with e
 expressions, declare its parameters, inputs, outputs and effects, and hand the
 :class:`Model` to :func:`cvfmu.simulate` or ``cvfmu build path/to/model.py``. The
 equations are derived and printed once (:mod:`.model`, :mod:`.codegen`), cached by content
-(:mod:`.cache`), and run as generated code (:mod:`cvfmu.mechanisms.generated`): an FMU never
+(:mod:`.cache`), and run as generated code (:mod:`cvfmu.symbolic.generated`): an FMU never
 needs sympy.
 """
 from __future__ import annotations
@@ -49,7 +49,7 @@ def compile_model(model) -> tuple[type, Path]:
     The start is checked here, before anything is built: the mass matrix must be positive
     definite there and ``consistent_start`` must close.
     """
-    from ..mechanisms.generated import load_generated
+    from .generated import load_generated
     from .cache import generated_path
 
     if not isinstance(model, Model):

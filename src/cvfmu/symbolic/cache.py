@@ -27,7 +27,7 @@ def _generator_key() -> str:
     import sympy
 
     here = Path(__file__).parent
-    files = sorted(here.glob("*.py")) + [here.parent / "mechanisms" / "generated.py"]
+    files = sorted(here.glob("*.py"))  # generated.py, which reads a module, among them
     digest = hashlib.sha256(f"{GENERATOR_VERSION}:{sympy.__version__}".encode())
     for path in files:
         digest.update(path.read_bytes())

@@ -1,6 +1,6 @@
 """Print a derived model as a Python module that needs only numpy and math to run.
 
-Each function of :class:`cvfmu.mechanisms.generated.GeneratedMechanism`'s interface is
+Each function of :class:`cvfmu.symbolic.generated.GeneratedMechanism`'s interface is
 printed once, with common subexpressions eliminated (``sympy.cse``) over all the entries it
 returns. Subexpressions of the parameters alone are hoisted into ``<function>_constants(p)``,
 which the mechanism evaluates once per parameter set, so a step computes only what moves.

@@ -44,10 +44,11 @@ from typing import Any
 
 import numpy as np
 
-from . import annotation, input_signals
-from .errors import ScenarioError
-from .fmpy_logging import default_logger_restored
-from .simulation import COUNTERS as SIMULATION_COUNTERS
+from ..fmi import annotation
+from ..engine import input_signals
+from ..errors import ScenarioError
+from ..fmi.fmpy_logging import default_logger_restored
+from ..engine.simulation import COUNTERS as SIMULATION_COUNTERS
 
 COUNTERS = list(SIMULATION_COUNTERS)  # every cvfmu FMU outputs them
 TOP_KEYS = {"description": str, "fmu": str, "stop_time": (int, float), "step": (int, float),
@@ -127,7 +128,7 @@ class Scenario:
     invariants: dict[str, float | str]
     paper: dict[str, dict[str, float]]
     plots: list[dict] = dataclasses.field(default_factory=list)
-    study: dict = dataclasses.field(default_factory=dict)  # see cvfmu.study
+    study: dict = dataclasses.field(default_factory=dict)  # see cvfmu.scenes.study
 
 
 def _type_problem(where: str, key: str, value, expected) -> str | None:

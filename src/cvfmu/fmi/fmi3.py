@@ -1,6 +1,6 @@
 """FMI 3.0 co-simulation slaves (pythonfmu3) from the same FMU logic as the FMI 2.0 ones.
 
-:mod:`cvfmu.fmu_core` does the work; this module maps it onto pythonfmu3. The variables are
+:mod:`cvfmu.fmi.core` does the work; this module maps it onto pythonfmu3. The variables are
 those of the FMI 2.0 FMUs, with three differences FMI 3.0 allows or requires:
 
 * a ``time`` variable (causality independent), which FMI 3.0 requires;
@@ -18,8 +18,8 @@ import numpy as np
 from pythonfmu3 import (Boolean, Dimension, Fmi3Causality, Fmi3Slave, Fmi3Status,
                         Fmi3Variability, Float64, Int32, String, Unit)
 
-from .fmu_core import BASE_UNITS, INPUT, OUTPUT, PARAMETER, MechanismCore, PartnerCore
-from .slave import CoreCalls, _balance_entry_module_refcount, _reset_interpreter_state_at_exit
+from .core import BASE_UNITS, INPUT, OUTPUT, PARAMETER, MechanismCore, PartnerCore
+from .fmi2 import CoreCalls, _balance_entry_module_refcount, _reset_interpreter_state_at_exit
 
 TYPES = {float: Float64, int: Int32, bool: Boolean, str: String}
 ROLES = {  # role -> kind -> (causality, variability)

@@ -2,8 +2,8 @@
 
 :class:`MechanismCore` serves any mechanism, :class:`PartnerCore` any partner block (a
 controller or a driver). Each declares its variables once, as data (:func:`mechanism_layout`,
-:func:`partner_layout`: a list of :class:`Variable`), and an FMI binding (:mod:`cvfmu.slave`
-for FMI 2.0, :mod:`cvfmu.slave3` for FMI 3.0) registers that table with its exporter and
+:func:`partner_layout`: a list of :class:`Variable`), and an FMI binding (:mod:`cvfmu.fmi.fmi2`
+for FMI 2.0, :mod:`cvfmu.fmi.fmi3` for FMI 3.0) registers that table with its exporter and
 hands the FMI calls on to the core; values live in ``core.values`` by variable name.
 
 Variables of a mechanism (FMI names are part of the interface):
@@ -28,13 +28,13 @@ import sys
 
 import numpy as np
 
-from .errors import CvfmuError, ParameterError
-from .integrators import INTEGRATORS
-from .mechanisms import mechanism_class
-from .methods import METHODS
-from .model import effects, gain_names
-from .partners import partner_class
-from .simulation import Options, Simulation, make_parameters
+from ..errors import CvfmuError, ParameterError
+from ..engine.integrators import INTEGRATORS
+from ..mechanisms import mechanism_class
+from ..engine.methods import METHODS
+from ..engine.model import effects, gain_names
+from ..partners import partner_class
+from ..engine.simulation import Options, Simulation, make_parameters
 
 PARAMETER, INPUT, OUTPUT = "parameter", "input", "output"
 

@@ -1,4 +1,4 @@
-"""Run a chain (:mod:`cvfmu.chains`) in one of three co-simulation engines.
+"""Run a chain (:mod:`cvfmu.chains.ssp`) in one of three co-simulation engines.
 
 * ``fmpy``: a fixed-step master on fmpy's FMU2Slave. fmpy's own ``simulate_ssp`` ignores
   the SSD's parameter bindings and fails on an unconnected input, so cvfmu steps the FMUs
@@ -27,8 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .chains import Chain
-from .errors import CvfmuError
+from .ssp import Chain
+from ..errors import CvfmuError
 
 class EngineError(CvfmuError, RuntimeError):
     """An engine could not run a chain (not installed, a failed step...)."""
@@ -105,7 +105,7 @@ def run_and_record(chain: Chain, engines: list[str], results: Path, step: float 
     difference). ``report`` gets one line per engine and per comparison."""
     import json
 
-    from .plots import chain_plot
+    from ..scenes.plots import chain_plot
 
     folder = Path(results) / "chains" / chain.name
     runs, summary = {}, {"chain": chain.name, "ssp": str(chain.path), "engines": {},
@@ -225,7 +225,7 @@ def _fmpy_get(slave, variable):
 # -- libcosim ---------------------------------------------------------------------------------
 def _run_libcosim(chain, h, n, recorded):
     try:
-        from .extras import require
+        from ..extras import require
 
         require("libcosimpy", "chains", "engine libcosim")
         from libcosimpy.CosimExecution import CosimExecution

@@ -7,7 +7,7 @@ it loaded before. pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0) packs them; the FM
 model description is then completed with what pythonfmu leaves out (units, InitialUnknowns,
 the cvfmu annotation), so that ``fmpy validate`` finds no problems; the FMI 3.0 one with the
 parameters' ranges and the annotation. Last, ``documentation/index.html`` is written from the
-final model description (:mod:`cvfmu.fmu_documentation`).
+final model description (:mod:`cvfmu.fmi.documentation`).
 """
 from __future__ import annotations
 
@@ -22,10 +22,10 @@ from xml.etree import ElementTree
 from pythonfmu import FmuBuilder
 
 from .annotation import annotate
-from .fmu_core import BASE_UNITS, OPTION_BOUNDS, MechanismCore, PartnerCore
-from .fmu_documentation import add_documentation
+from .core import BASE_UNITS, OPTION_BOUNDS, MechanismCore, PartnerCore
+from .documentation import add_documentation
 
-PACKAGE_DIR = Path(__file__).resolve().parent
+PACKAGE_DIR = Path(__file__).resolve().parents[1]  # the cvfmu package, copied into each FMU
 NOT_PACKED = ("native",)  # the native FMUs' builder and C runtime: no Python FMU runs them
 CAPABILITIES = dict(canHandleVariableCommunicationStepSize=True, canGetAndSetFMUstate=True,
                     canSerializeFMUstate=True)
@@ -54,15 +54,15 @@ class {name}({bases}):
                                            step_size={step!r})
 '''
 BINDINGS = {  # FMI version -> (imports, binding module, base class by kind, extra bases)
-    2: ("from pythonfmu.default_experiment import DefaultExperiment", "slave",
+    2: ("from pythonfmu.default_experiment import DefaultExperiment", "fmi.fmi2",
         {"mechanism": "MechanismSlave", "partner": "PartnerSlave"}, ""),
     # pythonfmu3's builder finds the slave class by the name Fmi3Slave among its bases
-    3: ("from pythonfmu3 import DefaultExperiment, Fmi3Slave", "slave3",
+    3: ("from pythonfmu3 import DefaultExperiment, Fmi3Slave", "fmi.fmi3",
         {"mechanism": "MechanismSlave3", "partner": "PartnerSlave3"}, ", Fmi3Slave"),
 }
 GENERATED_TARGET = "load_generated(Path(__file__).with_name({module!r}))"  # beside the script
 GENERATED_IMPORTS = ("from pathlib import Path\n\n"
-                     "from {package}.mechanisms.generated import load_generated\n")
+                     "from {package}.symbolic.generated import load_generated\n")
 
 
 def package_digest(fmi_version: int, fmu_name: str) -> str:
@@ -131,7 +131,7 @@ def build_unit(name: str, kind: str, target, experiment, dest: Path, fmi_version
                                             **CAPABILITIES))
             complete_model_description(fmu, core.units, core.effects, core.violations, bounds)
         else:
-            from .extras import require
+            from ..extras import require
 
             Fmu3Builder = require("pythonfmu3", "fmi3", "cvfmu build --fmi 3").FmuBuilder
             fmu = Path(Fmu3Builder.build_FMU(script, dest=dest, project_files=files,
@@ -163,7 +163,7 @@ def build_model_fmu(model, dest: Path, fmi_version: int = 2) -> Path:
     The model is derived and generated (or taken from the cache), checked at its start,
     and packed as the generated module plus a written entry script: no sympy in the FMU.
     """
-    from .symbolic import compile_model, load_model_file
+    from ..symbolic import compile_model, load_model_file
 
     model_file = None if hasattr(model, "derive") else Path(model).name
     if model_file is not None:
@@ -201,7 +201,7 @@ def parameter_bounds(parameters_class) -> dict[str, tuple]:
 def complete_model_description(fmu: Path, units: dict[str, str], effects_of=None,
                                violations=(), bounds=None) -> None:
     """Add UnitDefinitions (with base units), unit attributes, parameter ranges,
-    InitialUnknowns and the cvfmu annotation (:mod:`cvfmu.annotation`) to the FMU's XML."""
+    InitialUnknowns and the cvfmu annotation (:mod:`cvfmu.fmi.annotation`) to the FMU's XML."""
     _rewrite_model_description(fmu, lambda root: _complete(root, units, effects_of or {},
                                                            violations, bounds or {}))
 

@@ -27,7 +27,7 @@ from xml.etree import ElementTree
 import fmpy
 from fmpy.ssp.ssd import read_ssd
 
-from .errors import CvfmuError
+from ..errors import CvfmuError
 
 SSD = "SystemStructure.ssd"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

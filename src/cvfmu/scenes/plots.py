@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from .extras import require
+from ..extras import require
 
 matplotlib = require("matplotlib", "plots", "cvfmu's figures")
 
@@ -22,7 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from . import annotation  # noqa: E402
+from ..fmi import annotation  # noqa: E402
 from . import scenario as scenarios  # noqa: E402
 from .scenario import COUNTERS, EVENT_OUTPUTS  # noqa: E402
 

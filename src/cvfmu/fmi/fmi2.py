@@ -1,8 +1,8 @@
 """FMI 2.0 co-simulation slaves (pythonfmu) for cvfmu's mechanisms and partner blocks.
 
-An entry script written by :mod:`cvfmu.build` subclasses :class:`MechanismSlave` (naming the
+An entry script written by :mod:`cvfmu.fmi.build` subclasses :class:`MechanismSlave` (naming the
 mechanism) or :class:`PartnerSlave` (naming the partner); what the FMU does lives in a core of
-:mod:`cvfmu.fmu_core`, shared with the FMI 3.0 slaves of :mod:`cvfmu.slave3`. This module
+:mod:`cvfmu.fmi.core`, shared with the FMI 3.0 slaves of :mod:`cvfmu.fmi.fmi3`. This module
 registers the core's variable table with pythonfmu (types, causalities) and maps its
 messages onto log statuses.
 """
@@ -17,7 +17,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
 from pythonfmu.enums import Fmi2Status
 from pythonfmu.variables import Boolean, Integer, Real, String
 
-from .fmu_core import INPUT, OUTPUT, PARAMETER, MechanismCore, PartnerCore
+from .core import INPUT, OUTPUT, PARAMETER, MechanismCore, PartnerCore
 
 TYPES = {float: Real, int: Integer, bool: Boolean, str: String}
 ROLES = {  # role -> kind -> (causality, variability)

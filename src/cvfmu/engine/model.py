@@ -14,7 +14,7 @@ acceleration constraints  G u' = gamma = g' - G' u              Eq. (12)
 holonomic constraints     Phi(q, t) = 0, Phi_q A = G (if any)
 ========================  ====================================  ==========
 
-A mechanism knows physics only; the methods in :mod:`cvfmu.methods` know
+A mechanism knows physics only; the methods in :mod:`cvfmu.engine.methods` know
 this matrix form only. Mechanisms hold no state: the input values ``w`` (a tuple in the
 order of :attr:`Mechanism.inputs`) are passed to every function that reads them.
 """
@@ -27,7 +27,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .errors import ParameterError
+from ..errors import ParameterError
+from .rank import RANK_CUTOFF  # the imposition's rank decision, here too
 
 
 def parameter(default: float, unit: str, description: str, *, positive: bool = False,
@@ -287,8 +288,6 @@ class Mechanism(abc.ABC):
 
     def violation_and_residual(self, t, q, u, w) -> tuple[np.ndarray, np.ndarray]:
         """(V of Eq. 13, G u - g in the constraints' own units): see :meth:`violation`."""
-        from .methods import RANK_CUTOFF  # the imposition's rank decision, here too
-
         G, g = self.constraints(t, q, w)
         residual = G @ u - g
         G_D = G[:, self.dependent]

@@ -14,11 +14,9 @@ from typing import Any, Callable, Mapping
 import numpy as np
 from scipy.optimize import brentq
 
-from .errors import CvfmuError, ParameterError, StepFailure
-from .input_signals import input_function
+from ..errors import CvfmuError, ParameterError, StepFailure
 from .integrators import INTEGRATORS, make_solver, real_stability_limit, retarget
 from .methods import METHODS, make_method
-from .mechanisms import mechanism_class
 from .model import Mechanism, names, registered
 
 COUNTERS = ("n_steps", "n_rhs", "max_abs_V", "max_residual", "projection_energy")
@@ -36,7 +34,7 @@ def make_parameters(cls: type, values: Mapping[str, Any] | None):
     return cls(**values)
 
 
-def _positive(name: str, value) -> float:
+def positive_finite(name: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) \
             or not math.isfinite(value) or not value > 0:
         raise ParameterError(f"`{name}` must be a positive finite number, got {value!r}")
@@ -50,7 +48,7 @@ class Options:
     Parameters
     ----------
     method : {'none', 'baumgarte', 'reimpose', 'eliminate'}
-    integrator : one of :data:`cvfmu.integrators.INTEGRATORS`
+    integrator : one of :data:`cvfmu.engine.integrators.INTEGRATORS`
     rtol, atol : float
         Tolerances handed to the integrator.
     project_positions : bool
@@ -75,8 +73,8 @@ class Options:
         problems = []
         for check in (lambda: registered(METHODS, "method", self.method),
                       lambda: registered(INTEGRATORS, "integrator", self.integrator),
-                      lambda: object.__setattr__(self, "rtol", _positive("rtol", self.rtol)),
-                      lambda: object.__setattr__(self, "atol", _positive("atol", self.atol))):
+                      lambda: object.__setattr__(self, "rtol", positive_finite("rtol", self.rtol)),
+                      lambda: object.__setattr__(self, "atol", positive_finite("atol", self.atol))):
             try:
                 check()
             except ParameterError as exc:
@@ -90,9 +88,9 @@ class Simulation:
 
     Parameters
     ----------
-    mechanism : Mechanism, or what :func:`cvfmu.mechanisms.mechanism_class` takes
-        A mechanism instance, or a built-in name, a mechanism class, a symbolic model or a
-        model file (made with its default parameters).
+    mechanism : Mechanism
+        The mechanism instance (:class:`cvfmu.Simulation` also takes a built-in name, a
+        mechanism class, a symbolic model or a model file).
     options : Options, optional
         How to integrate it; or give its fields as keywords (``method="none"``...).
     start : mapping of coordinate/speed name to value, optional
@@ -123,7 +121,8 @@ class Simulation:
         elif option_values:
             options = dataclasses.replace(options, **option_values)
         if not isinstance(mechanism, Mechanism):
-            mechanism = mechanism_class(mechanism)()
+            raise ParameterError(f"the engine's Simulation takes a Mechanism, got "
+                                 f"{mechanism!r}; cvfmu.Simulation also takes its name")
         self.options = options
         self.mech = mechanism
         self.inputs = {s.name: float(s.start) for s in mechanism.inputs}  # held over a step
@@ -404,103 +403,3 @@ class Simulation:
         self.t_event = math.nan if state["t_event"] is None else float(state["t_event"])
         self.solver = None
         self._inputs_changed = False
-
-
-class SimulationResult(np.ndarray):
-    """A structured array (``time`` first, then the outputs) with run facts in ``info``:
-    n_steps, n_rhs, max_abs_V, cpu_time, status ('ok' or 'failed') and message."""
-
-    def __array_finalize__(self, obj):
-        self.info = getattr(obj, "info", {})
-
-
-def simulate(mechanism: str, t_end: float, *, method: str = "reimpose",
-             integrator: str = "kutta_merson", rtol: float = 1e-8, atol: float = 1e-10,
-             output_interval: float | None = None, parameters: Mapping[str, Any] | None = None,
-             start: Mapping[str, float] | None = None, inputs: Mapping[str, Any] | None = None,
-             consistent_start: bool | None = None, project_positions: bool = False,
-             alpha=0.0, beta=0.0, outputs=None) -> SimulationResult:
-    """Simulate a mechanism of the paper from 0 to ``t_end``.
-
-    ``inputs`` maps an input's name to a number, a CSV file, a ``(time, values)`` table or a
-    function of time (:mod:`cvfmu.input_signals`); a varying input is sampled at the start of
-    each output interval and held over it.
-    ``outputs`` names the outputs to compute and record (None: all).
-    ``output_interval=None`` records after every accepted integration step; otherwise
-    outputs are recorded on the grid k * output_interval, each reached exactly.
-    A failed step ends the run early: the rows up to the last good time are returned
-    with ``info['status'] == 'failed'`` and the reason in ``info['message']``.
-
-    Examples
-    --------
-    The paper's four-bar over 10 s, re-imposed after every step, stays on its constraints:
-
-    >>> import cvfmu
-    >>> r = cvfmu.simulate("fourbar", 10.0, integrator="DOP853", output_interval=1.0)
-    >>> r.info["status"], bool(r.info["max_abs_V"] < 1e-15), len(r)
-    ('ok', True, 11)
-    """
-    cls = mechanism_class(mechanism)
-    t_end = float(t_end)
-    if not (math.isfinite(t_end) and t_end > 0):
-        raise ParameterError(f"`t_end` must be a positive finite time in s, got {t_end!r}")
-    mech = cls(make_parameters(cls.Parameters, parameters))
-    known = [s.name for s in mech.inputs]
-    signals = {}
-    for name, spec in (inputs or {}).items():
-        if name not in known:  # before the form: the name is the likelier slip
-            raise ParameterError(f"unknown input {name!r} for {mech.name}; allowed: "
-                                 f"{', '.join(known) or 'none (it has no inputs)'}")
-        signals[name] = input_function(name, spec)
-    sim = Simulation(mech, method=method, integrator=integrator, rtol=rtol, atol=atol,
-                     start=start, consistent_start=consistent_start,
-                     project_positions=project_positions, alpha=alpha, beta=beta,
-                     outputs=outputs, inputs={n: f(0.0) for n, (f, _) in signals.items()})
-    varying = sorted(n for n, (_, constant) in signals.items() if not constant)
-    read = {s.name for s in sim.mech.active_inputs()}
-    for name in varying:
-        if name not in read:  # the FMU would hold it at its start value: say so, as it does
-            effects = sim.mech.effects_reading(name)
-            hint = (f"switch on {' or '.join(effects)} (parameters={{{effects[0]!r}: True}})"
-                    if effects else "the effect that reads it is off")
-            raise ParameterError(f"input `{name}` varies in time, but with these parameters "
-                                 f"{sim.mech.name} does not read it during the run: {hint}")
-    if varying and output_interval is None:
-        raise ParameterError(f"input `{varying[0]}` varies in time: give `output_interval` "
-                             f"(each input is held over one interval, as an FMU host does)")
-
-    def apply_inputs(t):
-        for name, (value, _) in signals.items():
-            sim.set_input(name, value(t))
-
-    apply_inputs(0.0)
-    rows = [sim.outputs()]
-    status, message = "ok", ""
-    try:
-        if output_interval is None:
-            sim.advance_to(t_end, on_step=lambda s: rows.append(s.outputs()))
-        else:
-            interval = _positive("output_interval", output_interval)
-            n_out = int(round(t_end / interval))
-            grid = [k * interval for k in range(1, n_out + 1)]
-            if not math.isclose(grid[-1], t_end, rel_tol=1e-12):
-                grid.append(t_end)
-            for t in grid:
-                if varying:
-                    apply_inputs(sim.t)
-                sim.advance_to(t)
-                rows.append(sim.outputs())
-                if sim.stopped:
-                    break
-    except StepFailure as exc:
-        status, message = "failed", str(exc)
-    dtype = [(n, np.float64) for n in sim.output_names]
-    result = np.array([tuple(r[n] for n in sim.output_names) for r in rows],
-                      dtype=dtype).view(SimulationResult)
-    # a diagnostic that was not tracked is NaN, never a 0 that reads as a result
-    untracked = {} if sim.track_violation else {name: math.nan for name in DIAGNOSTICS}
-    result.info = {**sim._counters(), **untracked, "t_event": sim.t_event,
-                   "step_limit": sim.step_limit, "note": sim.stiffness_note,
-                   "cpu_time": sim.cpu_time, "status": status, "message": message,
-                   "warnings": list(sim.notes)}
-    return result

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import annotation
-from .fmpy_logging import default_logger_restored
+from ..fmi import annotation
+from ..fmi.fmpy_logging import default_logger_restored
 from .scenario import (COUNTERS, EVENT_OUTPUTS, Scenario, Variant, effect_values, fmu_effects,
                        input_table, log_read_here)
 
@@ -148,7 +148,7 @@ def run(s: Scenario, results: Path | str = "results", progress: bool = True) -> 
             runs[variant.name] = result
         summary["variants"].append(entry)
         (out / "summary.json").write_text(json.dumps(summary, indent=2))  # kept if later fail
-    from .extras import MissingExtra
+    from ..extras import MissingExtra
 
     try:
         from . import plots

@@ -17,9 +17,9 @@ from html import escape
 from pathlib import Path
 from xml.etree import ElementTree
 
-from . import __version__
+from .. import __version__
 from .annotation import read_root
-from .fmu_core import CHOICE_OPTIONS, described_choices
+from .core import CHOICE_OPTIONS, described_choices
 
 ENTRY = "documentation/index.html"
 COLUMNS = ("name", "causality", "variability", "type", "start", "unit", "min", "max",

@@ -2,7 +2,7 @@
 
 :mod:`cvfmu.symbolic` derives a model once and prints it as a module of plain functions
 (numpy and math only) with its layout as data (``LAYOUT``). This module turns such a module
-into a :class:`~cvfmu.model.Mechanism` class; it never imports sympy, so an FMU that
+into a :class:`~cvfmu.engine.model.Mechanism` class; it never imports sympy, so an FMU that
 carries a generated module runs wherever numpy and scipy do.
 """
 from __future__ import annotations
@@ -17,7 +17,7 @@ import numpy as np
 from scipy.optimize import root
 
 from ..errors import ParameterError
-from ..model import Mechanism, Signal, parameter, switch
+from ..engine.model import Mechanism, Signal, parameter, switch
 
 #: the functions of a generated module, each with a ``<name>_constants(p)``
 FUNCTIONS = ("qdot", "speed_map", "mass_matrix", "forces", "constraints", "gamma",

@@ -15,7 +15,7 @@ from typing import Callable
 
 import numpy as np
 
-from .errors import ParameterError
+from ..errors import ParameterError
 
 FORMS = ("a number, a CSV file path (columns time,<input>), a (time, values) pair of "
          "sequences, or a function of time")

@@ -44,7 +44,7 @@ import numpy as np
 
 from . import runner
 from . import scenario as scenarios
-from .errors import ScenarioError
+from ..errors import ScenarioError
 
 DEFAULTS = {"methods": ["none", "baumgarte", "reimpose"],
             "integrators": ["kutta_merson", "DOP853", "Radau"],
@@ -104,7 +104,7 @@ def _choices(fmu, option: str) -> list[str]:
     """The values an FMU's string option takes, as its model description lists them."""
     from fmpy import read_model_description
 
-    from .fmu_core import described_choices
+    from ..fmi.core import described_choices
 
     for v in read_model_description(str(fmu)).modelVariables:
         if v.name == option and v.description:
@@ -306,7 +306,7 @@ def run_study(path: Path | str, results: Path | str = "results", fmu_dir="fmus",
         bar.update(1)
 
     if scheduler:
-        from .extras import require
+        from ..extras import require
 
         distributed = require("dask.distributed", "dask", "a study with --scheduler")
         Client, dask_completed = distributed.Client, distributed.as_completed
