@@ -39,7 +39,7 @@ def test_bad_values_are_printed_by_a_default_fmpy_host(fmus, start, expected):
 EXITS = """
 import sys, fmpy
 fmpy.simulate_fmu(sys.argv[1], stop_time=0.2)
-slaves = [m for name, m in sys.modules.items() if name.startswith("cvfmu_") and name.endswith(".slave")]
+slaves = [m for name, m in sys.modules.items() if name.startswith("cvfmu_") and name.endswith(".fmi.fmi2")]
 print(sorted(p.rsplit("/", 1)[-1] for m in slaves for p in m._FINALIZED_AT_EXIT))
 """
 
