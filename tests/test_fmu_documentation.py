@@ -15,7 +15,7 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-from cvfmu.fmi.core import BASE_UNITS
+from cvfmu.fmi.interface import BASE_UNITS
 from cvfmu.fmi.documentation import ENTRY, index_html
 from cvfmu.engine.integrators import INTEGRATORS
 from cvfmu.engine.methods import METHODS

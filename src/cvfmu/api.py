@@ -15,7 +15,8 @@ import numpy as np
 from .engine import simulation as engine
 from .engine.input_signals import input_function
 from .engine.model import Mechanism
-from .engine.simulation import DIAGNOSTICS, Options, positive_finite, make_parameters
+from .engine.options import positive_finite
+from .engine.simulation import DIAGNOSTICS, Options, make_parameters
 from .errors import ParameterError, StepFailure
 from .mechanisms import mechanism_class
 
@@ -41,18 +42,19 @@ class SimulationResult(np.ndarray):
         self.info = getattr(obj, "info", {})
 
 
-def simulate(mechanism: str, t_end: float, *, method: str = "reimpose",
-             integrator: str = "kutta_merson", rtol: float = 1e-8, atol: float = 1e-10,
-             output_interval: float | None = None, parameters: Mapping[str, Any] | None = None,
+def simulate(mechanism, t_end: float, *, output_interval: float | None = None,
+             parameters: Mapping[str, Any] | None = None,
              start: Mapping[str, float] | None = None, inputs: Mapping[str, Any] | None = None,
-             consistent_start: bool | None = None, project_positions: bool = False,
-             alpha=0.0, beta=0.0, outputs=None) -> SimulationResult:
+             outputs=None, **options) -> SimulationResult:
     """Simulate a mechanism of the paper from 0 to ``t_end``.
 
     ``inputs`` maps an input's name to a number, a CSV file, a ``(time, values)`` table or a
     function of time (:mod:`cvfmu.engine.input_signals`); a varying input is sampled at the start of
     each output interval and held over it.
     ``outputs`` names the outputs to compute and record (None: all).
+    ``options`` are those of :class:`cvfmu.Options` (``method``, ``integrator``, ``rtol``,
+    ``atol``, ``consistent_start``, each method's own: ``alpha``, ``beta``,
+    ``project_positions``), each with its declared default.
     ``output_interval=None`` records after every accepted integration step; otherwise
     outputs are recorded on the grid k * output_interval, each reached exactly.
     A failed step ends the run early: the rows up to the last good time are returned
@@ -79,10 +81,8 @@ def simulate(mechanism: str, t_end: float, *, method: str = "reimpose",
             raise ParameterError(f"unknown input {name!r} for {mech.name}; allowed: "
                                  f"{', '.join(known) or 'none (it has no inputs)'}")
         signals[name] = input_function(name, spec)
-    sim = Simulation(mech, method=method, integrator=integrator, rtol=rtol, atol=atol,
-                     start=start, consistent_start=consistent_start,
-                     project_positions=project_positions, alpha=alpha, beta=beta,
-                     outputs=outputs, inputs={n: f(0.0) for n, (f, _) in signals.items()})
+    sim = Simulation(mech, start=start, outputs=outputs,
+                     inputs={n: f(0.0) for n, (f, _) in signals.items()}, **options)
     varying = sorted(n for n, (_, constant) in signals.items() if not constant)
     read = {s.name for s in sim.mech.active_inputs()}
     for name in varying:

@@ -21,6 +21,13 @@ from scipy.integrate._ivp.rk import MAX_FACTOR, MIN_FACTOR, SAFETY, RungeKutta  
 # the base of scipy's RK23/RK45 and its step-size controller constants, see tests
 
 from .model import registered
+from .options import Option
+
+#: the options every integrator reads (tolerances, unitless: relative and in y's units)
+INTEGRATOR_OPTIONS = (
+    Option("rtol", float, 1e-8, "relative tolerance of the integrator", "1", positive=True),
+    Option("atol", float, 1e-10, "absolute tolerance of the integrator", "1", positive=True),
+)
 
 
 class KuttaMerson(RungeKutta):

@@ -27,6 +27,7 @@ from scipy.linalg.lapack import dpotrf, dpotrs
 
 from ..errors import ParameterError, StepFailure
 from .model import Mechanism, registered
+from .options import Option
 from .rank import RANK_CUTOFF, WELL_CONDITIONED
 
 
@@ -106,12 +107,9 @@ class Method:
     """
 
     name = ""
-
-    @classmethod
-    def create(cls, mechanism: Mechanism, *, project_positions: bool, alpha, beta) -> "Method":
-        """The method for ``mechanism`` from the options every method is offered; each
-        takes the ones it uses (:func:`make_method` has already refused the others)."""
-        return cls(mechanism)
+    #: the options this method reads (:class:`~cvfmu.engine.options.Option`), handed to its
+    #: constructor as keywords
+    options: tuple[Option, ...] = ()
 
     def __init__(self, mechanism: Mechanism):
         self.notes = []
@@ -186,15 +184,13 @@ class Baumgarte(Method):
     """
 
     name = "baumgarte"
+    options = (Option("alpha", float, 0.0, "Baumgarte gain alpha", "1/s", per_constraint=True),
+               Option("beta", float, 0.0, "Baumgarte gain beta", "1/s", per_constraint=True))
 
-    @classmethod
-    def create(cls, mechanism, *, project_positions, alpha, beta):
-        return cls(mechanism, alpha, beta)
-
-    def __init__(self, mechanism: Mechanism, alpha, beta):
+    def __init__(self, mechanism: Mechanism, alpha=0.0, beta=0.0):
         super().__init__(mechanism)
-        self.alpha = _gains("alpha", alpha, self.m)
-        self.beta = _gains("beta", beta, self.m)
+        self.alpha = gains("alpha", alpha, self.m)
+        self.beta = gains("beta", beta, self.m)
         self._integral = bool(np.any(self.beta != 0.0))
 
     @property
@@ -237,10 +233,8 @@ class Reimpose(Method):
     """
 
     name = "reimpose"
-
-    @classmethod
-    def create(cls, mechanism, *, project_positions, alpha, beta):
-        return cls(mechanism, project_positions)
+    options = (Option("project_positions", bool, False,
+                      "also project q onto Phi(q) = 0 (holonomic only)", exclusive=True),)
 
     def __init__(self, mechanism: Mechanism, project_positions: bool = False,
                  position_tol: float = 1e-14, max_newton: int = 20):
@@ -376,7 +370,8 @@ class Eliminate(Method):
                                self.quadrature_rates(t, q, u, w)])
 
 
-def _gains(name: str, values, m: int) -> np.ndarray:
+def gains(name: str, values, m: int) -> np.ndarray:
+    """A per-constraint option's values: one number for all m constraints, or m numbers."""
     arr = np.atleast_1d(np.asarray(values, dtype=float))
     if arr.size == 1:
         arr = np.full(m, float(arr[0]))
@@ -388,15 +383,24 @@ def _gains(name: str, values, m: int) -> np.ndarray:
     return arr
 
 
-def make_method(name: str, mechanism: Mechanism, *, project_positions: bool = False,
-                alpha=0.0, beta=0.0) -> Method:
-    """The method object for ``name`` (one of :data:`METHODS`)."""
+def make_method(name: str, mechanism: Mechanism, **options) -> Method:
+    """The method object for ``name`` (one of :data:`METHODS`) with the options of any
+    method (:func:`method_options`): it takes its own; another method's exclusive option,
+    when set, is refused."""
     cls = registered(METHODS, "method", name)
-    if project_positions and name != "reimpose":
-        raise ParameterError(f"`project_positions` works with method 'reimpose' only, "
-                             f"got method {name!r}")
-    return cls.create(mechanism, project_positions=project_positions, alpha=alpha, beta=beta)
+    owners = method_options()
+    for option_name, value in options.items():
+        owner, option = owners[option_name]
+        if option.exclusive and owner != name and value != option.default:
+            raise ParameterError(f"`{option_name}` works with method {owner!r} only, "
+                                 f"got method {name!r}")
+    return cls(mechanism, **{o.name: options[o.name] for o in cls.options if o.name in options})
 
 
 #: the methods by name
 METHODS = {cls.name: cls for cls in (NoSuppression, Baumgarte, Reimpose, Eliminate)}
+
+
+def method_options() -> dict[str, tuple[str, Option]]:
+    """Every method's options: option name -> (the method that declares it, the option)."""
+    return {o.name: (cls.name, o) for cls in METHODS.values() for o in cls.options}

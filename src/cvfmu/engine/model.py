@@ -114,6 +114,8 @@ class Signal:
     description: str
     start: float = 0.0
     number: int | None = None
+    minimum: float | None = None  # an input's range, where it has one (checked on set)
+    maximum: float | None = None
 
 
 def violation_measure(number: int, unit: str, description: str) -> Signal:

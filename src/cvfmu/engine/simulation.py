@@ -15,9 +15,11 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..errors import CvfmuError, ParameterError, StepFailure
-from .integrators import INTEGRATORS, make_solver, real_stability_limit, retarget
-from .methods import METHODS, make_method
-from .model import Mechanism, names, registered
+from .integrators import (INTEGRATOR_OPTIONS, INTEGRATORS, make_solver, real_stability_limit,
+                          retarget)
+from .methods import METHODS, make_method, method_options
+from .model import Mechanism, names
+from .options import Option
 
 COUNTERS = ("n_steps", "n_rhs", "max_abs_V", "max_residual", "projection_energy")
 DIAGNOSTICS = ("max_abs_V", "max_residual")  # cost a solve per step: kept only if asked
@@ -34,53 +36,60 @@ def make_parameters(cls: type, values: Mapping[str, Any] | None):
     return cls(**values)
 
 
-def positive_finite(name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) \
-            or not math.isfinite(value) or not value > 0:
-        raise ParameterError(f"`{name}` must be a positive finite number, got {value!r}")
-    return float(value)
+#: the options of the simulation itself: which method and which integrator, and the start
+SIMULATION_OPTIONS = (
+    Option("method", str, "reimpose", "constraint method", choices=tuple(METHODS)),
+    Option("integrator", str, "kutta_merson", "integrator", choices=tuple(INTEGRATORS)),
+    Option("consistent_start", bool, None, "complete the dependent q and u from the "
+                                           "independent ones (default: the mechanism's own "
+                                           "choice, as the paper starts it)"),
+)
 
 
-@dataclasses.dataclass(frozen=True)
-class Options:
-    """How a mechanism is integrated; checked when made (a ParameterError names the option).
+def all_options() -> tuple[Option, ...]:
+    """Every option, in the order :class:`Options` takes them: the simulation's, the
+    integrators', then each method's."""
+    return (SIMULATION_OPTIONS + INTEGRATOR_OPTIONS
+            + tuple(option for _, option in method_options().values()))
 
-    Parameters
-    ----------
-    method : {'none', 'baumgarte', 'reimpose', 'eliminate'}
-    integrator : one of :data:`cvfmu.engine.integrators.INTEGRATORS`
-    rtol, atol : float
-        Tolerances handed to the integrator.
-    project_positions : bool
-        With ``reimpose``, also project q onto Phi(q) = 0 (holonomic constraints only).
-    alpha, beta : float or one per constraint
-        Baumgarte's gains (Eq. 25).
-    consistent_start : bool, optional
-        Complete the dependent q and u from the independent ones
-        (default: the mechanism's own choice, as the paper starts it).
-    """
 
-    method: str = "reimpose"
-    integrator: str = "kutta_merson"
-    rtol: float = 1e-8
-    atol: float = 1e-10
-    project_positions: bool = False
-    alpha: Any = 0.0
-    beta: Any = 0.0
-    consistent_start: bool | None = None
+def reserved_names() -> set[str]:
+    """The names a simulation's results and options use, which no signal of a mechanism may
+    take: time, the options, the counters and the end event's outputs."""
+    return {"time", *(o.name for o in all_options()), *COUNTERS, "stopped", "t_event"}
 
-    def __post_init__(self):
-        problems = []
-        for check in (lambda: registered(METHODS, "method", self.method),
-                      lambda: registered(INTEGRATORS, "integrator", self.integrator),
-                      lambda: object.__setattr__(self, "rtol", positive_finite("rtol", self.rtol)),
-                      lambda: object.__setattr__(self, "atol", positive_finite("atol", self.atol))):
-            try:
-                check()
-            except ParameterError as exc:
-                problems += exc.problems
-        if problems:  # every bad option, one line each
-            raise ParameterError(problems)
+
+def _check_options(self):
+    problems = []
+    for option in all_options():
+        if option.per_constraint:
+            continue  # checked against the number of constraints, by the method
+        try:
+            object.__setattr__(self, option.name, option.check(getattr(self, option.name)))
+        except ParameterError as exc:
+            problems += exc.problems
+    if problems:  # every bad option, one line each
+        raise ParameterError(problems)
+
+
+def _options_doc() -> str:
+    lines = ["How a mechanism is integrated; checked when made (a ParameterError names the "
+             "option).", "", "Made from the options' declarations (:mod:`cvfmu.engine.options`):",
+             "", "Parameters", "----------"]
+    for option in all_options():
+        kind = ("float or one per constraint" if option.per_constraint
+                else f"{{{', '.join(repr(c) for c in option.choices)}}}" if option.choices
+                else option.kind.__name__)
+        unit = f" [{option.unit}]" if option.unit not in ("", "1") else ""
+        lines += [f"{option.name} : {kind}", f"    {option.description}{unit}; default "
+                                             f"{option.default!r}."]
+    return "\n".join(lines)
+
+
+Options = dataclasses.make_dataclass(
+    "Options", [(o.name, object, dataclasses.field(default=o.default)) for o in all_options()],
+    frozen=True, namespace={"__post_init__": _check_options, "__doc__": _options_doc(),
+                            "__module__": __name__})
 
 
 class Simulation:
@@ -131,9 +140,8 @@ class Simulation:
         self.w = tuple(self.inputs.values())
         self.integrator = options.integrator
         self.rtol, self.atol = options.rtol, options.atol
-        self.method = make_method(options.method, mechanism,
-                                  project_positions=options.project_positions,
-                                  alpha=options.alpha, beta=options.beta)
+        self.method = make_method(options.method, mechanism, **{
+            name: getattr(options, name) for name in method_options()})
         q, u = self._start_values(start, options.consistent_start)
         self.t = float(t0)
         self.y = self.method.initial_state(q, u)

@@ -11,18 +11,17 @@ final model description (:mod:`cvfmu.fmi.documentation`).
 """
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import shutil
 import tempfile
 import zipfile
 from pathlib import Path
-from xml.etree import ElementTree
 
 from pythonfmu import FmuBuilder
 
-from .annotation import annotate
-from .core import BASE_UNITS, OPTION_BOUNDS, MechanismCore, PartnerCore
+from ..mechanisms import mechanism_class
+from ..partners import partner_class
+from . import description, interface
 from .documentation import add_documentation
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1]  # the cvfmu package, copied into each FMU
@@ -114,30 +113,26 @@ def build_unit(name: str, kind: str, target, experiment, dest: Path, fmi_version
     entry_module = f"{name}_{hashlib.sha256(text.encode()).hexdigest()[:12]}"
     dest = Path(dest).resolve()
     dest.mkdir(parents=True, exist_ok=True)
-    core = (MechanismCore if kind == "mechanism" else PartnerCore)(target, name,
-                                                                   lambda *_: None)
+    table = (interface.of_mechanism(mechanism_class(target)) if kind == "mechanism"
+             else interface.of_partner(partner_class(target)))
     with tempfile.TemporaryDirectory(prefix="cvfmu_build_") as tmp:
         script = Path(tmp) / f"{entry_module}.py"
         script.write_text(text)
         files = [clean_package(tmp, package)]
         if generated is not None:
             files.append(Path(shutil.copyfile(generated, Path(tmp) / generated.name)))
-        bounds = parameter_bounds((core.mech_class if kind == "mechanism"
-                                   else core.partner_class).Parameters)
-        if kind == "mechanism":
-            bounds.update(OPTION_BOUNDS)
         if fmi_version == 2:
             fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=files,
                                             **CAPABILITIES))
-            complete_model_description(fmu, core.units, core.effects, core.violations, bounds)
+            description.rewrite(fmu, lambda root: description.python_fmi2_description(
+                root, table))
         else:
             from ..extras import require
 
             Fmu3Builder = require("pythonfmu3", "fmi3", "cvfmu build --fmi 3").FmuBuilder
             fmu = Path(Fmu3Builder.build_FMU(script, dest=dest, project_files=files,
                                              **CAPABILITIES3))
-            _rewrite_model_description(fmu, lambda root: _complete3(root, core.effects,
-                                                                    core.violations, bounds))
+            description.rewrite(fmu, lambda root: description.complete_fmi3(root, table))
     add_licences(fmu, "pythonfmu" if fmi_version == 2 else "pythonfmu3")
     add_documentation(fmu, model_file=model_file)
     return fmu
@@ -181,94 +176,3 @@ def build_all(dest: Path | None = None, fmi_version: int = 2) -> list[Path]:
     dest = Path(dest) if dest else (Path("fmus") if fmi_version == 2 else Path("fmus/fmi3"))
     return [build_unit(name, kind, target, experiment, dest, fmi_version)
             for name, (kind, target, experiment) in BUILT_IN.items()]
-
-
-def parameter_bounds(parameters_class) -> dict[str, tuple]:
-    """name -> (min, max) of each parameter with a range (None where open); a positive one
-    has min 0 (FMI's bounds are inclusive: the value 0 itself is still refused)."""
-    bounds = {}
-    for field in dataclasses.fields(parameters_class):
-        meta = field.metadata
-        low = meta.get("minimum")
-        if meta.get("positive") and low is None:
-            low = 0.0
-        high = meta.get("maximum")
-        if low is not None or high is not None:
-            bounds[field.name] = (low, high)
-    return bounds
-
-
-def complete_model_description(fmu: Path, units: dict[str, str], effects_of=None,
-                               violations=(), bounds=None) -> None:
-    """Add UnitDefinitions (with base units), unit attributes, parameter ranges,
-    InitialUnknowns and the cvfmu annotation (:mod:`cvfmu.fmi.annotation`) to the FMU's XML."""
-    _rewrite_model_description(fmu, lambda root: _complete(root, units, effects_of or {},
-                                                           violations, bounds or {}))
-
-
-def _rewrite_model_description(fmu: Path, change) -> None:
-    """Apply ``change(root)`` to the FMU's modelDescription.xml, in place."""
-    with zipfile.ZipFile(fmu) as archive:
-        entries = {info.filename: archive.read(info) for info in archive.infolist()}
-    root = ElementTree.fromstring(entries["modelDescription.xml"])
-    change(root)
-    ElementTree.indent(root)
-    entries["modelDescription.xml"] = ElementTree.tostring(root, encoding="utf-8",
-                                                           xml_declaration=True)
-    tmp = fmu.with_suffix(".fmu.tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as archive:
-        for name, data in entries.items():
-            archive.writestr(name, data)
-    tmp.replace(fmu)
-
-
-def _complete(root, units, effects_of, violations, bounds) -> None:
-    used = sorted({u for u in units.values() if u})
-    definitions = ElementTree.Element("UnitDefinitions")
-    for unit in used:
-        element = ElementTree.SubElement(definitions, "Unit", name=unit)
-        if unit in BASE_UNITS:
-            ElementTree.SubElement(element, "BaseUnit",
-                                   {k: str(v) for k, v in BASE_UNITS[unit].items()})
-    position = list(root).index(root.find("CoSimulation")) + 1
-    root.insert(position, definitions)
-    annotate(root, effects_of, violations)
-    outputs = []
-    for index, variable in enumerate(root.find("ModelVariables"), start=1):
-        real = variable.find("Real")
-        unit = units.get(variable.get("name"), "")
-        if real is not None and unit:
-            real.set("unit", unit)
-        number = real if real is not None else variable.find("Integer")
-        if number is not None:
-            _set_range(number, bounds.get(variable.get("name")), float if number is real
-                       else int)
-        if variable.get("causality") == "output":
-            outputs.append(index)
-    structure = root.find("ModelStructure")
-    initial = ElementTree.SubElement(structure, "InitialUnknowns")
-    for index in outputs:
-        ElementTree.SubElement(initial, "Unknown", index=str(index))
-
-
-def _complete3(root, effects_of, violations, bounds) -> None:
-    """The FMI 3.0 model description's completion: the parameters' ranges (pythonfmu3 0.3.4's
-    variables take no min or max) and the cvfmu annotation; pythonfmu3 writes the units, base
-    units included, and the initial unknowns itself."""
-    for variable in root.find("ModelVariables"):
-        if variable.tag in ("Float64", "Int32"):
-            _set_range(variable, bounds.get(variable.get("name")),
-                       float if variable.tag == "Float64" else int)
-    for unit in root.iterfind("UnitDefinitions/Unit"):
-        base = unit.find("BaseUnit")
-        if base is not None and unit.get("name") not in BASE_UNITS:
-            unit.remove(base)  # pythonfmu3 writes an empty one, which would say unitless
-    annotate(root, effects_of, violations)
-
-
-def _set_range(number, bounds, kind) -> None:
-    """min and max on a number's element (FMI 2.0's Real or Integer, FMI 3.0's variable),
-    where ``bounds`` (low, high) has them; None leaves that end open."""
-    for attribute, value in zip(("min", "max"), bounds or (None, None)):
-        if value is not None:
-            number.set(attribute, repr(kind(value)))

@@ -1,10 +1,10 @@
 """What a cvfmu FMU does, independent of the FMI version and of the library that exports it.
 
 :class:`MechanismCore` serves any mechanism, :class:`PartnerCore` any partner block (a
-controller or a driver). Each declares its variables once, as data (:func:`mechanism_layout`,
-:func:`partner_layout`: a list of :class:`Variable`), and an FMI binding (:mod:`cvfmu.fmi.fmi2`
-for FMI 2.0, :mod:`cvfmu.fmi.fmi3` for FMI 3.0) registers that table with its exporter and
-hands the FMI calls on to the core; values live in ``core.values`` by variable name.
+controller or a driver). Each holds its FMU's interface table (:mod:`.interface`: a list of
+:class:`~.interface.Variable`), and an FMI binding (:mod:`cvfmu.fmi.fmi2` for FMI 2.0,
+:mod:`cvfmu.fmi.fmi3` for FMI 3.0) registers that table with its exporter and hands the FMI
+calls on to the core; values live in ``core.values`` by variable name.
 
 Variables of a mechanism (FMI names are part of the interface):
 
@@ -24,151 +24,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 
-import numpy as np
-
-from ..errors import CvfmuError, ParameterError
-from ..engine.integrators import INTEGRATORS
-from ..mechanisms import mechanism_class
-from ..engine.methods import METHODS
-from ..engine.model import effects, gain_names
-from ..partners import partner_class
 from ..engine.simulation import Options, Simulation, make_parameters
+from ..errors import CvfmuError, ParameterError
+from ..mechanisms import mechanism_class
+from ..partners import partner_class
+from . import interface as interfaces
+from .interface import OUTPUT, PARAMETER, Variable
 
-PARAMETER, INPUT, OUTPUT = "parameter", "input", "output"
-
-
-def choices_description(label: str, choices) -> str:
-    """The description of a string option with a fixed set of values, ``label: a, b, c``.
-    pythonfmu has no Enumeration variable and hosts set these options by name, so they stay
-    strings and their choices are said here (read back by :func:`described_choices` for the
-    FMU's documentation)."""
-    return f"{label}: {', '.join(choices)}"
-
-
-def described_choices(description: str) -> list[str]:
-    """The choices a :func:`choices_description` names."""
-    return description.partition(": ")[2].split(", ")
-
-
-OPTIONS = (
-    ("method", str, "reimpose", choices_description("constraint method", METHODS)),
-    ("project_positions", bool, False, "also project q onto Phi(q) = 0 (holonomic only)"),
-    ("integrator", str, "kutta_merson", choices_description("integrator", INTEGRATORS)),
-    ("rtol", float, 1e-8, "relative tolerance of the integrator"),
-    ("atol", float, 1e-10, "absolute tolerance of the integrator"),
-    ("outputs", str, "", "outputs to compute, separated by spaces or commas (empty: all); "
-                         "the others are not computed and read 0"),
-)
-#: the options' ranges (min, max) for the model description; Options refuses values outside
-#: (a tolerance must be positive: min 0 inclusive, as FMI writes it, 0 itself refused)
-OPTION_BOUNDS = {"rtol": (0.0, None), "atol": (0.0, None)}
 COUNTS = ("n_steps", "n_rhs")
-#: the string options whose values are one of a fixed set (see :func:`choices_description`)
-CHOICE_OPTIONS = ("method", "integrator")
-
-#: SI base-unit exponents of the units cvfmu's FMUs use (FMI <BaseUnit>); "1" is unitless.
-#: One unit per quantity: energy is "J", torque "N.m" (same base units, another quantity).
-BASE_UNITS = {
-    "1": {}, "s": {"s": 1}, "m": {"m": 1}, "kg": {"kg": 1}, "rad": {"rad": 1},
-    "1/s": {"s": -1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
-    "rad/s": {"rad": 1, "s": -1}, "N": {"kg": 1, "m": 1, "s": -2},
-    "N.m": {"kg": 1, "m": 2, "s": -2}, "J": {"kg": 1, "m": 2, "s": -2},
-    "N.m2": {"kg": 1, "m": 3, "s": -2}, "N/m": {"kg": 1, "s": -2},
-    "N.s/m": {"kg": 1, "s": -1}, "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
-    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1}, "kg.m2": {"kg": 1, "m": 2},
-    "kg/m": {"kg": 1, "m": -1},
-}
-
-
-@dataclasses.dataclass(frozen=True)
-class Variable:
-    """One FMU variable as every FMI binding registers it.
-
-    ``group`` ("q" or "u") marks the coordinates and speeds and their start values, which
-    FMI 3.0 also carries as the arrays ``q``, ``u``, ``q_0`` and ``u_0``.
-    """
-
-    name: str
-    kind: type          # float, int, bool or str
-    default: object
-    description: str
-    unit: str
-    role: str           # PARAMETER, INPUT or OUTPUT
-    group: str | None = None
-
-
-def describe(cls) -> str:
-    """One line about a mechanism or partner class: its docstring's or its module's."""
-    doc = cls.__doc__ or getattr(sys.modules.get(cls.__module__), "__doc__", None) or cls.name
-    return doc.strip().splitlines()[0]
-
-
-def _kind(meta) -> type:
-    return bool if meta.get("boolean") else int if meta.get("integer") else float
-
-
-def _parameter_rows(parameters_class) -> list[Variable]:
-    """One FMI parameter per field of a parameter dataclass, with its unit."""
-    rows = []
-    for field in dataclasses.fields(parameters_class):
-        meta = field.metadata
-        unit = f" [{meta['unit']}]" if meta["unit"] else ""
-        rows.append(Variable(field.name, _kind(meta), field.default,
-                             meta["description"] + unit, meta["unit"], PARAMETER))
-    return rows
-
-
-def _signal_rows(signals, role, group=None) -> list[Variable]:
-    return [Variable(s.name, float, s.start, f"{s.description} [{s.unit}]", s.unit, role, group)
-            for s in signals]
-
-
-REFUSALS = Variable("n_refused", int, 0, "communication steps refused or failed so far (for "
-                    "hosts that do not act on the FMI status)", "", OUTPUT)
-
-
-def mechanism_layout(cls, probe) -> list[Variable]:
-    """Every variable of a mechanism's FMU, in order; ``probe`` is the mechanism with every
-    effect on, which has every variable any configuration can have."""
-    rows = _parameter_rows(cls.Parameters)
-    rows += [Variable(name, kind, default, text, "1" if name.endswith("tol") else "", PARAMETER)
-             for name, kind, default, text in OPTIONS]
-    for v in probe.violations:
-        rows += [Variable(gain, float, 0.0, f"Baumgarte gain {kind} for {v.name} [1/s]", "1/s",
-                          PARAMETER) for kind, gain in zip(("alpha", "beta"), gain_names(v))]
-    for group, signals in (("q", probe.coordinates), ("u", probe.speeds)):
-        rows += [Variable(f"{s.name}_0", float, s.start, f"start value of {s.name}: "
-                          f"{s.description}", s.unit, PARAMETER, group) for s in signals]
-    rows.append(Variable("consistent_start", bool, cls.consistent_start_default,
-                         "complete the dependent q and u from the independent ones", "",
-                         PARAMETER))
-    rows += _signal_rows(cls.inputs, INPUT)
-    rows += _signal_rows(probe.coordinates, OUTPUT, "q") + _signal_rows(probe.speeds, OUTPUT, "u")
-    rows += _signal_rows(probe.violations + probe.extra_outputs + probe.quadratures, OUTPUT)
-    rows += [Variable("n_steps", int, 0, "accepted integration steps so far", "", OUTPUT),
-             Variable("n_rhs", int, 0, "right-hand-side evaluations so far", "", OUTPUT),
-             Variable("max_abs_V", float, 0.0, "largest |V_k| after any accepted step so far",
-                      "", OUTPUT),
-             Variable("max_residual", float, 0.0, "largest |G u - g| (the constraints' own "
-                      "units) after any accepted step so far", "", OUTPUT),
-             Variable("projection_energy", float, 0.0, "kinetic energy removed by the "
-                      "re-impositions so far [J]", "J", OUTPUT),
-             REFUSALS]
-    q0 = np.array([s.start for s in probe.coordinates])
-    u0 = np.array([s.start for s in probe.speeds])
-    if probe.terminal_event(0.0, q0, u0, probe.input_start()) is not None:
-        rows += [Variable("stopped", bool, False, "the motion has reached its end event", "",
-                          OUTPUT),
-                 Variable("t_event", float, 0.0, "time of the end event [s] (0 before it)", "s",
-                          OUTPUT)]
-    return rows
-
-
-def partner_layout(cls) -> list[Variable]:
-    return (_parameter_rows(cls.Parameters) + _signal_rows(cls.inputs, INPUT)
-            + _signal_rows(cls.outputs, OUTPUT) + [REFUSALS])
 
 
 class UnitCore:
@@ -176,14 +40,14 @@ class UnitCore:
     refused steps counted, messages through ``log(level, message)`` (level "error" or
     "warning"), which the binding maps onto its exporter's statuses."""
 
-    effects: dict = {}
-    violations: tuple = ()
-
-    def __init__(self, model_name: str, layout: list[Variable], log):
+    def __init__(self, model_name: str, table: interfaces.Interface, log):
         self.model_name = model_name
-        self.layout = layout
-        self.values: dict[str, object] = {v.name: v.default for v in layout}
-        self.units = {v.name: v.unit for v in layout}
+        self.table = table
+        self.interface: tuple[Variable, ...] = table.variables
+        self.description = table.description
+        self.effects, self.violations = table.effects, table.violations
+        self.values: dict[str, object] = {v.name: v.default for v in self.interface}
+        self.units = table.units()
         self.log = log
         self.init_error: str | None = None  # invalid parameters: every step is refused
         self.input_errors: dict[str, str] = {}  # refused input values, by input
@@ -191,9 +55,9 @@ class UnitCore:
 
     def setter(self, variable: Variable):
         """The function that sets ``variable`` (None for an output): inputs are checked."""
-        if variable.role == OUTPUT:
+        if variable.causality == OUTPUT:
             return None
-        if variable.role == PARAMETER:
+        if variable.causality == PARAMETER:
             return lambda value, name=variable.name: self._set_parameter(name, value)
         name = variable.name
 
@@ -264,15 +128,8 @@ class MechanismCore(UnitCore):
     def __init__(self, spec, model_name: str, log):
         cls = mechanism_class(spec)
         self.mech_class = cls
-        self.description = describe(cls)
-        # the mechanism with every effect on has every variable any configuration can have
-        switches = {f.name: True for f in dataclasses.fields(cls.Parameters)
-                    if f.metadata.get("effect") and f.metadata.get("boolean")}
-        self.probe = probe = cls(make_parameters(cls.Parameters, switches))
-        self.effects = effects(cls.Parameters)
-        self.violations = probe.violations
-        super().__init__(model_name, mechanism_layout(cls, probe), log)
-        self.output_names = [v.name for v in self.layout if v.role == OUTPUT]
+        super().__init__(model_name, interfaces.of_mechanism(cls), log)
+        self.output_names = [v.name for v in self.interface if v.causality == OUTPUT]
         self.sim: Simulation | None = None
         self.notes_told = 0  # the simulation's notes logged so far
         self.unused_inputs_told: set[str] = set()  # inputs set in vain, each said once
@@ -308,14 +165,8 @@ class MechanismCore(UnitCore):
             mech = self.mech_class(self._parameters(self.mech_class.Parameters))
         except ParameterError as exc:
             mech, problems = None, exc.problems
-        gains = [gain_names(v) for v in self.violations]
         try:
-            options = Options(method=values["method"], integrator=values["integrator"],
-                              rtol=values["rtol"], atol=values["atol"],
-                              consistent_start=bool(values["consistent_start"]),
-                              project_positions=bool(values["project_positions"]),
-                              alpha=[values[alpha] for alpha, _ in gains],
-                              beta=[values[beta] for _, beta in gains])
+            options = Options(**self._option_values())
         except ParameterError as exc:
             problems = problems + exc.problems
         if problems:
@@ -324,6 +175,19 @@ class MechanismCore(UnitCore):
         return Simulation(mech, options, outputs=(wanted + list(COUNTS)) if wanted else None,
                           strict_outputs=False, start=self.start_values(mech),
                           inputs={s.name: self.values[s.name] for s in mech.inputs})
+
+    def _option_values(self) -> dict:
+        """The engine's options from the FMU's variables: one per option, a list of the
+        per-constraint ones (alpha<k> for every V_k)."""
+        values = {}
+        for v in self.interface:
+            what = v.meaning[0]
+            if what == "option" and v.name != "outputs":
+                values[v.name] = bool(self.values[v.name]) if v.kind is bool \
+                    else self.values[v.name]
+            elif what == "gain":
+                values.setdefault(v.meaning[1], []).append(self.values[v.name])
+        return values
 
     def _apply_inputs(self, signals):
         """Hand input values to the simulation; at start all, later the active ones only."""
@@ -418,10 +282,9 @@ class PartnerCore(UnitCore):
     def __init__(self, name: str, model_name: str, log):
         cls = partner_class(name)
         self.partner_class = cls
-        self.description = describe(cls)
         self.block = None
         self.t_reached = 0.0  # the end of the last step taken
-        super().__init__(model_name, partner_layout(cls), log)
+        super().__init__(model_name, interfaces.of_partner(cls), log)
 
     def exit_initialization_mode(self):
         self.initialized = True

@@ -19,7 +19,6 @@ from xml.etree import ElementTree
 
 from .. import __version__
 from .annotation import read_root
-from .core import CHOICE_OPTIONS, described_choices
 
 ENTRY = "documentation/index.html"
 COLUMNS = ("name", "causality", "variability", "type", "start", "unit", "min", "max",
@@ -168,15 +167,15 @@ def _method(root, variables) -> list[str]:
     by_name = {v["name"]: v for v in variables}
     lines = ["<h2>The method</h2>", f"<p>{METHOD}</p>", f"<pre>{escape(FORMULA)}</pre>",
              f"<p>{escape(FORMULA_NOTE)}</p>"]
-    for option in CHOICE_OPTIONS:
+    declared = read_root(root)
+    for option, choices in declared["choices"].items():
         if option in by_name:
             lines += [f"<h3>Choices of <code>{escape(option)}</code></h3>",
                       f'<ul class="choices" id="choices-{escape(option)}">']
-            for choice in described_choices(by_name[option]["description"]):
+            for choice in choices:
                 default = " (default)" if choice == by_name[option]["start"] else ""
                 lines.append(f"<li><code>{escape(choice)}</code>{escape(default)}</li>")
             lines.append("</ul>")
-    declared = read_root(root)
     lines += ["<h3>Violation measures</h3>", f"<p>{escape(VIOLATIONS_NOTE)}</p>"]
     lines += _table(("name", "constraint number", "unit", "description"), [
         (name, declared["numbers"][name], by_name.get(name, {}).get("unit", ""),

@@ -17,7 +17,8 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
 from pythonfmu.enums import Fmi2Status
 from pythonfmu.variables import Boolean, Integer, Real, String
 
-from .core import INPUT, OUTPUT, PARAMETER, MechanismCore, PartnerCore
+from .core import MechanismCore, PartnerCore
+from .interface import INPUT, OUTPUT, PARAMETER
 
 TYPES = {float: Real, int: Integer, bool: Boolean, str: String}
 ROLES = {  # role -> kind -> (causality, variability)
@@ -118,8 +119,8 @@ class Fmi2Binding(CoreCalls, Fmi2Slave):
             _reset_interpreter_state_at_exit(self.resources, self.modelName)
         self.core = self.make_core(self.modelName, self._log)
         self.description = self.core.description
-        for v in self.core.layout:
-            causality, variability = ROLES[v.role](v.kind)
+        for v in self.core.interface:
+            causality, variability = ROLES[v.causality](v.kind)
             self.register_variable(TYPES[v.kind](
                 v.name, causality=causality, variability=variability,
                 description=v.description, setter=self.core.setter(v),

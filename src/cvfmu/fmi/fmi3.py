@@ -18,7 +18,8 @@ import numpy as np
 from pythonfmu3 import (Boolean, Dimension, Fmi3Causality, Fmi3Slave, Fmi3Status,
                         Fmi3Variability, Float64, Int32, String, Unit)
 
-from .core import BASE_UNITS, INPUT, OUTPUT, PARAMETER, MechanismCore, PartnerCore
+from .core import MechanismCore, PartnerCore
+from .interface import BASE_UNITS, INPUT, OUTPUT, PARAMETER
 from .fmi2 import CoreCalls, _balance_entry_module_refcount, _reset_interpreter_state_at_exit
 
 TYPES = {float: Float64, int: Int32, bool: Boolean, str: String}
@@ -55,8 +56,8 @@ class Fmi3Binding(CoreCalls, Fmi3Slave):
                                        getter=lambda: self.core.current_time()))
         self.core = core = self.make_core(self.modelName, self._log)
         self.description = core.description
-        for v in core.layout:
-            if v.group is None or v.role != PARAMETER:
+        for v in core.interface:
+            if v.group is None or v.causality != PARAMETER:
                 self._register_scalar(v)
             elif v is self._rows(v.group, PARAMETER)[0]:  # the start values as one array
                 self._register_array(f"{v.group}_0", v.group, PARAMETER)
@@ -70,16 +71,16 @@ class Fmi3Binding(CoreCalls, Fmi3Slave):
         raise NotImplementedError  # MechanismSlave3 and PartnerSlave3 say which core
 
     def _register_scalar(self, v):
-        causality, variability = ROLES[v.role](v.kind)
+        causality, variability = ROLES[v.causality](v.kind)
         extra = {"unit": v.unit} if v.kind is float and v.unit else {}
         # outputs are "calculated" in FMI 3.0 and carry no start value
         self.register_variable(TYPES[v.kind](
             v.name, causality=causality, variability=variability, description=v.description,
-            start=None if v.role == OUTPUT else v.default, setter=self.core.setter(v),
+            start=None if v.causality == OUTPUT else v.default, setter=self.core.setter(v),
             getter=lambda name=v.name: self.core.values[name], **extra))
 
     def _rows(self, group, role):
-        return [v for v in self.core.layout if v.group == group and v.role == role]
+        return [v for v in self.core.interface if v.group == group and v.causality == role]
 
     def _register_array(self, name, group, role):
         """A Float64 array over the scalar rows of one group (q or u): it reads and writes

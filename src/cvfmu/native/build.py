@@ -2,16 +2,19 @@
 
 ``cvfmu build --native MODEL.py`` writes ``<dest>/<Name>.fmu`` with the FMI 2.0
 co-simulation interface in C (``runtime/cvfmu_fmi2.c``), the integrators and the imposition
-(``runtime/cvfmu_sim.c``, ``runtime/cvfmu_linalg.c``) and the model's functions printed by
-:mod:`.ccode`. The variables are those of the Python FMU of the same model, names, value
-references, units and annotation alike (its model description is the template), so the native
-FMU is a drop-in replacement. ``sources/`` and the source-file list in the model description
-let fmpy (``fmpy.build.build_platform_binary``) or any FMI tool compile it elsewhere; the
-linux64 binary is compiled here through fmpy's CMake project. ``documentation/index.html``
+(``runtime/``) and the model's functions printed by :mod:`.ccode`. The variables are those of
+the Python FMU of the same model, names, value references, units and annotation alike (both
+are printed from the same interface table, :mod:`cvfmu.fmi.interface`, by the same writer,
+:mod:`cvfmu.fmi.description`), so the native FMU is a drop-in replacement; no Python FMU is
+made on the way. ``sources/`` and the source-file list in the model description let fmpy
+(``fmpy.build.build_platform_binary``) or any FMI tool compile it elsewhere; the linux64
+binary is compiled here through fmpy's CMake project. ``documentation/index.html``
 is written from the native model description, which names the native runtime's choices.
 """
 from __future__ import annotations
 
+import dataclasses
+import datetime
 import shutil
 import tempfile
 import uuid
@@ -20,7 +23,7 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 from ..errors import CvfmuError
-from ..fmi.core import choices_description
+from ..fmi import description, interface
 from ..fmi.documentation import add_documentation
 
 RUNTIME = Path(__file__).resolve().parent / "runtime"
@@ -59,32 +62,47 @@ def require_toolchain() -> None:
 
 
 # -- the variable table -------------------------------------------------------------------------
-def _kinds(model, layout) -> dict[str, tuple[str, int]]:
-    """FMU variable name -> (C kind, index) for a symbolic model's variables."""
-    kinds = {p["name"]: ("K_PARAMETER", i) for i, p in enumerate(layout["parameters"])}
-    kinds.update({e["name"]: ("K_EFFECT", i) for i, e in enumerate(layout["effects"])})
-    kinds.update(method=("K_METHOD", 0), project_positions=("K_PROJECT_POSITIONS", 0),
-                 integrator=("K_INTEGRATOR", 0), rtol=("K_RTOL", 0), atol=("K_ATOL", 0),
-                 outputs=("K_OUTPUTS", 0), consistent_start=("K_CONSISTENT_START", 0),
-                 n_steps=("K_N_STEPS", 0), n_rhs=("K_N_RHS", 0),
-                 max_abs_V=("K_MAX_ABS_V", 0), max_residual=("K_MAX_RESIDUAL", 0),
-                 projection_energy=("K_PROJECTION_ENERGY", 0), n_refused=("K_N_REFUSED", 0))
-    for k, v in enumerate(layout["violations"]):
-        kinds[v["name"]] = ("K_V", k)
-        kinds[f"alpha{v['number']}"] = ("K_ALPHA", k)
-        kinds[f"beta{v['number']}"] = ("K_BETA", k)
-    for i, s in enumerate(layout["coordinates"]):
-        kinds[s["name"]] = ("K_Q", i)
-        kinds[f"{s['name']}_0"] = ("K_Q0", i)
-    for i, s in enumerate(layout["speeds"]):
-        kinds[s["name"]] = ("K_U", i)
-        kinds[f"{s['name']}_0"] = ("K_U0", i)
-    kinds.update({s["name"]: ("K_INPUT", i) for i, s in enumerate(layout["inputs"])})
-    kinds.update({o["name"]: ("K_OUTPUT", i) for i, o in enumerate(layout["outputs"])})
-    return kinds
+#: the options the native runtime reads (the others are left out of a native FMU)
+NATIVE_OPTIONS = ("method", "project_positions", "integrator", "rtol", "atol", "outputs",
+                  "consistent_start", "alpha", "beta")
+#: a variable's meaning (cvfmu.fmi.interface) -> the C kind the runtime dispatches on
+C_KINDS = {"parameter": "K_PARAMETER", "effect": "K_EFFECT", "input": "K_INPUT",
+           "output": "K_OUTPUT", "coordinate": "K_Q", "speed": "K_U", "violation": "K_V",
+           "q": "K_Q0", "u": "K_U0"}
+TYPES = {float: "T_REAL", int: "T_INTEGER", bool: "T_BOOLEAN", str: "T_STRING"}
 
 
-TYPES = {"Real": "T_REAL", "Integer": "T_INTEGER", "Boolean": "T_BOOLEAN", "String": "T_STRING"}
+def native_interface(table: interface.Interface) -> interface.Interface:
+    """The interface of the native FMU: the Python FMU's, with the native runtime's choices
+    and without the options it does not read."""
+    native_choices = {"method": NATIVE_METHODS, "integrator": NATIVE_INTEGRATORS}
+    rows = []
+    for v in table.variables:
+        what = v.meaning[0]
+        if what in ("option", "gain") and v.meaning[-1 if what == "option" else 1] \
+                not in NATIVE_OPTIONS:
+            continue
+        if v.name in native_choices and v.choices:
+            label = v.description.partition(": ")[0]
+            v = dataclasses.replace(v, choices=native_choices[v.name],
+                                    description=interface.choices_description(
+                                        label, native_choices[v.name]))
+        rows.append(v)
+    return dataclasses.replace(table, variables=tuple(rows))
+
+
+def c_kind(v) -> tuple[str, int]:
+    """(the C kind, its index) of a variable, from its declared meaning."""
+    what, *rest = v.meaning
+    if what in ("option", "counter"):
+        return f"K_{v.name.upper()}", 0
+    if what == "gain":
+        return f"K_{rest[0].upper()}", rest[1]
+    if what == "start":
+        return C_KINDS[rest[0]], rest[1]
+    if what in C_KINDS:
+        return C_KINDS[what], rest[0]
+    raise NativeBuildError(f"variable {v.name!r} ({what}) has no native meaning")
 
 
 def _c_bound(value, open_end: str) -> str:
@@ -92,25 +110,19 @@ def _c_bound(value, open_end: str) -> str:
     return open_end if value is None else repr(float(value))
 
 
-def fmu_table(model, root, guid: str) -> str:
-    """The C table of the FMU's variables, in the value-reference order of ``root``."""
+def fmu_table(model, table: interface.Interface, guid: str) -> str:
+    """The C table of the FMU's variables, in value-reference order."""
     layout = model.layout()
-    kinds = _kinds(model, layout)
-    bounds = {p["name"]: p for p in layout["parameters"]}
-    bounds.update({i["name"]: {**i, "positive": False} for i in layout["inputs"]})
     rows = []
-    for expected, variable in enumerate(root.find("ModelVariables")):
-        name = variable.get("name")
-        if int(variable.get("valueReference")) != expected:
-            raise NativeBuildError(f"value references of {model.name} are not 0, 1, 2, ...")
-        if name not in kinds:
-            raise NativeBuildError(f"variable {name!r} of {model.name} has no native meaning")
-        kind, index = kinds[name]
-        vtype = TYPES[next(child.tag for child in variable)]
-        b = bounds.get(name, {})
-        low, high = _c_bound(b.get("minimum"), "-HUGE_VAL"), _c_bound(b.get("maximum"), "HUGE_VAL")
-        rows.append(f'    {{"{name}", {kind}, {index}, {vtype}, {int(bool(b.get("positive")))}'
-                    f', {low}, {high}}},')
+    for v in table.variables:
+        kind, index = c_kind(v)
+        checked = v.causality in ("parameter", "input") and v.meaning[0] in ("parameter",
+                                                                             "input")
+        # a positive one's minimum 0 is the model description's way to say it; C checks > 0
+        low = _c_bound(v.minimum if checked and not v.positive else None, "-HUGE_VAL")
+        high = _c_bound(v.maximum if checked else None, "HUGE_VAL")
+        rows.append(f'    {{"{v.name}", {kind}, {index}, {TYPES[v.kind]}, '
+                    f'{int(checked and v.positive)}, {low}, {high}}},')
 
     def array(ctype, name, values, fmt=repr):
         values = list(values) or [0]
@@ -140,23 +152,35 @@ def _c_string(text) -> str:
 
 
 # -- the model description ----------------------------------------------------------------------
-def _native_description(root, guid: str) -> None:
-    """The Python FMU's model description, made the native one's: no execution tool, the
-    choices the native runtime has, the sources listed for other tools' builds."""
-    root.set("guid", guid)
-    root.set("generationTool", "cvfmu (native)")
-    cosim = root.find("CoSimulation")
-    cosim.attrib.pop("needsExecutionTool", None)
-    cosim.set("canNotUseMemoryManagementFunctions", "true")
-    files = ElementTree.SubElement(cosim, "SourceFiles")
-    for name in RUNTIME_SOURCES + (MODEL_SOURCE, FMU_TABLE):
-        ElementTree.SubElement(files, "File", name=name)
-    for variable in root.find("ModelVariables"):
-        if variable.get("name") == "method":
-            variable.set("description", choices_description("constraint method",
-                                                            NATIVE_METHODS))
-        elif variable.get("name") == "integrator":
-            variable.set("description", choices_description("integrator", NATIVE_INTEGRATORS))
+#: the log categories of every cvfmu FMU (as pythonfmu declares them for the Python ones)
+LOG_CATEGORIES = (("logStatusWarning", "Log messages with fmi2Warning status."),
+                  ("logStatusDiscard", "Log messages with fmi2Discard status."),
+                  ("logStatusError", "Log messages with fmi2Error status."),
+                  ("logStatusFatal", "Log messages with fmi2Fatal status."),
+                  ("logAll", "Log all messages."))
+
+
+def native_description(model, table: interface.Interface, guid: str):
+    """The native FMU's FMI 2.0 model description, printed from its interface table: no
+    execution tool, the sources listed for other tools' builds."""
+    categories = ElementTree.Element("LogCategories")
+    for name, text in LOG_CATEGORIES:
+        ElementTree.SubElement(categories, "Category", name=name, description=text)
+    return description.fmi2_description(
+        table, attributes={
+            "modelName": model.name, "guid": guid, "generationTool": "cvfmu (native)",
+            "generationDateAndTime": datetime.datetime.now(datetime.timezone.utc).isoformat(
+                timespec="seconds"),
+            "variableNamingConvention": "structured", "description": table.description,
+            "author": "cvfmu", "license": "BSD-3-Clause"},
+        cosimulation={"canHandleVariableCommunicationStepSize": "true",
+                      "canInterpolateInputs": "false",
+                      "canBeInstantiatedOnlyOncePerProcess": "false",
+                      "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true",
+                      "modelIdentifier": model.name,
+                      "canNotUseMemoryManagementFunctions": "true"},
+        experiment=model.default_experiment, log_categories=categories,
+        source_files=RUNTIME_SOURCES + (MODEL_SOURCE, FMU_TABLE))
 
 
 def build_native_fmu(model, dest: Path, name: str | None = None) -> Path:
@@ -166,8 +190,7 @@ def build_native_fmu(model, dest: Path, name: str | None = None) -> Path:
     import fmpy
     from fmpy.build import build_platform_binary
 
-    from ..fmi.build import _rewrite_model_description, build_model_fmu
-    from ..symbolic import load_model_file
+    from ..symbolic import compile_model, load_model_file
     from .ccode import generated_c_path
 
     require_toolchain()
@@ -180,25 +203,23 @@ def build_native_fmu(model, dest: Path, name: str | None = None) -> Path:
     dest = Path(dest).resolve()
     dest.mkdir(parents=True, exist_ok=True)
     guid = "{" + str(uuid.uuid4()) + "}"
+    cls, _ = compile_model(model)  # the variables come from the mechanism, as in Python
+    table = native_interface(interface.of_mechanism(cls))
     c_model = generated_c_path(model)
     with tempfile.TemporaryDirectory(prefix="cvfmu_native_") as tmp:
         tmp = Path(tmp)
-        template = build_model_fmu(model, tmp / "python")  # the variables, units, annotation
-        _rewrite_model_description(template, lambda root: _native_description(root, guid))
-        with zipfile.ZipFile(template) as archive:
-            description = archive.read("modelDescription.xml")
-        root = ElementTree.fromstring(description)
         unzipped = tmp / "fmu"
         sources = unzipped / "sources"
         sources.mkdir(parents=True)
-        (unzipped / "modelDescription.xml").write_bytes(description)
-        for name in RUNTIME_SOURCES + RUNTIME_HEADERS:
-            shutil.copyfile(RUNTIME / name, sources / name)
+        (unzipped / "modelDescription.xml").write_bytes(
+            description.to_bytes(native_description(model, table, guid)))
+        for source in RUNTIME_SOURCES + RUNTIME_HEADERS:
+            shutil.copyfile(RUNTIME / source, sources / source)
         fmpy_headers = Path(fmpy.__file__).parent / "c-code"
-        for name in FMI_HEADERS:
-            shutil.copyfile(fmpy_headers / name, sources / name)
+        for header in FMI_HEADERS:
+            shutil.copyfile(fmpy_headers / header, sources / header)
         shutil.copyfile(c_model, sources / MODEL_SOURCE)
-        (sources / FMU_TABLE).write_text(fmu_table(model, root, guid))
+        (sources / FMU_TABLE).write_text(fmu_table(model, table, guid))
         (tmp / "cmake").mkdir()
         try:
             build_platform_binary(unzipped, build_dir=tmp / "cmake", cmake_options={

@@ -101,15 +101,10 @@ def study_spec(s: scenarios.Scenario, raw: dict) -> dict:
 
 
 def _choices(fmu, option: str) -> list[str]:
-    """The values an FMU's string option takes, as its model description lists them."""
-    from fmpy import read_model_description
+    """The values an FMU's string option takes, as its cvfmu annotation lists them."""
+    from ..fmi import annotation
 
-    from ..fmi.core import described_choices
-
-    for v in read_model_description(str(fmu)).modelVariables:
-        if v.name == option and v.description:
-            return described_choices(v.description)
-    return []
+    return annotation.read(fmu)["choices"].get(option, [])
 
 
 def load(path: Path | str, fmu_dir: Path | str = "fmus") -> tuple[scenarios.Scenario, dict]:

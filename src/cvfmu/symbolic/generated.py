@@ -66,7 +66,8 @@ def _make_class(module) -> type:
 
     def signals(key):
         return tuple(Signal(s["name"], s["unit"], s["description"], s.get("start", 0.0),
-                            s.get("number")) for s in layout[key])
+                            s.get("number"), s.get("minimum"), s.get("maximum"))
+                     for s in layout[key])
 
     return type(layout["name"], (GeneratedMechanism,), {
         "__doc__": layout["description"], "name": layout["name"], "Parameters": params,

@@ -25,16 +25,11 @@ from typing import Mapping, Sequence
 import sympy as sm
 import sympy.physics.mechanics as me
 
+from ..engine.simulation import reserved_names
 from ..errors import ParameterError
 from .declarations import Effect, Input, Output, Parameter, _name
 
 t = me.dynamicsymbols._t
-
-#: FMI variable names every cvfmu mechanism FMU has, besides the model's own
-RESERVED = {"time", "method", "project_positions", "integrator", "rtol", "atol", "outputs",
-            "consistent_start", "n_steps", "n_rhs", "max_abs_V", "max_residual",
-            "projection_energy", "n_refused", "stopped", "t_event", "q", "u", "q_0", "u_0"}
-
 
 class ModelError(ParameterError):
     """A symbolic model is not well formed; the message names the model and the item."""
@@ -211,7 +206,7 @@ class Model:
                                    f"Python keyword (FMI variable names must be identifiers)")
             if name in seen:
                 raise self.problem(f"the name {name!r} is used twice")
-            if name in RESERVED:
+            if name in reserved_names():  # the FMU's own names: cvfmu.fmi.interface
                 raise self.problem(f"the name {name!r} clashes with the FMU variable "
                                    f"{name!r} that every cvfmu mechanism has")
             if name in derived:
