@@ -8,4 +8,4 @@ from .mechanisms import MECHANISMS
 
 __all__ = ["simulate", "Simulation", "Options", "SimulationResult", "MECHANISMS", "METHODS",
            "INTEGRATORS", "CvfmuError", "ParameterError", "ScenarioError", "StepFailure"]
-__version__ = "0.1.0"
+from .version import __version__  # noqa: E402

@@ -190,7 +190,7 @@ def _report(args) -> int:
 
 def make_parser() -> argparse.ArgumentParser:
     """The command line's parser: every subcommand with every option it takes, each described."""
-    from . import __version__
+    from .version import __version__
 
     parser = argparse.ArgumentParser(prog="cvfmu", description=__doc__)
     parser.add_argument("--version", action="version", version=f"cvfmu {__version__}")

@@ -55,8 +55,10 @@ def all_options() -> tuple[Option, ...]:
 
 def reserved_names() -> set[str]:
     """The names a simulation's results and options use, which no signal of a mechanism may
-    take: time, the options, the counters and the end event's outputs."""
-    return {"time", *(o.name for o in all_options()), *COUNTERS, "stopped", "t_event"}
+    take: time, the options (a per-constraint one is named per constraint, alpha2...), the
+    counters and the end event's outputs."""
+    return {"time", *(o.name for o in all_options() if not o.per_constraint), *COUNTERS,
+            "stopped", "t_event"}
 
 
 def _check_options(self):

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
+from ..version import __version__
 
 PLATFORM = "linux64"
 MAX_SIGNALS = 10

@@ -17,7 +17,7 @@ from html import escape
 from pathlib import Path
 from xml.etree import ElementTree
 
-from .. import __version__
+from ..version import __version__
 from .annotation import read_root
 
 ENTRY = "documentation/index.html"
