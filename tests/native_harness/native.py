@@ -27,7 +27,8 @@ def gcc() -> str | None:
 def build(model_c: Path, out_dir: Path) -> Path:
     """The shared library of the runtime and one model file."""
     lib = out_dir / f"lib{model_c.stem}.so"
-    sources = [RUNTIME / "cvfmu_sim.c", RUNTIME / "cvfmu_linalg.c", model_c]
+    # every room of the runtime but the FMI binding (which needs the FMI headers)
+    sources = [*sorted(p for p in RUNTIME.glob("*.c") if p.name != "cvfmu_fmi2.c"), model_c]
     subprocess.run([gcc(), *CFLAGS, f"-I{RUNTIME}", "-o", str(lib), *map(str, sources), "-lm"],
                    check=True, capture_output=True, text=True)
     return lib

@@ -5,8 +5,16 @@
  * It integrates the second approach (Kane's constrained equations) with one method
  * (none | reimpose | baumgarte) and one integrator (Kutta-Merson | RK45 | DOP853), with
  * the same step-size control, stage order and counters as the Python reference, so the
- * two agree to rounding. No function exits or aborts; a failure returns nonzero and
+ * two agree to rounding. No function exits or aborts; a failure returns CVFMU_ERROR and
  * leaves its reason in cvfmu_sim_error().
+ *
+ * The implementation is in rooms that mirror the Python package: cvfmu_messages.c (error
+ * texts, Python's float repr), cvfmu_options.c (the options' check and the allocation),
+ * cvfmu_metric.c (the mass metric), cvfmu_methods.c (none, reimpose, baumgarte: a table
+ * of operations), cvfmu_rk.c (the Runge-Kutta engine, driven by the data of
+ * cvfmu_tableaux.h), cvfmu_violation.c (V of Eq. 13), cvfmu_start.c (the consistent start
+ * and the check of M), cvfmu_sim.c (the life cycle: init, advance_to, inputs, queries) and
+ * cvfmu_saved_state.c (get_state / set_state); what they share is in cvfmu_sim_internal.h.
  *
  * Build with -ffp-contract=off (no fused multiply-add contraction): the reference rounds
  * every product and sum on its own.
@@ -18,8 +26,20 @@
 
 #include "cvfmu_model.h"
 
-enum { CVFMU_METHOD_NONE = 0, CVFMU_METHOD_REIMPOSE = 1, CVFMU_METHOD_BAUMGARTE = 2 };
-enum { CVFMU_KUTTA_MERSON = 0, CVFMU_RK45 = 1, CVFMU_DOP853 = 2 };
+/* What every function that can fail returns. */
+typedef enum cvfmu_status {
+    CVFMU_OK = 0,
+    CVFMU_ERROR = 1,           /* the reason is in cvfmu_sim_error() */
+    CVFMU_STEP_TOO_SMALL = 2   /* inside the integrator only: the step size fell below the
+                                * spacing of the numbers (advance_to reports CVFMU_ERROR) */
+} cvfmu_status;
+
+enum cvfmu_method {
+    CVFMU_METHOD_NONE = 0, CVFMU_METHOD_REIMPOSE = 1, CVFMU_METHOD_BAUMGARTE = 2
+};
+enum cvfmu_integrator { CVFMU_KUTTA_MERSON = 0, CVFMU_RK45 = 1, CVFMU_DOP853 = 2 };
+#define CVFMU_N_METHODS 3
+#define CVFMU_N_INTEGRATORS 3
 
 typedef struct cvfmu_options {
     int method;              /* CVFMU_METHOD_* */
@@ -36,9 +56,6 @@ typedef struct cvfmu_options {
 
 typedef struct cvfmu_sim cvfmu_sim;
 
-/* Called once per note (the rank notes of methods.py), with the note's text. */
-typedef void (*cvfmu_note_fn)(void *context, const char *note);
-
 /* Allocates a simulation for `model` with `options` (checked: the messages of
  * cvfmu.simulation.Options and cvfmu.methods.make_method). Returns NULL on a bad option
  * or no memory, with the reason in err (errlen bytes; may be NULL). */
@@ -49,18 +66,18 @@ void cvfmu_sim_free(cvfmu_sim *sim);
 /* The start: parameters p (np), effect switches on (ne; NULL: all on), start values q0
  * (nq) and u0 (n), inputs w0 (nw; NULL: zeros), t0. With consistent_start the dependent
  * coordinates are closed by Newton's method and the dependent speeds solved from the
- * constraints; then M is checked (finite, symmetric, positive definite). Returns 0, or
- * nonzero with the reason in cvfmu_sim_error(). May be called again to restart. */
-int cvfmu_sim_init(cvfmu_sim *sim, const double *p, const int *on, const double *q0,
+ * constraints; then M is checked (finite, symmetric, positive definite). Returns CVFMU_OK,
+ * or CVFMU_ERROR with the reason in cvfmu_sim_error(). May be called again to restart. */
+cvfmu_status cvfmu_sim_init(cvfmu_sim *sim, const double *p, const int *on, const double *q0,
                    const double *u0, const double *w0, int consistent_start, double t0);
 
-/* Integrates to t_target exactly (Simulation.advance_to). Returns 0; or nonzero with the
- * reason in cvfmu_sim_error() and the whole state as it was before the call. */
-int cvfmu_sim_advance_to(cvfmu_sim *sim, double t_target);
+/* Integrates to t_target exactly (Simulation.advance_to). Returns CVFMU_OK; or CVFMU_ERROR
+ * with the reason in cvfmu_sim_error() and the whole state as it was before the call. */
+cvfmu_status cvfmu_sim_advance_to(cvfmu_sim *sim, double t_target);
 
 /* Sets input k (held over the following steps). Refuses a non-finite value or a bad k
- * (nonzero, message naming the index). */
-int cvfmu_sim_set_input(cvfmu_sim *sim, int k, double value);
+ * (CVFMU_ERROR, message naming the index). */
+cvfmu_status cvfmu_sim_set_input(cvfmu_sim *sim, int k, double value);
 
 const char *cvfmu_sim_error(const cvfmu_sim *sim);  /* the last failure's reason, or "" */
 
@@ -68,7 +85,6 @@ double cvfmu_sim_time(const cvfmu_sim *sim);
 const double *cvfmu_sim_q(const cvfmu_sim *sim);   /* nq, valid until the next call */
 const double *cvfmu_sim_u(const cvfmu_sim *sim);   /* n */
 const double *cvfmu_sim_inputs(const cvfmu_sim *sim);  /* nw */
-int cvfmu_sim_state_size_y(const cvfmu_sim *sim);  /* integrated states: nq + n (+ m) */
 /* V (m) of Eq. 13 at the current state (violation_and_residual's V); residual = G u - g
  * (m) if not NULL. */
 void cvfmu_sim_violation(cvfmu_sim *sim, double *V, double *residual);
@@ -85,8 +101,7 @@ typedef struct cvfmu_counters {
 } cvfmu_counters;
 void cvfmu_sim_counters(const cvfmu_sim *sim, cvfmu_counters *c);
 
-/* Notes (the rank notes), in the order given; each also goes to the callback if set. */
-void cvfmu_sim_set_note_callback(cvfmu_sim *sim, cvfmu_note_fn fn, void *context);
+/* Notes (the rank notes of methods.py), in the order given. */
 int cvfmu_sim_note_count(const cvfmu_sim *sim);
 const char *cvfmu_sim_note(const cvfmu_sim *sim, int k);
 
@@ -95,6 +110,6 @@ const char *cvfmu_sim_note(const cvfmu_sim *sim, int k);
  * restarts from the saved step size at the next advance, as in Python. */
 size_t cvfmu_sim_state_size(const cvfmu_sim *sim);
 void cvfmu_sim_get_state(const cvfmu_sim *sim, double *state);
-int cvfmu_sim_set_state(cvfmu_sim *sim, const double *state, size_t size);
+cvfmu_status cvfmu_sim_set_state(cvfmu_sim *sim, const double *state, size_t size);
 
 #endif

@@ -2,9 +2,14 @@
  * from cvfmu.integrators.KuttaMerson and scipy 1.17.1's RK45 and DOP853
  * (17 significant digits: every coefficient is the same double as in Python).
  * A is row-major n_stages x n_stages; E has n_stages + 1 entries (the last weighs
- * f(t + h, y_new)). Included by cvfmu_sim.c only. */
+ * f(t + h, y_new)). CVFMU_TABLEAUX, indexed by enum cvfmu_integrator, says how the
+ * engine uses each (cvfmu_tableau in cvfmu_rk.h). Included by cvfmu_rk.c only. */
 #ifndef CVFMU_TABLEAUX_H
 #define CVFMU_TABLEAUX_H
+
+#include <stddef.h>
+
+#include "cvfmu_rk.h"
 
 #define CVFMU_KM_STAGES 5
 #define CVFMU_KM_ERROR_ORDER 3
@@ -103,6 +108,16 @@ static const double cvfmu_dop853_E5[13] = {
     -0.4957589496572502, 1.6643771824549864, -0.35032884874997366,
     0.33417911871301748, 0.08192320648511571, -0.022355307863886294,
     0
+};
+
+/* in the order of enum cvfmu_integrator */
+static const cvfmu_tableau CVFMU_TABLEAUX[3] = {
+    {"kutta_merson", CVFMU_KM_STAGES, CVFMU_KM_ERROR_ORDER, cvfmu_km_A, cvfmu_km_B, cvfmu_km_C,
+     cvfmu_km_E, NULL, 5, 1},
+    {"RK45", CVFMU_RK45_STAGES, CVFMU_RK45_ERROR_ORDER, cvfmu_rk45_A, cvfmu_rk45_B, cvfmu_rk45_C,
+     cvfmu_rk45_E, NULL, 7, 0},
+    {"DOP853", CVFMU_DOP853_STAGES, CVFMU_DOP853_ERROR_ORDER, cvfmu_dop853_A, cvfmu_dop853_B, cvfmu_dop853_C,
+     cvfmu_dop853_E5, cvfmu_dop853_E3, 13, 0},
 };
 
 #endif
