@@ -61,30 +61,36 @@ def require_toolchain() -> None:
 # -- the variable table -------------------------------------------------------------------------
 def _kinds(model, layout) -> dict[str, tuple[str, int]]:
     """FMU variable name -> (C kind, index) for a symbolic model's variables."""
-    kinds = {p["name"]: ("K_PARAMETER", i) for i, p in enumerate(layout["parameters"])}
-    kinds.update({e["name"]: ("K_EFFECT", i) for i, e in enumerate(layout["effects"])})
-    kinds.update(method=("K_METHOD", 0), project_positions=("K_PROJECT_POSITIONS", 0),
-                 integrator=("K_INTEGRATOR", 0), rtol=("K_RTOL", 0), atol=("K_ATOL", 0),
-                 outputs=("K_OUTPUTS", 0), consistent_start=("K_CONSISTENT_START", 0),
-                 n_steps=("K_N_STEPS", 0), n_rhs=("K_N_RHS", 0),
-                 max_abs_V=("K_MAX_ABS_V", 0), max_residual=("K_MAX_RESIDUAL", 0),
-                 projection_energy=("K_PROJECTION_ENERGY", 0), n_refused=("K_N_REFUSED", 0))
+    kinds = {p["name"]: ("CVFMU_KIND_PARAMETER", i)
+             for i, p in enumerate(layout["parameters"])}
+    kinds.update({e["name"]: ("CVFMU_KIND_EFFECT", i) for i, e in enumerate(layout["effects"])})
+    kinds.update(method=("CVFMU_KIND_METHOD", 0),
+                 project_positions=("CVFMU_KIND_PROJECT_POSITIONS", 0),
+                 integrator=("CVFMU_KIND_INTEGRATOR", 0), rtol=("CVFMU_KIND_RTOL", 0),
+                 atol=("CVFMU_KIND_ATOL", 0), outputs=("CVFMU_KIND_OUTPUTS", 0),
+                 consistent_start=("CVFMU_KIND_CONSISTENT_START", 0),
+                 n_steps=("CVFMU_KIND_N_STEPS", 0), n_rhs=("CVFMU_KIND_N_RHS", 0),
+                 max_abs_V=("CVFMU_KIND_MAX_ABS_V", 0),
+                 max_residual=("CVFMU_KIND_MAX_RESIDUAL", 0),
+                 projection_energy=("CVFMU_KIND_PROJECTION_ENERGY", 0),
+                 n_refused=("CVFMU_KIND_N_REFUSED", 0))
     for k, v in enumerate(layout["violations"]):
-        kinds[v["name"]] = ("K_V", k)
-        kinds[f"alpha{v['number']}"] = ("K_ALPHA", k)
-        kinds[f"beta{v['number']}"] = ("K_BETA", k)
+        kinds[v["name"]] = ("CVFMU_KIND_V", k)
+        kinds[f"alpha{v['number']}"] = ("CVFMU_KIND_ALPHA", k)
+        kinds[f"beta{v['number']}"] = ("CVFMU_KIND_BETA", k)
     for i, s in enumerate(layout["coordinates"]):
-        kinds[s["name"]] = ("K_Q", i)
-        kinds[f"{s['name']}_0"] = ("K_Q0", i)
+        kinds[s["name"]] = ("CVFMU_KIND_Q", i)
+        kinds[f"{s['name']}_0"] = ("CVFMU_KIND_Q0", i)
     for i, s in enumerate(layout["speeds"]):
-        kinds[s["name"]] = ("K_U", i)
-        kinds[f"{s['name']}_0"] = ("K_U0", i)
-    kinds.update({s["name"]: ("K_INPUT", i) for i, s in enumerate(layout["inputs"])})
-    kinds.update({o["name"]: ("K_OUTPUT", i) for i, o in enumerate(layout["outputs"])})
+        kinds[s["name"]] = ("CVFMU_KIND_U", i)
+        kinds[f"{s['name']}_0"] = ("CVFMU_KIND_U0", i)
+    kinds.update({s["name"]: ("CVFMU_KIND_INPUT", i) for i, s in enumerate(layout["inputs"])})
+    kinds.update({o["name"]: ("CVFMU_KIND_OUTPUT", i) for i, o in enumerate(layout["outputs"])})
     return kinds
 
 
-TYPES = {"Real": "T_REAL", "Integer": "T_INTEGER", "Boolean": "T_BOOLEAN", "String": "T_STRING"}
+TYPES = {"Real": "CVFMU_TYPE_REAL", "Integer": "CVFMU_TYPE_INTEGER",
+         "Boolean": "CVFMU_TYPE_BOOLEAN", "String": "CVFMU_TYPE_STRING"}
 
 
 def _c_bound(value, open_end: str) -> str:
