@@ -21,7 +21,7 @@ cvfmu_status cvfmu_metric_of(cvfmu_sim *s, const double *M, const double *G, int
     return CVFMU_ERROR;
 }
 
-/* -- Method.rhs ------------------------------------------------------------------------------ */
+/* -- Method.rhs */
 
 cvfmu_status cvfmu_method_rhs(cvfmu_sim *s, double t, const double *y, double *out)
 {
@@ -59,7 +59,7 @@ cvfmu_status cvfmu_method_rhs(cvfmu_sim *s, double t, const double *y, double *o
     return CVFMU_OK;
 }
 
-/* -- none --------------------------------------------------------------------------------------- */
+/* -- none */
 
 /* G u' = gamma (Eq. 12) */
 static const double *gamma_target(cvfmu_sim *s, const double *u, const double *y)
@@ -69,7 +69,7 @@ static const double *gamma_target(cvfmu_sim *s, const double *u, const double *y
     return s->gamma;
 }
 
-/* -- baumgarte ----------------------------------------------------------------------------------- */
+/* -- baumgarte */
 
 static void baumgarte_configure(cvfmu_sim *s, const cvfmu_options *o)
 {
@@ -104,7 +104,7 @@ static void baumgarte_own_rate(cvfmu_sim *s, const double *u, double *rate)
         rate[i] = s->Gu[i] - s->g[i];
 }
 
-/* -- reimpose ------------------------------------------------------------------------------------- */
+/* -- reimpose */
 
 static void reimpose_configure(cvfmu_sim *s, const cvfmu_options *o)
 {
@@ -238,7 +238,7 @@ static cvfmu_status reimpose_post_step(cvfmu_sim *s, double t, const double *y, 
     return CVFMU_OK;
 }
 
-/* -- the table, in the order of enum cvfmu_method ------------------------------------------------ */
+/* -- the table, in the order of enum cvfmu_method */
 
 static const cvfmu_method_ops METHODS[CVFMU_N_METHODS] = {
     /* name, configure, reset, acceleration_target, own_rate, post_step */

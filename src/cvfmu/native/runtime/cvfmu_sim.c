@@ -11,7 +11,7 @@
 #include "cvfmu_sim_internal.h"
 #include "cvfmu_vector.h"
 
-/* -- what the engine calls back ---------------------------------------------------------------- */
+/* -- what the engine calls back */
 
 /* Simulation._rhs: the method's f(t, y), counted */
 cvfmu_status cvfmu_sim_rhs(void *sim, double t, const double *y, double *ydot)
@@ -48,7 +48,7 @@ cvfmu_status cvfmu_sim_post_step(void *sim, double t, const double *y, double *o
     return CVFMU_OK;
 }
 
-/* -- the start ------------------------------------------------------------------------------------ */
+/* -- the start */
 
 cvfmu_status cvfmu_sim_init(cvfmu_sim *s, const double *p, const int *on, const double *q0,
                             const double *u0, const double *w0, int consistent, double t0)
@@ -104,7 +104,7 @@ cvfmu_status cvfmu_sim_init(cvfmu_sim *s, const double *p, const int *on, const 
     return CVFMU_OK;
 }
 
-/* -- advance_to ----------------------------------------------------------------------------------- */
+/* -- advance_to */
 
 /* what an input change asks before the next step (Simulation.advance_to): the consistent
  * start again before the first step, the method's imposition after it */
@@ -214,7 +214,7 @@ cvfmu_status cvfmu_sim_advance_to(cvfmu_sim *s, double t_target)
     return CVFMU_OK;
 }
 
-/* -- inputs and queries ---------------------------------------------------------------------------- */
+/* -- inputs and queries */
 
 cvfmu_status cvfmu_sim_set_input(cvfmu_sim *s, int k, double value)
 {
