@@ -1,8 +1,8 @@
 """Build a native FMU: the model's equations as C, the runtime in C, no Python inside.
 
 ``cvfmu build --native MODEL.py`` writes ``<dest>/<Name>.fmu`` with the FMI 2.0
-co-simulation interface in C (``runtime/cvfmu_fmi2.c``), the integrators and the imposition
-(``runtime/``) and the model's functions printed by :mod:`.ccode`. The variables are those of
+co-simulation interface in C (``runtime/cvfmu_fmi2*.c``), the integrators, the methods and the
+simulation's life cycle (the other rooms of ``runtime/``) and the model's functions printed by :mod:`.ccode`. The variables are those of
 the Python FMU of the same model, names, value references, units and annotation alike (both
 are printed from the same interface table, :mod:`cvfmu.fmi.interface`, by the same writer,
 :mod:`cvfmu.fmi.description`), so the native FMU is a drop-in replacement; no Python FMU is
@@ -66,10 +66,12 @@ def require_toolchain() -> None:
 NATIVE_OPTIONS = ("method", "project_positions", "integrator", "rtol", "atol", "outputs",
                   "consistent_start", "alpha", "beta")
 #: a variable's meaning (cvfmu.fmi.interface) -> the C kind the runtime dispatches on
-C_KINDS = {"parameter": "K_PARAMETER", "effect": "K_EFFECT", "input": "K_INPUT",
-           "output": "K_OUTPUT", "coordinate": "K_Q", "speed": "K_U", "violation": "K_V",
-           "q": "K_Q0", "u": "K_U0"}
-TYPES = {float: "T_REAL", int: "T_INTEGER", bool: "T_BOOLEAN", str: "T_STRING"}
+C_KINDS = {"parameter": "CVFMU_KIND_PARAMETER", "effect": "CVFMU_KIND_EFFECT",
+           "input": "CVFMU_KIND_INPUT", "output": "CVFMU_KIND_OUTPUT", "coordinate": "CVFMU_KIND_Q",
+           "speed": "CVFMU_KIND_U", "violation": "CVFMU_KIND_V", "q": "CVFMU_KIND_Q0",
+           "u": "CVFMU_KIND_U0"}
+TYPES = {float: "CVFMU_TYPE_REAL", int: "CVFMU_TYPE_INTEGER", bool: "CVFMU_TYPE_BOOLEAN",
+         str: "CVFMU_TYPE_STRING"}
 
 
 def native_interface(table: interface.Interface) -> interface.Interface:
@@ -95,9 +97,9 @@ def c_kind(v) -> tuple[str, int]:
     """(the C kind, its index) of a variable, from its declared meaning."""
     what, *rest = v.meaning
     if what in ("option", "counter"):
-        return f"K_{v.name.upper()}", 0
+        return f"CVFMU_KIND_{v.name.upper()}", 0
     if what == "gain":
-        return f"K_{rest[0].upper()}", rest[1]
+        return f"CVFMU_KIND_{rest[0].upper()}", rest[1]
     if what == "start":
         return C_KINDS[rest[0]], rest[1]
     if what in C_KINDS:
