@@ -1,9 +1,9 @@
 """Build a native FMU: the model's equations as C, the runtime in C, no Python inside.
 
 ``cvfmu build --native MODEL.py`` writes ``<dest>/<Name>.fmu`` with the FMI 2.0
-co-simulation interface in C (``runtime/cvfmu_fmi2*.c``), the integrators, the methods and the
-simulation's life cycle (the other rooms of ``runtime/``) and the model's functions printed by :mod:`.ccode`. The variables are those of
-the Python FMU of the same model, names, value references, units and annotation alike (both
+co-simulation interface in C (``runtime/cvfmu_fmi2*.c``), the integrators, the methods and
+the simulation's life cycle (the other rooms of ``runtime/``) and the model's functions
+printed by :mod:`.ccode`. The variables are those of the Python FMU of the same model, names, value references, units and annotation alike (both
 are printed from the same interface table, :mod:`cvfmu.fmi.interface`, by the same writer,
 :mod:`cvfmu.fmi.description`), so the native FMU is a drop-in replacement; no Python FMU is
 made on the way. ``sources/`` and the source-file list in the model description let fmpy
