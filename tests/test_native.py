@@ -307,7 +307,7 @@ def test_a_scene_run_first_leaves_fmpys_default_logger_alive(native, model_fmus,
     script = tmp_path / "after_a_scene.py"
     script.write_text(
         "import gc\nfrom pathlib import Path\nfrom fmpy import simulate_fmu\n"
-        "from cvfmu import runner, scenario\n"
+        "from cvfmu.scenes import runner, scenario\n"
         f"s = scenario.load(Path({str(ROOT / 'scenarios' / 'benchmarks' / 'caraxis.toml')!r}),"
         f" {str(model_fmus['CarAxis'].parent)!r})\n"
         f"runner.run(s, Path({str(tmp_path / 'results')!r}), progress=False)\n"

@@ -11,11 +11,13 @@ from pathlib import Path
 
 import numpy as np
 
+from cvfmu.native.build import trsm_fused
+
 ROOT = Path(__file__).resolve().parents[2]
 RUNTIME = ROOT / "src" / "cvfmu" / "native" / "runtime"
 HERE = Path(__file__).resolve().parent
 CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic", "-Werror", "-ffp-contract=off",
-          "-fPIC", "-shared"]
+          "-fPIC", "-shared", f"-DCVFMU_FUSED_TRSM={int(trsm_fused())}"]
 METHODS = {"none": 0, "reimpose": 1, "baumgarte": 2}
 INTEGRATORS = {"kutta_merson": 0, "RK45": 1, "DOP853": 2}
 

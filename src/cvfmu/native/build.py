@@ -53,6 +53,40 @@ def compiler() -> str | None:
     return None
 
 
+def trsm_fused() -> bool:
+    """Whether the BLAS behind scipy's dpotrs (the Python reference's solves with M) fuses
+    the triangular solves' updates b - x r into one rounding. OpenBLAS does on some x86-64
+    kernels and not on others; the native runtime rounds as the build machine's does
+    (``-DCVFMU_FUSED_TRSM``), so native and Python FMUs built together agree to rounding.
+    Probed on 2 x 2 systems, where dpotrs has a single order of operations."""
+    from fractions import Fraction
+
+    import numpy as np
+    from scipy.linalg.lapack import dpotrf, dpotrs
+
+    rng = np.random.default_rng(7)
+    for _ in range(64):
+        a = rng.standard_normal((2, 2))
+        r = dpotrf(a @ a.T + 2 * np.eye(2), lower=0, clean=1)[0]
+        b = rng.standard_normal(2)
+        y0 = b[0] * (1.0 / r[0, 0])
+        unfused = float(b[1]) - y0 * r[0, 1]
+        fused = float(Fraction(float(b[1])) - Fraction(float(y0)) * Fraction(float(r[0, 1])))
+        if unfused != fused:  # a case that tells them apart
+            y1 = unfused * (1.0 / r[1, 1])
+            x1 = y1 * (1.0 / r[1, 1])
+            x0 = (y0 - x1 * r[0, 1]) * (1.0 / r[0, 0])
+            return not np.array_equal(dpotrs(r, b, lower=0)[0], [x0, x1])
+    return True
+
+
+def native_c_flags() -> str:
+    """The C flags of every native build: C99, no contraction into fused multiply-adds (the
+    reference rounds every product and sum on its own), the BLAS's trsm rounding."""
+    return (f"-fvisibility=hidden -O2 -std=c99 -ffp-contract=off "
+            f"-DCVFMU_FUSED_TRSM={int(trsm_fused())}")
+
+
 def require_toolchain() -> None:
     missing = [tool for tool, found in (("a C compiler (cc, gcc or clang)", compiler()),
                                         ("cmake", shutil.which("cmake"))) if not found]
@@ -227,7 +261,7 @@ def build_native_fmu(model, dest: Path, name: str | None = None) -> Path:
             build_platform_binary(unzipped, build_dir=tmp / "cmake", cmake_options={
                 # libm last on the link line; the runtime's own symbols stay inside
                 "CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm",
-                "CMAKE_C_FLAGS:STRING": "-fvisibility=hidden -O2 -std=c99 -ffp-contract=off",
+                "CMAKE_C_FLAGS:STRING": native_c_flags(),
                 "CMAKE_C_STANDARD:STRING": "99"})
         except Exception as exc:  # noqa: BLE001 - cmake's failure is the message
             raise NativeBuildError(f"compiling the native {model.name} failed: {exc}") from None

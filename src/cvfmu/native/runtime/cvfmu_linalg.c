@@ -30,23 +30,35 @@ int cvfmu_chol_upper(int n, double *a)
     return 0;
 }
 
+/* One update b - x r of the triangular solves, fused or not as the BLAS trsm kernel behind
+ * the Python reference's dpotrs rounds it: OpenBLAS fuses it on some x86-64 kernels and not
+ * on others, so the native build probes the build machine's and says which
+ * (cvfmu.native.build.trsm_fused; a source FMU compiled elsewhere fuses). */
+#ifndef CVFMU_FUSED_TRSM
+#define CVFMU_FUSED_TRSM 1
+#endif
+static double trsm_update(double b, double x, double r)
+{
+    return CVFMU_FUSED_TRSM ? fma(-x, r, b) : b - x * r;
+}
+
 void cvfmu_chol_solve(int n, const double *r, int nrhs, double *b)
 {
     /* R^T Y = B, then R X = Y; each a column-by-column elimination that multiplies by the
-     * reciprocal pivot and fuses each update, as the BLAS trsm kernels behind scipy's dpotrs
-     * do on x86-64 (bit-equal for n <= 2, checked in tests/test_native_runtime.py) */
+     * reciprocal pivot, as the BLAS trsm kernels behind scipy's dpotrs do on x86-64
+     * (bit-equal for n <= 2, checked in tests/test_native_runtime.py) */
     for (int c = 0; c < nrhs; ++c) {
         for (int i = 0; i < n; ++i) {
             double bi = b[i * nrhs + c] * (1.0 / r[i * n + i]);
             b[i * nrhs + c] = bi;
             for (int k = i + 1; k < n; ++k)
-                b[k * nrhs + c] = fma(-bi, r[i * n + k], b[k * nrhs + c]);
+                b[k * nrhs + c] = trsm_update(b[k * nrhs + c], bi, r[i * n + k]);
         }
         for (int i = n - 1; i >= 0; --i) {
             double bi = b[i * nrhs + c] * (1.0 / r[i * n + i]);
             b[i * nrhs + c] = bi;
             for (int k = 0; k < i; ++k)
-                b[k * nrhs + c] = fma(-bi, r[k * n + i], b[k * nrhs + c]);
+                b[k * nrhs + c] = trsm_update(b[k * nrhs + c], bi, r[k * n + i]);
         }
     }
 }

@@ -5,7 +5,8 @@
  * LAPACK (dpotrf/dpotrs) does for the small sizes a mechanism has, so that the native
  * runtime agrees with the Python reference to rounding: Cholesky rows are scaled by the
  * reciprocal of the pivot, the triangular solves multiply by reciprocal pivots, and the
- * sums that BLAS kernels fuse (ddot, the trsm updates) use fma(). Beyond 2 x 2 the BLAS
+ * sums that BLAS kernels fuse (ddot) use fma(), the trsm updates as the build machine's BLAS
+ * rounds them (CVFMU_FUSED_TRSM). Beyond 2 x 2 the BLAS
  * kernels' blocking is not reproduced: results then agree to a few ulps, not bit for bit.
  */
 #ifndef CVFMU_LINALG_H
