@@ -2,19 +2,22 @@
 
 The same derivation as the Python generated module (:mod:`cvfmu.symbolic.codegen`), printed
 as C functions of plain arrays with common subexpressions eliminated per function
-(``sympy.cse``); an effect's forces sit in an ``if (on[k])`` block of their own. The C file
-is cached beside the Python module, under a key of the model's content and of this printer.
+(``sympy.cse``); an effect's forces sit in an ``if (on[k])`` block of their own. Both read
+the one cached derivation (:func:`cvfmu.symbolic.cache.derivation`); the C file is cached
+beside the Python module, under the derivation's key and this printer's version and code.
 """
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 
 import sympy as sm
 from sympy.printing.c import C99CodePrinter
 
-from ..symbolic.cache import _generator_key, cache_dir, write_atomically
+from ..symbolic.cache import cache_dir, derivation, derivation_key, printed_key, write_atomically
 from ..symbolic.model import Equations, Model
+
+#: bump when the printed C changes shape: cached C files of other versions are remade
+C_PRINTER_VERSION = 1
 
 #: the signature of each function, as in cvfmu_model.h (after the name)
 SIGNATURES = {
@@ -99,8 +102,9 @@ class _Emitter:
 
 
 def generate_c(model: Model, eq: Equations | None = None) -> str:
-    """The C source of ``model``: its functions and its ``cvfmu_model`` table."""
-    eq = model.derive() if eq is None else eq
+    """The C source of ``model`` from its derivation ``eq`` (default: the cached one):
+    its functions and its ``cvfmu_model`` table."""
+    eq = derivation(model) if eq is None else eq
     emit = _Emitter(model)
     effects = list(enumerate(eq.effect_forces))
     outputs = sm.Matrix(eq.outputs) if eq.outputs else sm.zeros(0, 1)
@@ -134,16 +138,12 @@ def generate_c(model: Model, eq: Equations | None = None) -> str:
     return header + "\n\n".join(functions) + "\n\n" + "\n".join(table) + "\n"
 
 
-def _key(model: Model) -> str:
-    here = Path(__file__)
-    digest = hashlib.sha256(f"{_generator_key()}:{model.content_key()}".encode())
-    digest.update(here.read_bytes())
-    return digest.hexdigest()
-
-
 def generated_c_path(model: Model) -> Path:
-    """The cached C source of ``model``, printed now if it is not there yet."""
-    path = cache_dir() / f"{model.name}_{_key(model)[:20]}.c"
+    """The cached C source of ``model``, printed now (from the cached derivation) if it is
+    not there yet."""
+    key = derivation_key(model)
+    c_key = printed_key(key, C_PRINTER_VERSION, [Path(__file__)])
+    path = cache_dir() / f"{model.name}_{c_key[:20]}.c"
     if not path.exists():
-        write_atomically(path, generate_c(model))
+        write_atomically(path, generate_c(model, derivation(model, key)))
     return path
