@@ -3,9 +3,9 @@
 Describe the mechanism with ``sympy.physics.mechanics`` (a ``System``) or with explicit
 expressions, declare its parameters, inputs, outputs and effects, and hand the
 :class:`Model` to :func:`cvfmu.simulate` or ``cvfmu build path/to/model.py``. The
-equations are derived and printed once (:mod:`.model`, :mod:`.codegen`), cached by content
-(:mod:`.cache`), and run as generated code (:mod:`cvfmu.symbolic.generated`): an FMU never
-needs sympy.
+equations are derived once (:mod:`.model`) and cached by content (:mod:`.cache`), printed
+from that one derivation as numpy code (:mod:`.codegen`) or C (:mod:`cvfmu.native.ccode`),
+and run as generated code (:mod:`cvfmu.symbolic.generated`): an FMU never needs sympy.
 """
 from __future__ import annotations
 
