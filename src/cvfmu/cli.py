@@ -5,7 +5,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .errors import CvfmuError, ScenarioError
+from .errors import ChainError, CvfmuError, ScenarioError
 
 
 def _build(args) -> int:
@@ -62,7 +62,7 @@ def _load_all(paths, fmu_dir):
 
 
 def _validate(args) -> int:
-    from .chains.ssp import ChainError, load
+    from .chains.ssp import load
     from .scenes.study import study_spec
 
     chains = [p for p in args.scenarios if str(p).endswith(".ssp")]
@@ -91,7 +91,7 @@ def _validate(args) -> int:
 
 def _run_chain(path, args) -> int:
     """Run one .ssp in each engine asked for; CSV per engine; the engines compared."""
-    from .chains.ssp import ChainError, load
+    from .chains.ssp import load
     from .chains.engines import ENGINES, run_and_record
 
     engines = list(ENGINES) if args.engine == "all" else args.engine.split(",")

@@ -28,10 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .ssp import Chain
-from ..errors import CvfmuError
-
-class EngineError(CvfmuError, RuntimeError):
-    """An engine could not run a chain (not installed, a failed step...)."""
+from ..errors import EngineError, StepFailure
 
 
 @dataclasses.dataclass
@@ -87,15 +84,11 @@ def run(chain: Chain, engine: str, step: float | None = None,
         for t, row in ENGINES[engine](chain, h, n, recorded):
             times.append(t)
             rows.append(row)
-    except _StepFailed as exc:
+    except StepFailure as exc:
         status = str(exc)
     data = np.array(rows).reshape(len(rows), len(recorded))
     values = {f"{e}.{v}": data[:, k] for k, (e, v) in enumerate(recorded)}
     return ChainResult(engine, np.array(times), values, time.process_time() - started, status)
-
-
-class _StepFailed(Exception):
-    pass
 
 
 def run_and_record(chain: Chain, engines: list[str], results: Path, step: float | None = None,
@@ -196,7 +189,7 @@ def _run_fmpy(chain, h, n, recorded):
                     slave.doStep(currentCommunicationPoint=t, communicationStepSize=h)
                 except FMICallException as exc:
                     said = f"; {name} says: {messages[name]}" if name in messages else ""
-                    raise _StepFailed(f"engine fmpy: {name}.doStep at t = {t!r} s failed "
+                    raise StepFailure(f"engine fmpy: {name}.doStep at t = {t!r} s failed "
                                       f"({exc}){said}; the run ends at t = {t!r} s") from None
             transfer()
             yield chain.start_time + (k + 1) * h, [s.getReal([vr])[0] for s, vr in refs]
@@ -253,7 +246,7 @@ def _run_libcosim(chain, h, n, recorded):
     for k in range(n):
         if not execution.step():
             from libcosimpy._internal import get_last_error_message
-            raise _StepFailed(f"engine libcosim: the step from t = {chain.start_time + k * h!r} s "
+            raise StepFailure(f"engine libcosim: the step from t = {chain.start_time + k * h!r} s "
                               f"failed ({get_last_error_message().strip()}); the run ends there")
         row = []
         for e in refs:
@@ -296,11 +289,11 @@ def _run_ecos(chain, h, n, recorded):
             t = sim.step(1)
             expected = chain.start_time + (k + 1) * h
             if not math.isclose(t, expected, rel_tol=1e-9, abs_tol=1e-12):
-                raise _StepFailed(f"engine ecos: the step from t = {expected - h!r} s failed "
+                raise StepFailure(f"engine ecos: the step from t = {expected - h!r} s failed "
                                   f"({ecospy.EcosLib.get_last_error()}); the run ends there")
             refused = [c for c in watched if sim.get_integer(f"{c}::n_refused") > 0]
             if refused:
-                raise _StepFailed(f"engine ecos: {', '.join(refused)} refused the step from "
+                raise StepFailure(f"engine ecos: {', '.join(refused)} refused the step from "
                                   f"t = {expected - h!r} s (ecos does not stop on a discarded "
                                   f"step; n_refused > 0); the run ends there")
             # ecos adds the step to its clock; report the exact grid the others use

@@ -27,7 +27,7 @@ from xml.etree import ElementTree
 import fmpy
 from fmpy.ssp.ssd import read_ssd
 
-from ..errors import CvfmuError
+from ..errors import ChainError
 
 SSD = "SystemStructure.ssd"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -35,14 +35,6 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
 SSV_TYPES = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String": "String",
              "Enumeration": "Integer"}
-
-
-class ChainError(CvfmuError, ValueError):
-    """A chain has one or more problems; each line names the .ssp and the item."""
-
-    def __init__(self, problems):
-        self.problems = list(problems)
-        super().__init__("\n".join(self.problems))
 
 
 @dataclasses.dataclass
@@ -116,16 +108,83 @@ def pack_all(chains_dir: Path, fmu_dir: Path) -> list[Path]:
     return [pack(ssd.parent, fmu_dir) for ssd in sorted(Path(chains_dir).glob(f"*/{SSD}"))]
 
 
-def _python_value(ssv_type: str, text: str):
-    if ssv_type == "Real":
-        return float(text)
-    if ssv_type in ("Integer", "Enumeration"):
-        return int(text)
-    if ssv_type == "Boolean":
-        if text not in ("true", "false", "1", "0"):
-            raise ValueError(f"a Boolean is true or false, got {text!r}")
-        return text in ("true", "1")
-    return text
+def load(path: Path) -> Chain:
+    """Read and check an ``.ssp``; raises :class:`ChainError` listing every problem.
+
+    Three steps: :func:`_read` turns the archive into plain data (:class:`_Read`),
+    :func:`_problems` finds every problem in it, :func:`_build` makes the :class:`Chain`
+    of an archive without problems.
+    """
+    path = Path(path)
+    read = _read(path)
+    problems = _problems(path, read)
+    if problems:
+        read.workdir.cleanup()
+        raise ChainError(problems)
+    return _build(path, read)
+
+
+# reading: the archive into plain data, nothing judged yet -----------------------------------
+
+@dataclasses.dataclass
+class _Parameter:
+    """One value a parameter binding gives, as the SSD spells it."""
+    name: str
+    type: str                        # the SSV type: Real, Integer, Boolean, String, Enumeration
+    value: str
+
+
+@dataclasses.dataclass
+class _Element:
+    """One component of the SSD with the FMU its source names (if the archive has it)."""
+    name: str
+    source: str                      # path inside the archive
+    fmu: Path                        # where it is extracted
+    model: object | None             # fmpy's ModelDescription; None: no such file
+    variables: dict                  # name -> fmpy ModelVariable
+    parameter_sets: set              # names of the parameter sets bound to it
+    parameters: list[_Parameter]     # every value of those sets, in SSD order
+
+
+@dataclasses.dataclass
+class _Read:
+    """An ``.ssp`` as read: its SSD's system and experiment, the FMUs extracted."""
+    name: str | None
+    elements: list[_Element]
+    connections: list[Connection]
+    declared: dict[tuple[str, str], str]   # (element, connector) -> type the SSD declares
+    experiment: tuple[float, float | None, float | None]  # start, stop, step
+    workdir: tempfile.TemporaryDirectory   # the extracted archive
+
+
+def _read(path: Path) -> _Read:
+    """The archive at ``path`` read and extracted; ChainError if it is no SSP archive."""
+    if not path.is_file():
+        raise ChainError([f"{path}: no such file"])
+    try:
+        ssd = read_ssd(str(path))
+        with zipfile.ZipFile(path) as archive:
+            root = ElementTree.fromstring(archive.read(SSD))
+    except Exception as exc:  # schema or XML errors, a zip without SystemStructure.ssd
+        raise ChainError([f"{path}: not a valid SSP archive: {exc}"]) from None
+    workdir = tempfile.TemporaryDirectory(prefix="cvfmu_chain_")
+    fmpy.extract(str(path), workdir.name)
+    elements = [_read_element(element, Path(workdir.name)) for element in ssd.system.elements]
+    connections = [Connection((c.startElement, c.startConnector), (c.endElement, c.endConnector))
+                   for c in ssd.system.connections]
+    return _Read(ssd.name, elements, connections, _connector_types(root), _experiment(root),
+                 workdir)
+
+
+def _read_element(element, unzipped: Path) -> _Element:
+    """One of fmpy's SSD components as plain data, with its FMU's model description."""
+    fmu = unzipped / element.source
+    model = fmpy.read_model_description(str(fmu)) if fmu.is_file() else None
+    variables = {v.name: v for v in model.modelVariables} if model is not None else {}
+    sets = [s for binding in element.parameterBindings for s in binding.parameterValues]
+    return _Element(element.name, element.source, fmu, model, variables,
+                    {s.name for s in sets},
+                    [_Parameter(p.name, p.type, p.value) for s in sets for p in s.parameters])
 
 
 def _connector_types(root) -> dict[tuple[str, str], str]:
@@ -150,119 +209,159 @@ def _experiment(root) -> tuple[float, float | None, float | None]:
             float(step.get("baseStepSize")) if step is not None else None)
 
 
-def load(path: Path) -> Chain:
-    """Read and check an ``.ssp``; raises :class:`ChainError` listing every problem."""
-    path = Path(path)
-    if not path.is_file():
-        raise ChainError([f"{path}: no such file"])
+# checking: every problem, one line each naming the .ssp, the item and what is wrong ---------
+
+def _problems(path: Path, read: _Read) -> list[str]:
+    """Every problem of a read ``.ssp``, in SSD order: components and their bindings, then
+    connections, then inputs nothing feeds, then the parameter sets' names.
+
+    A component whose FMU is refused is not checked on, nor are its connections; an input
+    meant to be fed by a broken connection is not reported again as unconnected.
+    """
+    problems, accepted, refused, bound = [], {}, set(), {}
+    for element in read.elements:
+        refusal = _fmu_problem(path, element)
+        if refusal:
+            problems.append(refusal)
+            refused.add(element.name)
+            continue
+        accepted[element.name] = element
+        found = [_binding_problem(path, element, p) for p in element.parameters]
+        problems += [f for f in found if f]
+        bound[element.name] = {p.name for p, f in zip(element.parameters, found) if not f}
+    found, fed, broken_ends = _connection_problems(path, read, accepted, refused)
+    problems += found
+    for element in accepted.values():
+        if element.name not in broken_ends:  # else its inputs' connection is reported: once
+            problems += _unfed_inputs(path, element, fed, bound[element.name])
+    problems += _parameter_set_problems(path, accepted.values())
+    return problems
+
+
+def _fmu_problem(path: Path, element: _Element) -> str | None:
+    """Why a component's FMU cannot be part of a chain, or None."""
+    where = f"{path}: component {element.name}"
+    if element.model is None:
+        return f"{where}: source {element.source!r} is not in the archive"
+    if element.model.fmiVersion != "2.0":
+        return (f"{where}: {element.source} is an FMI {element.model.fmiVersion} FMU; chains "
+                f"take FMI 2.0 FMUs (libcosim crashed on FMI 3.0 ones here)")
+    return None
+
+
+def _binding_problem(path: Path, element: _Element, p: _Parameter) -> str | None:
+    """What is wrong with one value a binding gives a component, or None."""
+    where = f"{path}: binding {element.name}.{p.name} = {p.value!r}"
+    v = element.variables.get(p.name)
+    if v is None:
+        return f"{where}: {element.name} ({Path(element.source).name}) has no variable {p.name!r}"
+    if v.causality not in ("parameter", "input"):
+        return f"{where}: {p.name!r} is an {v.causality}; only parameters and inputs take values"
+    if SSV_TYPES.get(p.type) != v.type:
+        return f"{where}: type mismatch, the binding is {p.type} but {p.name!r} is {v.type}"
     try:
-        ssd = read_ssd(str(path))
-        with zipfile.ZipFile(path) as archive:
-            root = ElementTree.fromstring(archive.read(SSD))
-    except Exception as exc:  # schema or XML errors, a zip without SystemStructure.ssd
-        raise ChainError([f"{path}: not a valid SSP archive: {exc}"]) from None
-    workdir = tempfile.TemporaryDirectory(prefix="cvfmu_chain_")
-    fmpy.extract(str(path), workdir.name)
-    problems = []
-    components, refused = {}, set()  # refused: components already reported, not checked on
-    for element in ssd.system.elements:
-        fmu = Path(workdir.name) / element.source
-        if not fmu.is_file():
-            problems.append(f"{path}: component {element.name}: source {element.source!r} "
-                            f"is not in the archive")
-            refused.add(element.name)
-            continue
-        model = fmpy.read_model_description(str(fmu))
-        if model.fmiVersion != "2.0":
-            problems.append(f"{path}: component {element.name}: {element.source} is an FMI "
-                            f"{model.fmiVersion} FMU; chains take FMI 2.0 FMUs (libcosim "
-                            f"crashed on FMI 3.0 ones here)")
-            refused.add(element.name)
-            continue
-        variables = {v.name: v for v in model.modelVariables}
-        bindings, sets = {}, set()
-        for binding in element.parameterBindings:
-            for parameter_set in binding.parameterValues:
-                sets.add(parameter_set.name)
-                for p in parameter_set.parameters:
-                    where = f"{path}: binding {element.name}.{p.name} = {p.value!r}"
-                    v = variables.get(p.name)
-                    if v is None:
-                        problems.append(f"{where}: {element.name} ({Path(element.source).name})"
-                                        f" has no variable {p.name!r}")
-                        continue
-                    if v.causality not in ("parameter", "input"):
-                        problems.append(f"{where}: {p.name!r} is an {v.causality}; only "
-                                        f"parameters and inputs take values")
-                        continue
-                    if SSV_TYPES.get(p.type) != v.type:
-                        problems.append(f"{where}: type mismatch, the binding is {p.type} but "
-                                        f"{p.name!r} is {v.type}")
-                        continue
-                    try:
-                        bindings[p.name] = _python_value(p.type, p.value)
-                    except ValueError as exc:
-                        problems.append(f"{where}: {exc}")
-        components[element.name] = Component(element.name, element.source, fmu, model,
-                                              variables, bindings, sets)
-    declared = _connector_types(root)
-    connections, fed, broken_ends = [], {}, set()
-    for c in ssd.system.connections:
-        conn = Connection((c.startElement, c.startConnector), (c.endElement, c.endConnector))
-        where = f"{path}: connection {conn}"
-        ends = []
-        problems_before = len(problems)
+        _python_value(p.type, p.value)
+    except ValueError as exc:
+        return f"{where}: {exc}"
+    return None
+
+
+def _connection_problems(path: Path, read: _Read, accepted: dict, refused: set
+                         ) -> tuple[list[str], dict, set]:
+    """(problems, the input each sound connection feeds -> it, the components a broken
+    connection was meant to feed) of every connection not touching a refused component."""
+    problems, fed, broken_ends = [], {}, set()
+    for conn in read.connections:
         if {conn.start[0], conn.end[0]} & refused:
             continue
-        for (element, name), role in ((conn.start, "output"), (conn.end, "input")):
-            comp = components.get(element)
-            if comp is None:
-                problems.append(f"{where}: no component {element!r} (components: "
-                                f"{', '.join(components)})")
-                break
-            v = comp.variables.get(name)
-            if v is None:
-                problems.append(f"{where}: {element} ({Path(comp.source).name}) has no "
-                                f"variable {name!r}")
-                break
-            if v.causality != role:
-                rule = "starts at an output" if role == "output" else "ends at an input"
-                problems.append(f"{where}: {element}.{name} is an {v.causality}, a connection "
-                                f"{rule}")
-                break
-            if declared.get((element, name), v.type) != v.type:
-                problems.append(f"{where}: type mismatch, the SSD declares {element}.{name} "
-                                f"{declared[(element, name)]} but the FMU has {v.type}")
-                break
-            ends.append(v)
-        else:
-            if ends[0].type != ends[1].type:
-                problems.append(f"{where}: type mismatch, {'.'.join(conn.start)} is "
-                                f"{ends[0].type} but {'.'.join(conn.end)} is {ends[1].type}")
-            elif conn.end in fed:
-                problems.append(f"{where}: {'.'.join(conn.end)} is already fed by {fed[conn.end]}")
-            else:
-                fed[conn.end] = conn
-                connections.append(conn)
-        if len(problems) > problems_before:
+        problem = _connection_problem(path, conn, accepted, read.declared, fed)
+        if problem:
+            problems.append(problem)
             broken_ends.add(conn.end[0])
-    for comp in components.values():
-        if comp.name in broken_ends:
-            continue  # its inputs were meant to be fed by a broken connection: said once
-        for v in comp.model.modelVariables:
-            if v.causality == "input" and (comp.name, v.name) not in fed \
-                    and v.name not in comp.bindings:
-                problems.append(f"{path}: input {comp.name}.{v.name} is not connected (and no "
-                                f"binding gives it a value); connect it or bind it")
-    set_names = set().union(*(c.binding_sets for c in components.values())) if components \
-        else set()
-    if len(set_names) > 1:
-        problems.append(f"{path}: the parameter bindings name {len(set_names)} parameter sets "
-                        f"({', '.join(sorted(set_names))}); give them one name, since ecos "
-                        f"applies only the one set named at initialization")
-    start, stop, step = _experiment(root)
-    if problems:
-        workdir.cleanup()
-        raise ChainError(problems)
-    return Chain(path, ssd.name or path.stem, components, connections, start,
-                 stop if stop is not None else start + 1.0, step, workdir)
+        else:
+            fed[conn.end] = conn
+    return problems, fed, broken_ends
+
+
+def _connection_problem(path: Path, conn: Connection, accepted: dict, declared: dict,
+                        fed: dict) -> str | None:
+    """What is wrong with one connection (given the connections ``fed`` accepted before
+    it), or None."""
+    where = f"{path}: connection {conn}"
+    for end, role in ((conn.start, "output"), (conn.end, "input")):
+        problem = _end_problem(where, end, role, accepted, declared)
+        if problem:
+            return problem
+    start, end = (accepted[e].variables[n] for e, n in (conn.start, conn.end))
+    if start.type != end.type:
+        return (f"{where}: type mismatch, {'.'.join(conn.start)} is {start.type} but "
+                f"{'.'.join(conn.end)} is {end.type}")
+    if conn.end in fed:
+        return f"{where}: {'.'.join(conn.end)} is already fed by {fed[conn.end]}"
+    return None
+
+
+def _end_problem(where: str, end: tuple[str, str], role: str, accepted: dict,
+                 declared: dict) -> str | None:
+    """What is wrong with one end of a connection (``role``: the causality it needs)."""
+    element, name = end
+    comp = accepted.get(element)
+    if comp is None:
+        return f"{where}: no component {element!r} (components: {', '.join(accepted)})"
+    v = comp.variables.get(name)
+    if v is None:
+        return f"{where}: {element} ({Path(comp.source).name}) has no variable {name!r}"
+    if v.causality != role:
+        rule = "starts at an output" if role == "output" else "ends at an input"
+        return f"{where}: {element}.{name} is an {v.causality}, a connection {rule}"
+    if declared.get(end, v.type) != v.type:
+        return (f"{where}: type mismatch, the SSD declares {element}.{name} {declared[end]} "
+                f"but the FMU has {v.type}")
+    return None
+
+
+def _unfed_inputs(path: Path, element: _Element, fed: dict, bound: set) -> list[str]:
+    """One line per input of a component that no connection feeds and no binding sets."""
+    return [f"{path}: input {element.name}.{v.name} is not connected (and no binding gives it "
+            f"a value); connect it or bind it"
+            for v in element.model.modelVariables
+            if v.causality == "input" and (element.name, v.name) not in fed
+            and v.name not in bound]
+
+
+def _parameter_set_problems(path: Path, elements) -> list[str]:
+    """The bindings must name one parameter set (ecos applies only one)."""
+    names = set().union(*(e.parameter_sets for e in elements))
+    if len(names) <= 1:
+        return []
+    return [f"{path}: the parameter bindings name {len(names)} parameter sets "
+            f"({', '.join(sorted(names))}); give them one name, since ecos applies only the "
+            f"one set named at initialization"]
+
+
+def _python_value(ssv_type: str, text: str):
+    if ssv_type == "Real":
+        return float(text)
+    if ssv_type in ("Integer", "Enumeration"):
+        return int(text)
+    if ssv_type == "Boolean":
+        if text not in ("true", "false", "1", "0"):
+            raise ValueError(f"a Boolean is true or false, got {text!r}")
+        return text in ("true", "1")
+    return text
+
+
+# building: the Chain of an archive without problems -----------------------------------------
+
+def _build(path: Path, read: _Read) -> Chain:
+    """The :class:`Chain` of a read ``.ssp`` that :func:`_problems` found nothing wrong with."""
+    start, stop, step = read.experiment
+    components = {e.name: _component(e) for e in read.elements}
+    return Chain(path, read.name or path.stem, components, read.connections, start,
+                 stop if stop is not None else start + 1.0, step, read.workdir)
+
+
+def _component(element: _Element) -> Component:
+    bindings = {p.name: _python_value(p.type, p.value) for p in element.parameters}
+    return Component(element.name, element.source, element.fmu, element.model,
+                     element.variables, bindings, element.parameter_sets)

@@ -1,5 +1,8 @@
 """Run a loaded scene (:mod:`.scenario`) through fmpy: one run per variant, its checks, the
-CSV files, the summary and the plots in the results folder."""
+CSV files, the summary and the plots in the results folder.
+
+:func:`simulate` is one fmpy run of an FMU from what defines it (start values, times,
+outputs, inputs); a scene's variant is one, and so is a study's point (:mod:`.study`)."""
 from __future__ import annotations
 
 import csv
@@ -13,46 +16,60 @@ import numpy as np
 from ..fmi import annotation
 from ..fmi.fmpy_logging import default_logger_restored
 from .scenario import (COUNTERS, EVENT_OUTPUTS, Scenario, Variant, effect_values, fmu_effects,
-                       input_table, log_read_here)
+                       input_table, log_read_here, signal_table)
 
 
-def _input_signal(s: Scenario, md) -> np.ndarray | None:
-    """The inputs as fmpy wants them: one structured array, time first; inputs the
-    scenario leaves out hold their start values from the model description ``md``."""
-    if not s.inputs:
+def simulate(fmu: Path | str, start_values: dict, *, stop_time: float, step: float,
+             outputs: list[str], inputs: dict | None = None, input_folder: Path | str = ".",
+             md=None, **options) -> np.ndarray:
+    """One fmpy run of an FMU: a scene's variant (:func:`run_variant`) or a study's point.
+
+    ``inputs`` maps input names to what a scenario file gives them (a constant, an inline
+    table or a CSV file name read from ``input_folder``); ``md`` is the FMU's model
+    description (read if not given); ``options`` go to ``fmpy.simulate_fmu``. Records
+    ``outputs``, the counters and, where the FMU has them, its end-event outputs, and tells
+    the FMU to compute only those. fmpy records the row of a discarded step twice; the copy
+    is dropped.
+    """
+    import fmpy
+
+    md = md if md is not None else fmpy.read_model_description(str(fmu))
+    variables = {v.name for v in md.modelVariables}
+    recorded = list(dict.fromkeys(outputs + COUNTERS
+                                  + [n for n in EVENT_OUTPUTS if n in variables]))
+    if "outputs" in variables:
+        start_values = {**start_values, "outputs": " ".join(recorded)}
+    signal = _input_signal(inputs or {}, stop_time, Path(input_folder), md)
+    result = fmpy.simulate_fmu(str(fmu), stop_time=stop_time, output_interval=step,
+                               start_values=start_values, input=signal, output=recorded,
+                               **options)
+    if len(result) > 1 and result["time"][-1] == result["time"][-2]:
+        result = result[:-1]
+    return result
+
+
+def simulate_scene(s: Scenario, start_values: dict, md, **options) -> np.ndarray:
+    """One fmpy run of a scene with these start values (``md``: the FMU's model
+    description): :func:`simulate` with the scene's FMU, times, outputs and inputs."""
+    return simulate(s.fmu, start_values, stop_time=s.stop_time, step=s.step, outputs=s.outputs,
+                    inputs=s.inputs, input_folder=s.path.parent, md=md, **options)
+
+
+def _input_signal(inputs: dict, stop_time: float, folder: Path, md) -> np.ndarray | None:
+    """The inputs as fmpy wants them: one structured array, time first; inputs left out
+    hold their start values from the model description ``md``."""
+    if not inputs:
         return None
-    tables = {n: input_table(s, n, spec) for n, spec in s.inputs.items()}
+    tables = {n: signal_table(n, spec, stop_time, folder) for n, spec in inputs.items()}
     for v in md.modelVariables:
         if v.causality == "input" and v.name not in tables:
-            tables[v.name] = input_table(s, v.name, float(v.start))
+            tables[v.name] = signal_table(v.name, float(v.start), stop_time, folder)
     times = np.unique(np.concatenate([t for t, _ in tables.values()]))
     signal = np.zeros(times.size, dtype=[("time", float)] + [(n, float) for n in tables])
     signal["time"] = times
     for n, (t, x) in tables.items():
         signal[n] = np.interp(times, t, x)
     return signal
-
-
-def simulate_scene(s: Scenario, start_values: dict, md, **options) -> np.ndarray:
-    """One fmpy run of a scene with these start values (``md``: the FMU's model description).
-
-    Records the scene's outputs, the counters and, where the FMU has them, its end-event
-    outputs, and tells the FMU to compute only those. fmpy records the row of a discarded
-    step twice; the copy is dropped.
-    """
-    import fmpy
-
-    variables = {v.name for v in md.modelVariables}
-    recorded = list(dict.fromkeys(s.outputs + COUNTERS
-                                  + [n for n in EVENT_OUTPUTS if n in variables]))
-    if "outputs" in variables:
-        start_values = {**start_values, "outputs": " ".join(recorded)}
-    result = fmpy.simulate_fmu(str(s.fmu), stop_time=s.stop_time, output_interval=s.step,
-                               start_values=start_values, input=_input_signal(s, md),
-                               output=recorded, **options)
-    if len(result) > 1 and result["time"][-1] == result["time"][-2]:
-        result = result[:-1]
-    return result
 
 
 def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[np.ndarray, dict]:

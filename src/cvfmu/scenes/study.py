@@ -174,14 +174,11 @@ def _simulate(row: dict, start_values: dict) -> tuple[np.ndarray, float]:
     """An fmpy run of the row's scene with these start values: (result, CPU seconds)."""
     from fmpy import read_model_description
 
-    # the scene as the row holds it (a row is all a point needs)
-    s = scenarios.Scenario(path=Path(row["scenario_dir"]) / "study.toml", name=row["scene"],
-                           description="", fmu=Path(row["fmu"]), stop_time=row["stop_time"],
-                           step=row["step"], outputs=row["outputs"], parameters={},
-                           inputs=row["inputs"], variants=[], invariants={}, paper={})
-    md = read_model_description(row["fmu"])
+    md = read_model_description(row["fmu"])  # read before the clock starts
     started = time.process_time()
-    result = runner.simulate_scene(s, start_values, md)
+    result = runner.simulate(row["fmu"], start_values, stop_time=row["stop_time"],
+                             step=row["step"], outputs=row["outputs"], inputs=row["inputs"],
+                             input_folder=row["scenario_dir"], md=md)
     return result, time.process_time() - started
 
 
