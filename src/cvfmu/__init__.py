@@ -7,5 +7,6 @@ from .errors import CvfmuError, ParameterError, ScenarioError, StepFailure
 from .mechanisms import MECHANISMS
 
 __all__ = ["simulate", "Simulation", "Options", "SimulationResult", "MECHANISMS", "METHODS",
-           "INTEGRATORS", "CvfmuError", "ParameterError", "ScenarioError", "StepFailure"]
-from .version import __version__  # noqa: E402
+           "INTEGRATORS", "CvfmuError", "ParameterError", "ScenarioError", "StepFailure",
+           "__version__"]
+from .version import __version__
