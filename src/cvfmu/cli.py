@@ -25,7 +25,8 @@ def _build(args) -> int:
             raise CvfmuError("--name renames one model: give one model file with it")
         dest = Path(args.dest or "fmus/native")
         for model in args.models:
-            print(f"built {build_native_fmu(Path(model), dest, name=args.name)}")
+            fmu = build_native_fmu(Path(model), dest, name=args.name, verbose=args.verbose)
+            print(f"built {fmu}")
         return 0
     if args.models:  # model files: one FMU each, from its generated code
         dest = Path(args.dest or ".")
@@ -210,6 +211,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--name", default=None, help="with --native and one model file: the "
                    "FMU's model name instead of the model's (models/fourbar.py --name FourBar "
                    "stands in for the built-in FourBar, whose variables it has)")
+    p.add_argument("--verbose", action="store_true", help="with --native: show the compiler's "
+                   "and CMake's log (without it, one line per FMU; a failed build shows the "
+                   "log in full)")
     p.add_argument("--cross-check", default=None, metavar="DIR",
                    help="also write the FMI cross-check files of every FMU under DIR")
     p.add_argument("--chains", default="scenarios/chains",

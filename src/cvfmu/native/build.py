@@ -13,9 +13,12 @@ is written from the native model description, which names the native runtime's c
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime
+import os
 import shutil
+import sys
 import tempfile
 import uuid
 import zipfile
@@ -45,8 +48,6 @@ class NativeBuildError(CvfmuError):
 
 def compiler() -> str | None:
     """The C compiler CMake will use, if there is one."""
-    import os
-
     for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
         if name and shutil.which(name):
             return shutil.which(name)
@@ -219,10 +220,40 @@ def native_description(model, table: interface.Interface, guid: str):
         source_files=RUNTIME_SOURCES + (MODEL_SOURCE, FMU_TABLE))
 
 
-def build_native_fmu(model, dest: Path, name: str | None = None) -> Path:
+@contextlib.contextmanager
+def compiler_log(verbose: bool):
+    """Around a compilation: with ``verbose`` the compiler's and CMake's output goes where
+    ours does; without, it goes to a file, whose text the yielded list holds afterwards (for
+    the message of a failed build). The child processes write to our file descriptors, so
+    those are redirected, not sys.stdout."""
+    text: list[str] = []
+    if verbose:
+        yield text
+        return
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    with tempfile.TemporaryFile("w+") as log:
+        os.dup2(log.fileno(), 1)
+        os.dup2(log.fileno(), 2)
+        try:
+            yield text
+        finally:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            for fd in saved:
+                os.close(fd)
+            log.seek(0)
+            text.append(log.read())
+
+
+def build_native_fmu(model, dest: Path, name: str | None = None, verbose: bool = False) -> Path:
     """Build ``dest/<Name>.fmu`` with no Python inside from a symbolic model or model file;
     ``name`` renames the model (the four-bar's re-derivation as ``FourBar``: its variables
-    are the built-in FourBar's, so the native FMU stands in for that one)."""
+    are the built-in FourBar's, so the native FMU stands in for that one). The compiler's
+    log is shown with ``verbose``, and in full in the error of a failed compilation."""
     import fmpy
     from fmpy.build import build_platform_binary
 
@@ -257,14 +288,21 @@ def build_native_fmu(model, dest: Path, name: str | None = None) -> Path:
         shutil.copyfile(c_model, sources / MODEL_SOURCE)
         (sources / FMU_TABLE).write_text(fmu_table(model, table, guid))
         (tmp / "cmake").mkdir()
-        try:
-            build_platform_binary(unzipped, build_dir=tmp / "cmake", cmake_options={
-                # libm last on the link line; the runtime's own symbols stay inside
-                "CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm",
-                "CMAKE_C_FLAGS:STRING": native_c_flags(),
-                "CMAKE_C_STANDARD:STRING": "99"})
-        except Exception as exc:  # noqa: BLE001 - cmake's failure is the message
-            raise NativeBuildError(f"compiling the native {model.name} failed: {exc}") from None
+        failure = None
+        with compiler_log(verbose) as log:
+            try:
+                build_platform_binary(unzipped, build_dir=tmp / "cmake", cmake_options={
+                    # libm last on the link line; the runtime's own symbols stay inside
+                    "CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm",
+                    "CMAKE_C_FLAGS:STRING": native_c_flags(),
+                    "CMAKE_C_STANDARD:STRING": "99"})
+            except Exception as exc:  # noqa: BLE001 - cmake's failure is the message
+                failure = exc
+        if failure is not None:
+            where = f" ({model_file})" if model_file else ""
+            shown = f"; the compiler's log:\n{log[0]}" if log and log[0].strip() else ""
+            raise NativeBuildError(f"compiling the native {model.name}{where} failed: "
+                                   f"{failure}{shown}") from None
         fmu = dest / f"{model.name}.fmu"
         tmp_fmu = fmu.with_suffix(".fmu.tmp")
         with zipfile.ZipFile(tmp_fmu, "w", zipfile.ZIP_DEFLATED) as archive:

@@ -36,11 +36,25 @@ def load_model_file(path) -> Model:
         spec.loader.exec_module(module)
     except ModelError as exc:
         raise ModelError(f"{path}: {exc}") from None
+    except SyntaxError as exc:
+        raise ModelError(f"{path}:{exc.lineno}: SyntaxError: {exc.msg}") from None
+    except Exception as exc:  # noqa: BLE001 - the model file's own mistake, said in its terms
+        raise ModelError(f"{path}:{_line_in(exc, path)}: {type(exc).__name__}: {exc}") from None
     model = getattr(module, "model", None)
     if not isinstance(model, Model):
         raise ModelError(f"{path}: a model file must define `model = cvfmu.symbolic.Model...`"
                          f", found {type(model).__name__ if model is not None else 'none'}")
     return model
+
+
+def _line_in(exc: BaseException, path: Path) -> int | str:
+    """The line of the model file where ``exc`` was raised or passed through last (the
+    file's own frame, not sympy's or cvfmu's)."""
+    import traceback
+
+    frames = [f for f in traceback.extract_tb(exc.__traceback__)
+              if Path(f.filename).resolve() == path.resolve()]
+    return frames[-1].lineno if frames else "?"
 
 
 def compile_model(model) -> tuple[type, Path]:

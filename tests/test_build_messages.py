@@ -1,0 +1,70 @@
+"""Builds say one line per FMU, and a mistake in a model file is said in the file's own
+terms (file:line: the error), not as a traceback through cvfmu; a failed compilation shows
+the compiler's log in full."""
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def cvfmu(*args, env=None):
+    return subprocess.run([sys.executable, "-m", "cvfmu.cli", *args], capture_output=True,
+                          text=True, timeout=600, env=env)
+
+
+@pytest.mark.parametrize("text, expected", [
+    ('import sympy as sm\nfrom cvfmu.symbolic import Model\n\nx = sm.Symbol("x")\n'
+     'model = Modle.from_equations("T", q=[x])\n', ":5: NameError: name 'Modle' is not defined"),
+    ("def f(:\n", ":1: SyntaxError: invalid syntax"),
+    ("import sympy as sm\n\n\nsm.Matrix([1, 2]) * sm.Matrix([1, 2])\n", ":4: ShapeError"),
+])
+def test_a_mistake_in_a_model_file_is_one_line_naming_file_and_line(tmp_path, text, expected):
+    model = tmp_path / "mine.py"
+    model.write_text(text)
+    for native in ([], ["--native"]):
+        done = cvfmu("build", *native, str(model), "--dest", str(tmp_path))
+        assert done.returncode != 0
+        lines = done.stderr.strip().splitlines()
+        assert len(lines) == 1, done.stderr
+        assert lines[0].startswith(f"cvfmu build: {model}{expected.split(':')[0]}:")
+        assert expected in lines[0]
+
+
+@pytest.fixture
+def toolchain():
+    from cvfmu.native.build import compiler
+
+    if compiler() is None or shutil.which("cmake") is None:
+        pytest.skip("no C compiler or cmake here: native builds cannot run")
+
+
+def test_a_native_build_says_one_line(tmp_path, toolchain):
+    done = cvfmu("build", "--native", str(ROOT / "models/benchmarks/pendulum.py"), "--dest",
+                 str(tmp_path))
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines() == [f"built {tmp_path / 'Pendulum.fmu'}"]
+    assert done.stderr == ""
+
+
+FAILING = """
+import sys
+from pathlib import Path
+from cvfmu.native import build
+build.native_c_flags = lambda: "-std=c99 -DCVFMU_FUSED_TRSM=not_a_number"
+from cvfmu import cli
+sys.exit(cli.main(["build", "--native", sys.argv[1], "--dest", sys.argv[2]]))
+"""
+
+
+def test_a_failed_compilation_shows_the_compilers_log(tmp_path, toolchain):
+    done = subprocess.run([sys.executable, "-c", FAILING,
+                           str(ROOT / "models/benchmarks/pendulum.py"), str(tmp_path)],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode != 0
+    assert "compiling the native Pendulum (pendulum.py) failed" in done.stderr
+    assert "the compiler's log:" in done.stderr
+    assert "not_a_number" in done.stderr  # the compiler's own complaint, from its log
