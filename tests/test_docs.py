@@ -136,3 +136,58 @@ def test_the_guide_names_every_study_key_and_column():
     written = {re.sub(r"^err_f1$", "err_<invariant>", c) for c in rows[0]}
     assert written <= columns
     assert columns - written == {"err_energy_balance"}  # written only with an energy balance
+
+
+#: the keywords of Model.__init__ that the two constructors fill in themselves (from `q`, `u`,
+#: `M`, `f`, `qdot` and the constraints they take, or from the System); every other keyword
+#: of __init__ is a declaration both constructors pass on
+FILLED_BY_THE_CONSTRUCTORS = {"name", "q", "u", "kinematics", "M", "f", "system", "holonomic",
+                              "nonholonomic"}
+
+
+def keyword_table() -> dict[str, dict[str, str]]:
+    """docs/models.md's "Every keyword" table: owner -> keyword -> the default cell, where
+    the owner is `from_equations`, `from_system` ("both" is the two) or a declaration."""
+    text = (DOCS / "models.md").read_text()
+    section = text.split("## Every keyword\n", 1)[1].split("\n## ", 1)[0]
+    table: dict[str, dict[str, str]] = {}
+    for row in section.splitlines():
+        if not row.startswith("| `"):
+            continue
+        cells = [c.strip() for c in row.strip().strip("|").split("|")]
+        keyword, owner, default = cells[0].strip("`"), cells[1].strip("`"), cells[3]
+        for o in (["from_equations", "from_system"] if owner == "both" else [owner]):
+            assert keyword not in table.get(o, {}), f"{keyword} of {o} listed twice"
+            table.setdefault(o, {})[keyword] = default
+    return table
+
+
+def test_the_guide_lists_every_keyword_of_the_models_and_declarations_with_its_default():
+    import ast
+    import dataclasses
+    import inspect
+
+    from cvfmu.symbolic import Effect, Input, Model, Output, Parameter
+
+    def keywords(function) -> dict:
+        return {p.name: p.default for p in inspect.signature(function).parameters.values()
+                if p.kind not in (p.VAR_KEYWORD, p.VAR_POSITIONAL)}
+
+    init = keywords(Model.__init__)
+    init.pop("self")
+    declarations = {k: v for k, v in init.items() if k not in FILLED_BY_THE_CONSTRUCTORS}
+    wanted = {"from_equations": {**keywords(Model.from_equations), **declarations},
+              "from_system": {**keywords(Model.from_system), **declarations}}
+    for cls in (Parameter, Input, Output, Effect):
+        wanted[cls.__name__] = {f.name: f.default for f in dataclasses.fields(cls)}
+    table = keyword_table()
+    assert set(table) == set(wanted)
+    for owner, expected in wanted.items():
+        assert set(table[owner]) == set(expected), owner
+        for keyword, default in expected.items():
+            cell = table[owner][keyword]
+            if default in (inspect.Parameter.empty, dataclasses.MISSING):
+                assert cell == "required", f"{owner} {keyword}: {cell}"
+            else:
+                assert cell.startswith("`") and ast.literal_eval(cell.strip("`")) == default, \
+                    f"{owner} {keyword}: the guide says {cell}, the code {default!r}"
