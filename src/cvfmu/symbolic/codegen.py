@@ -40,13 +40,9 @@ class _Printer(PythonCodePrinter):
 VECTORS = {"qd", "f", "g", "gamma", "Phi"}  # printed as 1-D arrays; "y" as a list
 
 
-def generate(model: Model, key: str, eq: Equations | None = None) -> str:
-    """The source text of the generated module of ``model`` from its derivation ``eq``
-    (default: the cached one, :func:`cvfmu.symbolic.cache.derivation`)."""
-    if eq is None:
-        from .cache import derivation
-
-        eq = derivation(model)
+def generate(model: Model, key: str, eq: Equations) -> str:
+    """The source text of the generated module of ``model`` from its derivation ``eq`` (the
+    cached one, :func:`cvfmu.symbolic.cache.derivation`, is what the cache hands in)."""
     layout = model.layout()
     layout["input_effects"] = _input_effects(eq, len(model.inputs))
     emit = _Emitter(len(model.parameters), len(model.q), len(model.u), len(model.inputs),
