@@ -151,6 +151,41 @@ def test_bad_options_and_start_are_refused(pendulum_lib):
         native.NativeSimulation(pendulum_lib, p=[0.0, 9.81, 1.0], q0=[1, 0], u0=[0, 0])
 
 
+def test_the_integrators_are_declared_once(pendulum_lib):
+    """cvfmu.native.build.NATIVE_INTEGRATORS is the one list: the C table (cvfmu_tableaux.h,
+    what print_tableaux.py prints from it now) has those names in that order, and the
+    runtime's index, name and refusal come from that table."""
+    import contextlib
+    import io
+
+    import print_tableaux
+    from cvfmu.engine.integrators import INTEGRATORS
+    from cvfmu.native.build import NATIVE_INTEGRATORS
+
+    header = native.RUNTIME / "cvfmu_tableaux.h"
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        print_tableaux.main()
+    assert printed.getvalue() == header.read_text(), \
+        "cvfmu_tableaux.h is stale: run tests/native_harness/print_tableaux.py"
+    assert pendulum_lib.integrators() == NATIVE_INTEGRATORS
+    assert set(NATIVE_INTEGRATORS) <= set(INTEGRATORS)
+    lib = pendulum_lib.lib
+    for k, name in enumerate(NATIVE_INTEGRATORS):
+        assert lib.cvfmu_integrator_index(name.encode()) == k == native.INTEGRATORS[name]
+    assert lib.cvfmu_integrator_index(b"Radau") == -1
+    assert lib.cvfmu_integrator_name(len(NATIVE_INTEGRATORS)) is None
+    native.INTEGRATORS["beyond"] = len(NATIVE_INTEGRATORS)
+    try:
+        with pytest.raises(native.NativeError) as refused:
+            native.NativeSimulation(pendulum_lib, p=P, q0=[1, 0], u0=[0, 0],
+                                    integrator="beyond")
+    finally:
+        del native.INTEGRATORS["beyond"]
+    assert str(refused.value) == (f"`integrator` must be one of "
+                                  f"{', '.join(NATIVE_INTEGRATORS)}, got {len(NATIVE_INTEGRATORS)}")
+
+
 def test_instances_are_independent(pendulum_lib):
     """No globals: two simulations stepped in turn give what each gives alone."""
     a = native.NativeSimulation(pendulum_lib, p=P, q0=[1, 0], u0=[0, 0], integrator="RK45")

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cvfmu.native.build import trsm_fused
+from cvfmu.native.build import NATIVE_INTEGRATORS, trsm_fused
 
 ROOT = Path(__file__).resolve().parents[2]
 RUNTIME = ROOT / "src" / "cvfmu" / "native" / "runtime"
@@ -19,7 +19,8 @@ HERE = Path(__file__).resolve().parent
 CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic", "-Werror", "-ffp-contract=off",
           "-fPIC", "-shared", f"-DCVFMU_FUSED_TRSM={int(trsm_fused())}"]
 METHODS = {"none": 0, "reimpose": 1, "baumgarte": 2}
-INTEGRATORS = {"kutta_merson": 0, "RK45": 1, "DOP853": 2}
+#: an integrator is its index in NATIVE_INTEGRATORS, the order of the C table (cvfmu_tableaux.h)
+INTEGRATORS = {name: k for k, name in enumerate(NATIVE_INTEGRATORS)}
 
 
 def gcc() -> str | None:
@@ -97,6 +98,15 @@ class Library:
         lib.cvfmu_sim_state_size.argtypes = [ctypes.c_void_p]
         lib.cvfmu_sim_get_state.argtypes = [ctypes.c_void_p, _D]
         lib.cvfmu_sim_set_state.argtypes = [ctypes.c_void_p, _D, ctypes.c_size_t]
+        lib.cvfmu_integrator_name.restype = ctypes.c_char_p
+        lib.cvfmu_integrator_name.argtypes = [ctypes.c_int]
+        lib.cvfmu_integrator_index.argtypes = [ctypes.c_char_p]
+
+    def integrators(self) -> tuple[str, ...]:
+        """The integrators of the C table, in its order (cvfmu_integrator_name)."""
+        lib = self.lib
+        return tuple(lib.cvfmu_integrator_name(k).decode()
+                     for k in range(lib.cvfmu_integrator_count()))
 
 
 class NativeError(RuntimeError):

@@ -36,6 +36,10 @@ MODEL_SOURCE = "model.c"
 FMU_TABLE = "fmu_table.c"
 #: what the native runtime implements (the Python FMU offers more)
 NATIVE_METHODS = ("none", "reimpose", "baumgarte")
+#: the native integrators, declared here only: tests/native_harness/print_tableaux.py prints
+#: cvfmu_tableaux.h (a tableau each, from cvfmu.engine.integrators.INTEGRATORS[name]), whose
+#: table is all the C side knows of them. An integrator is its index here (FMU states save
+#: it): a new one goes at the end
 NATIVE_INTEGRATORS = ("kutta_merson", "RK45", "DOP853")
 
 

@@ -116,7 +116,7 @@ static void defaults(instance *c)
     for (int k = 0; k < m->m; k++)
         c->alpha[k] = c->beta[k] = 0.0;
     c->method = CVFMU_METHOD_REIMPOSE;   /* as the Python FMU */
-    c->integrator = CVFMU_KUTTA_MERSON;
+    c->integrator = cvfmu_integrator_index("kutta_merson");  /* as the Python FMU */
     c->project_positions = 0;
     c->consistent_start = f->consistent_start;
     c->rtol = 1e-8;

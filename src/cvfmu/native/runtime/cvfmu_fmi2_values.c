@@ -9,23 +9,30 @@
 
 #include "cvfmu_fmi2_instance.h"
 
-/* in the order of enum cvfmu_method and enum cvfmu_integrator */
+/* in the order of enum cvfmu_method; the integrators are the table of cvfmu_tableaux.h */
 static const char *METHODS[CVFMU_N_METHODS] = {"none", "reimpose", "baumgarte"};
-static const char *INTEGRATORS[CVFMU_N_INTEGRATORS] = {"kutta_merson", "RK45", "DOP853"};
 
-static int choice(const char *value, const char **names, int count)
+static const char *method_name(int k)
+{
+    return k >= 0 && k < CVFMU_N_METHODS ? METHODS[k] : NULL;
+}
+
+/* a choice's names: name(0) .. name(count - 1) */
+typedef const char *(*name_fn)(int k);
+
+static int choice(const char *value, name_fn name, int count)
 {
     for (int i = 0; i < count; i++)
-        if (strcmp(value, names[i]) == 0)
+        if (strcmp(value, name(i)) == 0)
             return i;
     return -1;
 }
 
-static void choices_text(char *out, size_t size, const char **names, int count)
+static void choices_text(char *out, size_t size, name_fn name, int count)
 {
     out[0] = '\0';
     for (int i = 0; i < count; i++) {
-        strncat(out, names[i], size - strlen(out) - 1);
+        strncat(out, name(i), size - strlen(out) - 1);
         if (i + 1 < count)
             strncat(out, ", ", size - strlen(out) - 1);
     }
@@ -209,8 +216,10 @@ fmi2Status fmi2GetString(fmi2Component component, const fmi2ValueReference vr[],
         const cvfmu_variable *v = variable(c, vr[i], CVFMU_TYPE_STRING, "fmi2GetString");
         if (!v)
             return fmi2Error;
-        value[i] = v->kind == CVFMU_KIND_METHOD ? METHODS[c->method]
-                 : v->kind == CVFMU_KIND_INTEGRATOR ? INTEGRATORS[c->integrator] : c->outputs;
+        const char *name = v->kind == CVFMU_KIND_METHOD ? method_name(c->method)
+                         : v->kind == CVFMU_KIND_INTEGRATOR ? cvfmu_integrator_name(c->integrator)
+                         : c->outputs;
+        value[i] = name ? name : "";
     }
     return fmi2OK;
 }
@@ -298,8 +307,9 @@ fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueReference vr[],
             return fmi2Error;
         const char *x = value[i] ? value[i] : "";
         if (v->kind == CVFMU_KIND_METHOD || v->kind == CVFMU_KIND_INTEGRATOR) {
-            const char **names = v->kind == CVFMU_KIND_METHOD ? METHODS : INTEGRATORS;
-            int count = v->kind == CVFMU_KIND_METHOD ? CVFMU_N_METHODS : CVFMU_N_INTEGRATORS;
+            name_fn names = v->kind == CVFMU_KIND_METHOD ? method_name : cvfmu_integrator_name;
+            int count = v->kind == CVFMU_KIND_METHOD ? CVFMU_N_METHODS
+                                                     : cvfmu_integrator_count();
             int k = choice(x, names, count);
             if (k < 0) {
                 choices_text(allowed, sizeof allowed, names, count);

@@ -25,9 +25,11 @@ int cvfmu_options_problem(const cvfmu_model *model, const cvfmu_options *o, char
     if (!method)
         PROBLEM("`method` must be one of none, baumgarte, reimpose, eliminate, got %d "
                 "(the native runtime has none, reimpose and baumgarte)", o->method);
-    if (!cvfmu_tableau_of(o->integrator))
-        PROBLEM("`integrator` must be one of kutta_merson, RK45, DOP853, got %d",
-                o->integrator);
+    if (!cvfmu_tableau_of(o->integrator)) {
+        char names[256];
+        cvfmu_integrator_names(names, sizeof names);
+        PROBLEM("`integrator` must be one of %s, got %d", names, o->integrator);
+    }
     if (!(isfinite(o->rtol) && o->rtol > 0)) {
         cvfmu_python_float_repr(o->rtol, num, sizeof num);
         PROBLEM("`rtol` must be a positive finite number, got %s", num);

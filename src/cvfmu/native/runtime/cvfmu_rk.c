@@ -1,5 +1,5 @@
 /* The Runge-Kutta engine of cvfmu_rk.h: scipy's RungeKutta._step_impl with the post-step
- * hook of cvfmu.integrators, for any tableau of cvfmu_tableaux.h. C99, libm only.
+ * hook of cvfmu.engine.integrators, for any tableau of cvfmu_tableaux.h. C99, libm only.
  *
  * The arithmetic follows scipy expression by expression (stage sums in stage order, the
  * error norm as scipy's common.norm), which keeps the two equal to rounding. Where
@@ -10,6 +10,7 @@
 
 #include <float.h>
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -20,10 +21,42 @@
 #define MIN_FACTOR 0.2
 #define MAX_FACTOR 10.0
 
+/* -- the integrators: indices into CVFMU_TABLEAUX, the one list the C side has */
 const cvfmu_tableau *cvfmu_tableau_of(int integrator)
 {
-    int n = (int)(sizeof CVFMU_TABLEAUX / sizeof CVFMU_TABLEAUX[0]);
-    return integrator >= 0 && integrator < n ? &CVFMU_TABLEAUX[integrator] : NULL;
+    return integrator >= 0 && integrator < CVFMU_N_TABLEAUX ? &CVFMU_TABLEAUX[integrator]
+                                                            : NULL;
+}
+
+int cvfmu_integrator_count(void)
+{
+    return CVFMU_N_TABLEAUX;
+}
+
+const char *cvfmu_integrator_name(int integrator)
+{
+    const cvfmu_tableau *tab = cvfmu_tableau_of(integrator);
+    return tab ? tab->name : NULL;
+}
+
+int cvfmu_integrator_index(const char *name)
+{
+    for (int k = 0; name && k < CVFMU_N_TABLEAUX; ++k)
+        if (strcmp(name, CVFMU_TABLEAUX[k].name) == 0)
+            return k;
+    return -1;
+}
+
+void cvfmu_integrator_names(char *out, size_t size)
+{
+    size_t k = 0;
+    if (size)
+        out[0] = '\0';
+    for (int i = 0; i < CVFMU_N_TABLEAUX && k < size; ++i) {
+        int written = snprintf(out + k, size - k, "%s%s", i ? ", " : "",
+                               CVFMU_TABLEAUX[i].name);
+        k += written > 0 ? (size_t)written : size;
+    }
 }
 
 /* the work arrays and their sizes, for alloc and free alike */

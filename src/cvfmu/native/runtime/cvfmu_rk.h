@@ -1,5 +1,6 @@
 /* An explicit Runge-Kutta engine with scipy's adaptive step-size control (the native twin of
- * scipy's RungeKutta as cvfmu.integrators hooks it), driven by a tableau (cvfmu_tableaux.h)
+ * scipy's RungeKutta as cvfmu.engine.integrators hooks it), driven by a tableau
+ * (cvfmu_tableaux.h, printed for cvfmu.native.build.NATIVE_INTEGRATORS)
  * and knowing nothing of mechanics: the right-hand side and the post-step hook come in as
  * function pointers with a context. C99, libm only.
  */
@@ -10,22 +11,23 @@
 
 /* One pair of the engine: its Butcher tableau and how the step uses it. */
 typedef struct cvfmu_tableau {
-    const char *name;          /* as the option names it: kutta_merson, RK45, DOP853 */
+    const char *name;          /* as the option names it (cvfmu.engine.integrators) */
     int stages;                /* s; A is s x s row-major, B and C have s entries */
+    int order;                 /* the order of the propagated solution */
     int error_order;           /* the order of the error estimator */
     const double *A, *B, *C;
     const double *E;           /* s + 1 weights of the error estimate (DOP853: its E5) */
     const double *E3;          /* DOP853's second estimate (its combined norm), else NULL */
     int error_stages;          /* stages the error estimate sums: s + 1 where it uses
                                 * f(t + h, y_new), s where it does not (Kutta-Merson) */
-    int hook_before_last_stage;  /* cvfmu.integrators._ImposeBeforeLastStage: the post-step
+    int hook_before_last_stage;  /* cvfmu.engine.integrators._ImposeBeforeLastStage: the post-step
                                   * hook runs before f(t + h, y_new), which then seeds the
                                   * next step, at the hooked state (no extra f per step);
                                   * else scipy's order: f(t + h, y_new) first, the hook after
                                   * it and f once more where it moved the state */
 } cvfmu_tableau;
 
-/* the tableau of an integrator (enum cvfmu_integrator), or NULL */
+/* the tableau of an integrator (an index into CVFMU_TABLEAUX, cvfmu_sim.h), or NULL */
 const cvfmu_tableau *cvfmu_tableau_of(int integrator);
 
 /* f(t, y) into ydot (ny) */

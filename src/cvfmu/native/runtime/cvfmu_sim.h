@@ -3,7 +3,8 @@
  * A cvfmu_sim owns everything a run needs (allocated once by cvfmu_sim_new from the
  * model's sizes; no globals), so several instances and several FMUs share a process.
  * It integrates the second approach (Kane's constrained equations) with one method
- * (none | reimpose | baumgarte) and one integrator (Kutta-Merson | RK45 | DOP853), with
+ * (none | reimpose | baumgarte) and one integrator (an explicit Runge-Kutta pair of
+ * cvfmu_tableaux.h: cvfmu_integrator_name and _count below say which there are), with
  * the same step-size control, stage order and counters as the Python reference, so the
  * two agree to rounding. No function exits or aborts; a failure returns CVFMU_ERROR and
  * leaves its reason in cvfmu_sim_error().
@@ -37,14 +38,20 @@ typedef enum cvfmu_status {
 enum cvfmu_method {
     CVFMU_METHOD_NONE = 0, CVFMU_METHOD_REIMPOSE = 1, CVFMU_METHOD_BAUMGARTE = 2
 };
-enum cvfmu_integrator { CVFMU_KUTTA_MERSON = 0, CVFMU_RK45 = 1, CVFMU_DOP853 = 2 };
 #define CVFMU_N_METHODS 3
-#define CVFMU_N_INTEGRATORS 3
+
+/* The integrators: an integrator is an index into the table of cvfmu_tableaux.h (printed
+ * for cvfmu.native.build.NATIVE_INTEGRATORS, in its order), the one list the C side has. */
+int cvfmu_integrator_count(void);
+const char *cvfmu_integrator_name(int integrator);  /* NULL outside 0 .. count - 1 */
+int cvfmu_integrator_index(const char *name);       /* -1 where no integrator has the name */
+/* the names, "kutta_merson, RK45, ...", into out (size bytes, cut short if need be) */
+void cvfmu_integrator_names(char *out, size_t size);
 
 typedef struct cvfmu_options {
     int method;              /* CVFMU_METHOD_* */
     int project_positions;   /* reimpose only: also project q onto Phi(q) = 0 */
-    int integrator;          /* CVFMU_KUTTA_MERSON | CVFMU_RK45 | CVFMU_DOP853 */
+    int integrator;          /* cvfmu_integrator_index(its name) */
     double rtol, atol;
     const double *alpha;     /* m Baumgarte gains, or NULL for zeros (copied) */
     const double *beta;      /* m gains, or NULL for zeros; any beta != 0 adds m states */

@@ -1,9 +1,10 @@
 /* Runge-Kutta tableaux as data, printed by tests/native_harness/print_tableaux.py
- * from cvfmu.integrators.KuttaMerson and scipy 1.17.1's RK45 and DOP853
- * (17 significant digits: every coefficient is the same double as in Python).
- * A is row-major n_stages x n_stages; E has n_stages + 1 entries (the last weighs
- * f(t + h, y_new)). CVFMU_TABLEAUX, indexed by enum cvfmu_integrator, says how the
- * engine uses each (cvfmu_tableau in cvfmu_rk.h). Included by cvfmu_rk.c only. */
+ * for cvfmu.native.build.NATIVE_INTEGRATORS from cvfmu.engine.integrators.INTEGRATORS
+ * (scipy 1.17.1; 17 significant digits: every coefficient is the same double
+ * as in Python). A is row-major n_stages x n_stages; E has n_stages + 1 entries (the
+ * last weighs f(t + h, y_new)). CVFMU_TABLEAUX says how the engine uses each
+ * (cvfmu_tableau in cvfmu_rk.h); an integrator is an index into it. Included by
+ * cvfmu_rk.c only. */
 #ifndef CVFMU_TABLEAUX_H
 #define CVFMU_TABLEAUX_H
 
@@ -11,9 +12,8 @@
 
 #include "cvfmu_rk.h"
 
-#define CVFMU_KM_STAGES 5
-#define CVFMU_KM_ERROR_ORDER 3
-static const double cvfmu_km_A[25] = {
+/* kutta_merson: cvfmu.engine.integrators.KuttaMerson */
+static const double cvfmu_kutta_merson_A[25] = {
     0, 0, 0, 0, 0,
     0.33333333333333331, 0, 0, 0, 0,
     0.16666666666666666, 0.16666666666666666, 0, 0, 0,
@@ -21,23 +21,22 @@ static const double cvfmu_km_A[25] = {
     0.5, 0, -1.5, 2, 0
 };
 
-static const double cvfmu_km_B[5] = {
+static const double cvfmu_kutta_merson_B[5] = {
     0.16666666666666666, 0, 0,
     0.66666666666666663, 0.16666666666666666
 };
 
-static const double cvfmu_km_C[5] = {
+static const double cvfmu_kutta_merson_C[5] = {
     0, 0.33333333333333331, 0.33333333333333331,
     0.5, 1
 };
 
-static const double cvfmu_km_E[6] = {
+static const double cvfmu_kutta_merson_E[6] = {
     -0.066666666666666652, 0, 0.29999999999999999,
     -0.26666666666666661, 0.033333333333333354, 0
 };
 
-#define CVFMU_RK45_STAGES 6
-#define CVFMU_RK45_ERROR_ORDER 4
+/* RK45: scipy.integrate._ivp.rk.RK45 */
 static const double cvfmu_rk45_A[36] = {
     0, 0, 0, 0, 0, 0,
     0.20000000000000001, 0, 0, 0, 0, 0,
@@ -63,8 +62,7 @@ static const double cvfmu_rk45_E[7] = {
     0.025000000000000001
 };
 
-#define CVFMU_DOP853_STAGES 12
-#define CVFMU_DOP853_ERROR_ORDER 7
+/* DOP853: scipy.integrate._ivp.rk.DOP853 */
 static const double cvfmu_dop853_A[144] = {
     0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
     0.05260015195876773, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
@@ -94,14 +92,6 @@ static const double cvfmu_dop853_C[12] = {
     0.59999999999999998, 0.8571428571428571, 1
 };
 
-static const double cvfmu_dop853_E3[13] = {
-    -0.18980075407240762, 0, 0,
-    0, 0, 4.4503128927524092,
-    1.8915178993145003, -5.8012039600105849, -0.42268232132379191,
-    -0.15216094966251609, 0.20136540080403034, 0.022651792198360821,
-    0
-};
-
 static const double cvfmu_dop853_E5[13] = {
     0.01312004499419488, 0, 0,
     0, 0, -1.2251564463762044,
@@ -110,13 +100,24 @@ static const double cvfmu_dop853_E5[13] = {
     0
 };
 
-/* in the order of enum cvfmu_integrator */
-static const cvfmu_tableau CVFMU_TABLEAUX[3] = {
-    {"kutta_merson", CVFMU_KM_STAGES, CVFMU_KM_ERROR_ORDER, cvfmu_km_A, cvfmu_km_B, cvfmu_km_C,
-     cvfmu_km_E, NULL, 5, 1},
-    {"RK45", CVFMU_RK45_STAGES, CVFMU_RK45_ERROR_ORDER, cvfmu_rk45_A, cvfmu_rk45_B, cvfmu_rk45_C,
+static const double cvfmu_dop853_E3[13] = {
+    -0.18980075407240762, 0, 0,
+    0, 0, 4.4503128927524092,
+    1.8915178993145003, -5.8012039600105849, -0.42268232132379191,
+    -0.15216094966251609, 0.20136540080403034, 0.022651792198360821,
+    0
+};
+
+#define CVFMU_N_TABLEAUX 3
+
+/* in the order of cvfmu.native.build.NATIVE_INTEGRATORS: name, stages, order,
+ * error order, A, B, C, E, E3, error stages, hook before the last stage */
+static const cvfmu_tableau CVFMU_TABLEAUX[CVFMU_N_TABLEAUX] = {
+    {"kutta_merson", 5, 4, 3, cvfmu_kutta_merson_A, cvfmu_kutta_merson_B, cvfmu_kutta_merson_C,
+     cvfmu_kutta_merson_E, NULL, 5, 1},
+    {"RK45", 6, 5, 4, cvfmu_rk45_A, cvfmu_rk45_B, cvfmu_rk45_C,
      cvfmu_rk45_E, NULL, 7, 0},
-    {"DOP853", CVFMU_DOP853_STAGES, CVFMU_DOP853_ERROR_ORDER, cvfmu_dop853_A, cvfmu_dop853_B, cvfmu_dop853_C,
+    {"DOP853", 12, 8, 7, cvfmu_dop853_A, cvfmu_dop853_B, cvfmu_dop853_C,
      cvfmu_dop853_E5, cvfmu_dop853_E3, 13, 0},
 };
 
