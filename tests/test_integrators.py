@@ -64,3 +64,43 @@ def test_every_integrator_reimposes_after_every_step(integrator):
     assert max(residual[1:]) < 1e-15
     assert abs(r["KE"][-1] / r["KE"][0] - 1) < 1e-5
     assert r.info["n_rhs"] > r.info["n_steps"] > 10
+
+
+def hooked_fixed_step_error(name, n_steps):
+    """Global error at t = 2 of y' = y cos t, y(0) = 1 (exact: exp(sin t)) of the registered
+    (hooked) solver held to n_steps equal steps: a tolerance so loose that every step is
+    accepted, the step capped at h = 2 / n_steps (a power of two over n_steps: the times are
+    exact, no short last step)."""
+    fun = lambda t, y: y * np.cos(t)
+    h = 2.0 / n_steps
+    solver = INTEGRATORS[name](fun, 0.0, np.array([1.0]), 2.0, rtol=1e3, atol=1e3,
+                               first_step=h, max_step=h)
+    steps = 0
+    while solver.status == "running":
+        solver.step()
+        steps += 1
+    assert solver.status == "finished" and solver.t == 2.0 and steps == n_steps
+    return abs(solver.y[0] - np.exp(np.sin(2.0)))
+
+
+def test_rk23_converges_with_order_three():
+    """Bogacki-Shampine 3(2) as registered (the class whose tableau the native runtime
+    prints): halving the step divides the global error by 8 (order 3; the 2nd-order
+    companion would give 4, an order-4 propagation 16)."""
+    errors = np.array([hooked_fixed_step_error("RK23", n) for n in (32, 64, 128, 256)])
+    ratios = errors[:-1] / errors[1:]
+    assert np.all(np.abs(ratios - 8) < 0.6), ratios
+    assert errors[-1] > 1e-10  # far above rounding: the ratios are the method's
+
+
+def test_the_explicit_pairs_are_the_registrys_runge_kutta_classes():
+    from scipy.integrate._ivp.rk import RungeKutta
+
+    from cvfmu.engine.integrators import EXPLICIT, real_stability_limit
+
+    assert EXPLICIT == ("kutta_merson", "RK45", "DOP853", "RK23")
+    assert all(issubclass(INTEGRATORS[name], RungeKutta) for name in EXPLICIT)
+    # R(z) = 1 + z + z^2/2 + z^3/6 for every 3-stage order-3 method: |R(-x)| <= 1 up to
+    # x = 2.5127 (Hairer & Wanner II, Fig. 2.1)
+    assert real_stability_limit("RK23") == pytest.approx(2.5127, abs=1e-4)
+    assert real_stability_limit("Radau") == np.inf

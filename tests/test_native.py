@@ -60,7 +60,7 @@ CASES = [  # name, stop time, communication step, start values, outputs compared
 ]
 
 
-@pytest.mark.parametrize("integrator", ["kutta_merson", "DOP853"])
+@pytest.mark.parametrize("integrator", ["kutta_merson", "DOP853", "RK23"])
 @pytest.mark.parametrize("name, stop, step, start, names", CASES,
                          ids=[c[0] for c in CASES])
 def test_native_equals_python_step_for_step(native, fmus, model_fmus, name, stop, step, start,
@@ -76,7 +76,7 @@ def test_native_equals_python_step_for_step(native, fmus, model_fmus, name, stop
     mine = _run(native[name], stop, step, start, names)
     python = _run(python_fmu, stop, step, start, names)
     assert len(mine) == len(python) and mine["time"][-1] == pytest.approx(stop)
-    stages = {"kutta_merson": 5, "DOP853": 12}[integrator]
+    stages = {"kutta_merson": 5, "DOP853": 12, "RK23": 3}[integrator]
     assert np.max(np.abs(mine["n_rhs"] - python["n_rhs"])) <= stages
     assert np.max(np.abs(mine["n_steps"] - python["n_steps"])) <= 1
     if name != "TricycleSym":

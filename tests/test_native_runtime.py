@@ -79,7 +79,7 @@ def _compare(py, nat, t):
 
 
 @pytest.mark.parametrize("method", list(METHODS))
-@pytest.mark.parametrize("integrator", ["kutta_merson", "RK45", "DOP853"])
+@pytest.mark.parametrize("integrator", ["kutta_merson", "RK45", "DOP853", "RK23"])
 def test_pendulum_matches_python(pendulum_lib, pendulum_cls, integrator, method):
     py, nat = _pair(pendulum_lib, pendulum_cls, integrator, method)
     assert _relative(nat.q, py.y[:2]) == 0.0 and _relative(nat.u, py.y[2:4]) == 0.0

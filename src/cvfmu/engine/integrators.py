@@ -4,7 +4,7 @@ Every solver here is a scipy ``OdeSolver`` whose ``_step_impl`` calls ``post_ste
 after each accepted step. When the hook moves the state (a velocity jump), the solver's
 cached data that depend on y are refreshed, so the next step starts from the new state:
 
-* Runge-Kutta (Kutta-Merson, RK45, DOP853) and Radau reuse f(t, y) as the first stage
+* Runge-Kutta (Kutta-Merson, RK45, DOP853, RK23) and Radau reuse f(t, y) as the first stage
   (or for their Jacobian): f is re-evaluated at the new y.
 * BDF keeps backward differences D with D[0] = y: D[0] is moved, which shifts the whole
   interpolating polynomial by the jump.
@@ -15,7 +15,7 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
+from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
 from scipy.integrate._ivp.common import norm
 from scipy.integrate._ivp.rk import MAX_FACTOR, MIN_FACTOR, SAFETY, RungeKutta  # private:
 # the base of scipy's RK23/RK45 and its step-size controller constants, see tests
@@ -149,6 +149,7 @@ INTEGRATORS = {
     "kutta_merson": type("HookedKuttaMerson", (_ImposeBeforeLastStage, KuttaMerson), {}),
     "RK45": type("HookedRK45", (_PostStep, RK45), {}),
     "DOP853": type("HookedDOP853", (_PostStep, DOP853), {}),
+    "RK23": type("HookedRK23", (_PostStep, RK23), {}),
     "Radau": type("HookedRadau", (_PostStep, Radau), {}),
     "BDF": _HookedBDF,
     "LSODA": _HookedLSODA,
@@ -174,7 +175,8 @@ def retarget(solver, t_bound: float) -> None:
         solver._lsoda_solver._integrator.rwork[0] = t_bound  # LSODA's tcrit
 
 
-EXPLICIT = ("kutta_merson", "RK45", "DOP853")
+#: the explicit Runge-Kutta pairs, from the registry: scipy's RungeKutta subclasses
+EXPLICIT = tuple(name for name, cls in INTEGRATORS.items() if issubclass(cls, RungeKutta))
 
 
 @functools.lru_cache(maxsize=None)  # a property of the tableau: computed once per process

@@ -40,7 +40,7 @@ NATIVE_METHODS = ("none", "reimpose", "baumgarte")
 #: cvfmu_tableaux.h (a tableau each, from cvfmu.engine.integrators.INTEGRATORS[name]), whose
 #: table is all the C side knows of them. An integrator is its index here (FMU states save
 #: it): a new one goes at the end
-NATIVE_INTEGRATORS = ("kutta_merson", "RK45", "DOP853")
+NATIVE_INTEGRATORS = ("kutta_merson", "RK45", "DOP853", "RK23")
 
 
 class NativeBuildError(CvfmuError):

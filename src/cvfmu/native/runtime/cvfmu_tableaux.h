@@ -108,7 +108,27 @@ static const double cvfmu_dop853_E3[13] = {
     0
 };
 
-#define CVFMU_N_TABLEAUX 3
+/* RK23: scipy.integrate._ivp.rk.RK23 */
+static const double cvfmu_rk23_A[9] = {
+    0, 0, 0,
+    0.5, 0, 0,
+    0, 0.75, 0
+};
+
+static const double cvfmu_rk23_B[3] = {
+    0.22222222222222221, 0.33333333333333331, 0.44444444444444442
+};
+
+static const double cvfmu_rk23_C[3] = {
+    0, 0.5, 0.75
+};
+
+static const double cvfmu_rk23_E[4] = {
+    0.069444444444444448, -0.083333333333333329, -0.1111111111111111,
+    0.125
+};
+
+#define CVFMU_N_TABLEAUX 4
 
 /* in the order of cvfmu.native.build.NATIVE_INTEGRATORS: name, stages, order,
  * error order, A, B, C, E, E3, error stages, hook before the last stage */
@@ -119,6 +139,8 @@ static const cvfmu_tableau CVFMU_TABLEAUX[CVFMU_N_TABLEAUX] = {
      cvfmu_rk45_E, NULL, 7, 0},
     {"DOP853", 12, 8, 7, cvfmu_dop853_A, cvfmu_dop853_B, cvfmu_dop853_C,
      cvfmu_dop853_E5, cvfmu_dop853_E3, 13, 0},
+    {"RK23", 3, 3, 2, cvfmu_rk23_A, cvfmu_rk23_B, cvfmu_rk23_C,
+     cvfmu_rk23_E, NULL, 4, 0},
 };
 
 #endif
