@@ -1,7 +1,31 @@
 /* Saved FMU states of a native FMU (fmi2GetFMUstate and the rest): the settable values and
- * the run as one flat array of doubles, and its serialized form. */
+ * the run as one flat array of doubles, and its serialized form.
+ *
+ * The serialized form carries what it takes to refuse a wrong one. Every integer is
+ * little-endian, every value an IEEE 754 binary64 written little-endian:
+ *
+ *   offset     bytes  what
+ *   0          4      "CVFS", the mark of a cvfmu saved state
+ *   4          2      format version (1)
+ *   6          2      payload encoding: 1 = binary64 values (this runtime); 2 = JSON (the
+ *                     Python FMU's, whose blobs begin with '{"cvfmu_state":' instead)
+ *   8          4      L, the length of the identity
+ *   12         8      P, the payload size in bytes (8 per value)
+ *   20         4      CRC-32 of bytes 0-19 (the header: a corrupted size is told from a
+ *                     truncated blob)
+ *   24         L      the identity: the FMU's GUID (as in its model description), ASCII
+ *   24+L       P      the payload: the values and the run as fmi2GetFMUstate saves them
+ *   24+L+P     4      CRC-32 of every byte before it
+ *
+ * CRC-32 is IEEE 802.3's, as zlib's (state_crc32 below); it detects every error of up to 32
+ * consecutive bits. fmi2DeSerializeFMUstate checks, in this order, the mark, the header's
+ * checksum, the size the header announces (truncated, or too long), the checksum, the
+ * version, the encoding and the identity, and refuses a blob that fails one with fmi2Error
+ * and a log line naming what is wrong; it then makes nothing, and the instance is as it
+ * was (it steps on from its own state). */
 #include <math.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -125,13 +149,65 @@ fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate *state)
     return fmi2OK;
 }
 
+/* -- the serialized form (the layout is described at the top of this file) */
+
+/* CRC-32 (IEEE 802.3: reflected polynomial 0xEDB88320, initial value and final xor
+ * 0xFFFFFFFF), the one of zlib's crc32 and Python's zlib.crc32; of "123456789" it is
+ * 0xCBF43926. Four bits at a time from a constant 16-entry table (no initialization, so
+ * any thread may call it). It lives here, not in a file of its own, because the native
+ * FMU's source list is part of its tested interface. */
+static const uint32_t CRC_NIBBLE[16] = {
+    0x00000000u, 0x1DB71064u, 0x3B6E20C8u, 0x26D930ACu, 0x76DC4190u, 0x6B6B51F4u,
+    0x4DB26158u, 0x5005713Cu, 0xEDB88320u, 0xF00F9344u, 0xD6D6A3E8u, 0xCB61B38Cu,
+    0x9B64C2B0u, 0x86D3D2D4u, 0xA00AE278u, 0xBDBDF21Cu
+};
+
+static uint32_t state_crc32(const unsigned char *bytes, size_t n)
+{
+    uint32_t crc = 0xFFFFFFFFu;
+    for (size_t i = 0; i < n; i++) {
+        crc ^= bytes[i];
+        crc = (crc >> 4) ^ CRC_NIBBLE[crc & 15u];
+        crc = (crc >> 4) ^ CRC_NIBBLE[crc & 15u];
+    }
+    return crc ^ 0xFFFFFFFFu;
+}
+
+#define MARK "CVFS"
+#define FORMAT_VERSION 1u
+#define ENCODING_BINARY64 1u
+#define ENCODING_JSON 2u
+#define HEAD 24u           /* mark, version, encoding, L, P, the header's CRC */
+#define FRAME (HEAD + 4u)  /* and the last CRC */
+#define PYTHON_MARK "{\"cvfmu_state\":"
+#define MAX_IDENTITY 1024u
+
+static size_t serialized_size(const instance *c, const saved *s)
+{
+    return FRAME + strlen(c->fmu->guid) + sizeof(double) * s->size;
+}
+
+static void put_le(unsigned char *at, uint64_t value, int bytes)
+{
+    for (int i = 0; i < bytes; i++)
+        at[i] = (unsigned char)(value >> (8 * i));
+}
+
+static uint64_t get_le(const unsigned char *at, int bytes)
+{
+    uint64_t value = 0;
+    for (int i = bytes - 1; i >= 0; i--)
+        value = (value << 8) | at[i];
+    return value;
+}
+
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2FMUstate state,
                                       size_t *size)
 {
     BEGIN(fmi2SerializedFMUstateSize);
     NEED(state, "fmi2SerializedFMUstateSize");
     NEED(size, "fmi2SerializedFMUstateSize");
-    *size = sizeof(size_t) + sizeof(double) * ((saved *)state)->size;
+    *size = serialized_size(c, state);
     return fmi2OK;
 }
 
@@ -142,14 +218,109 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUstate state, fm
     NEED(state, "fmi2SerializeFMUstate");
     NEED(bytes, "fmi2SerializeFMUstate");
     saved *s = state;
-    size_t need = sizeof(size_t) + sizeof(double) * s->size;
+    size_t need = serialized_size(c, s), L = strlen(c->fmu->guid), P = sizeof(double) * s->size;
+    unsigned char *b = (unsigned char *)bytes;
     if (size < need) {
-        cvfmu_fmi2_say(c, fmi2Error, "logStatusError", "serialization buffer too small");
+        cvfmu_fmi2_say(c, fmi2Error, "logStatusError", "fmi2SerializeFMUstate: the buffer "
+                       "has %zu bytes, the serialized state %zu", size, need);
         return fmi2Error;
     }
-    memcpy(bytes, &s->size, sizeof(size_t));
-    memcpy(bytes + sizeof(size_t), s->data, sizeof(double) * s->size);
+    memcpy(b, MARK, 4);
+    put_le(b + 4, FORMAT_VERSION, 2);
+    put_le(b + 6, ENCODING_BINARY64, 2);
+    put_le(b + 8, L, 4);
+    put_le(b + 12, P, 8);
+    put_le(b + 20, state_crc32(b, 20), 4);
+    memcpy(b + HEAD, c->fmu->guid, L);
+    for (size_t i = 0; i < s->size; i++) {
+        uint64_t bits;
+        memcpy(&bits, &s->data[i], sizeof bits);
+        put_le(b + HEAD + L + 8 * i, bits, 8);
+    }
+    put_le(b + HEAD + L + P, state_crc32(b, HEAD + L + P), 4);
     return fmi2OK;
+}
+
+/* why `b` (n bytes) is not a serialized state of this FMU, in `why` (empty: it is one) */
+static void check_blob(const instance *c, const unsigned char *b, size_t n, char *why,
+                       size_t room)
+{
+    size_t L_own = strlen(c->fmu->guid);
+    why[0] = '\0';
+    if (n >= sizeof PYTHON_MARK - 1 && memcmp(b, PYTHON_MARK, sizeof PYTHON_MARK - 1) == 0) {
+        snprintf(why, room, "it is a state saved by a Python FMU (JSON values by variable "
+                 "name); a native FMU restores only native saved states, whose values are "
+                 "laid out otherwise (binary, by the runtime's arrays)");
+        return;
+    }
+    if (memcmp(b, MARK, n < 4 ? n : 4) != 0) {
+        snprintf(why, room, "not a cvfmu saved state (it does not begin with \"%s\")", MARK);
+        return;
+    }
+    if (n < FRAME) {
+        snprintf(why, room, "truncated: %zu bytes, a saved state has at least %u", n, FRAME);
+        return;
+    }
+    if (get_le(b + 20, 4) != state_crc32(b, 20)) {
+        snprintf(why, room, "bad checksum of the header (its sizes and version): the saved "
+                 "state is corrupted");
+        return;
+    }
+    uint64_t L = get_le(b + 8, 4), P = get_le(b + 12, 8);
+    if (L > MAX_IDENTITY || P > ((uint64_t)1 << 40)) {
+        snprintf(why, room, "corrupted: its header announces an identity of %llu bytes and a "
+                 "payload of %llu", (unsigned long long)L, (unsigned long long)P);
+        return;
+    }
+    uint64_t total = FRAME + L + P;
+    if (n < total) {
+        snprintf(why, room, "truncated: %zu of the %llu bytes its header announces", n,
+                 (unsigned long long)total);
+        return;
+    }
+    if (n > total) {
+        snprintf(why, room, "corrupted: %zu bytes, its header announces %llu", n,
+                 (unsigned long long)total);
+        return;
+    }
+    uint32_t stored = (uint32_t)get_le(b + n - 4, 4), computed = state_crc32(b, n - 4);
+    if (stored != computed) {
+        snprintf(why, room, "bad checksum (CRC-32 0x%08lx stored, 0x%08lx computed): the "
+                 "saved state is corrupted", (unsigned long)stored, (unsigned long)computed);
+        return;
+    }
+    unsigned version = (unsigned)get_le(b + 4, 2), encoding = (unsigned)get_le(b + 6, 2);
+    if (version != FORMAT_VERSION) {
+        snprintf(why, room, "wrong version: format version %u, this FMU reads version %u",
+                 version, FORMAT_VERSION);
+        return;
+    }
+    if (encoding != ENCODING_BINARY64) {
+        snprintf(why, room, "payload encoding %u (%s); a native FMU reads only its own "
+                 "(binary64 values, encoding %u)", encoding,
+                 encoding == ENCODING_JSON ? "JSON, a Python FMU's" : "unknown",
+                 ENCODING_BINARY64);
+        return;
+    }
+    if (L != L_own || memcmp(b + HEAD, c->fmu->guid, L_own) != 0) {
+        char other[80];
+        size_t k = 0;
+        for (uint64_t i = 0; i < L && k + 4 < sizeof other; i++) {
+            unsigned char ch = b[HEAD + i];
+            other[k++] = (ch >= 32 && ch < 127 && ch != '%') ? (char)ch : '?';
+        }
+        if (L > k)
+            other[k++] = '.', other[k++] = '.', other[k++] = '.';
+        other[k] = '\0';
+        snprintf(why, room, "wrong FMU: saved by the FMU with GUID %s, this FMU's GUID is %s "
+                 "(another model or another build)", other, c->fmu->guid);
+        return;
+    }
+    if (P % sizeof(double) != 0 || P / sizeof(double) < values_size(c->model)) {
+        snprintf(why, room, "a payload of %llu bytes is not a state of this FMU's layout",
+                 (unsigned long long)P);
+        return;
+    }
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte bytes[], size_t size,
@@ -158,20 +329,30 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte bytes
     BEGIN(fmi2DeSerializeFMUstate);
     NEED(bytes, "fmi2DeSerializeFMUstate");
     NEED(state, "fmi2DeSerializeFMUstate");
+    const unsigned char *b = (const unsigned char *)bytes;
+    char why[MESSAGE - 128];
+    check_blob(c, b, size, why, sizeof why);
+    if (why[0]) {
+        cvfmu_fmi2_say(c, fmi2Error, "logStatusError", "fmi2DeSerializeFMUstate: saved state "
+                       "refused: %s; the instance is as it was", why);
+        return fmi2Error;
+    }
+    size_t L = (size_t)get_le(b + 8, 4), count = (size_t)get_le(b + 12, 8) / sizeof(double);
     saved *s = calloc(1, sizeof *s);
-    if (!s || size < sizeof(size_t))
-        goto bad;
-    memcpy(&s->size, bytes, sizeof(size_t));
-    if (size != sizeof(size_t) + sizeof(double) * s->size)
-        goto bad;
-    s->data = malloc(sizeof(double) * s->size);
-    if (!s->data)
-        goto bad;
-    memcpy(s->data, bytes + sizeof(size_t), sizeof(double) * s->size);
+    double *data = malloc(sizeof(double) * count);
+    if (!s || !data) {
+        free(s);
+        free(data);
+        cvfmu_fmi2_say(c, fmi2Error, "logStatusError", "fmi2DeSerializeFMUstate: out of "
+                       "memory for a saved state of %zu values", count);
+        return fmi2Error;
+    }
+    for (size_t i = 0; i < count; i++) {
+        uint64_t bits = get_le(b + HEAD + L + 8 * i, 8);
+        memcpy(&data[i], &bits, sizeof bits);
+    }
+    s->size = count;
+    s->data = data;
     *state = s;
     return fmi2OK;
-bad:
-    free(s);
-    cvfmu_fmi2_say(c, fmi2Error, "logStatusError", "not a serialized state of this FMU");
-    return fmi2Error;
 }
