@@ -35,6 +35,16 @@ from .interface import OUTPUT, PARAMETER, Variable
 COUNTS = ("n_steps", "n_rhs")
 
 
+def _check_values(saved: dict, values: dict) -> None:
+    """Refuse (ValueError) saved values that are not this FMU's, before anything is set."""
+    if not isinstance(saved, dict):
+        raise ValueError(f"the saved values are a {type(saved).__name__}, not a table")
+    unknown = sorted(set(saved) - set(values))
+    if unknown:
+        raise ValueError(f"the saved values name variables this FMU does not have: "
+                         f"{', '.join(map(str, unknown[:5]))}")
+
+
 class UnitCore:
     """What every cvfmu FMU does with its variables: values by name, refusal of bad input,
     refused steps counted, messages through ``log(level, message)`` (level "error" or
@@ -258,14 +268,17 @@ class MechanismCore(UnitCore):
         self.notes_told = len(sim.notes)
         return True
 
-    # -- saved states: plain numbers, serialized as JSON by the exporter -----------------------
+    # -- saved states: plain numbers, serialized by the binding (cvfmu.fmi.fmi2: JSON with a
+    # -- format version, the FMU's identity, the size and CRC-32 checksums) -----------------
     def get_state(self):
         return {"values": dict(self.values),
                 "simulation": None if self.sim is None else self.sim.get_state()}
 
     def set_state(self, state):
+        """Restore ``state`` (of :meth:`get_state`), or change nothing and log why not."""
         try:
             simulation = state["simulation"]
+            _check_values(state["values"], self.values)
             if simulation is not None:
                 sim = self.sim if self.sim is not None else self._make_simulation()
                 sim.set_state(simulation)
@@ -315,7 +328,9 @@ class PartnerCore(UnitCore):
                 "block": None if self.block is None else self.block.get_state()}
 
     def set_state(self, state):
+        """Restore ``state`` (of :meth:`get_state`), or change nothing and log why not."""
         try:
+            _check_values(state["values"], self.values)
             if state["block"] is not None:
                 self.block.set_state(state["block"])
             self.values.update(state["values"])
