@@ -261,3 +261,56 @@ def test_python_and_native_states_are_refused_by_each_other_naming_why(fmus, nat
                    "a Python FMU restores only Python saved states")
     step_both(python, python_twin)
     step_both(native, native_twin)
+
+
+@pytest.fixture(scope="module")
+def fourbar3(tmp_path_factory):
+    """The built-in FourBar as an FMI 3.0 FMU (pythonfmu3 serializes through the same
+    cvfmu methods)."""
+    from cvfmu.fmi.build import BUILT_IN, build_unit
+
+    kind, target, experiment = BUILT_IN["FourBar"]
+    return build_unit("FourBar", kind, target, experiment, tmp_path_factory.mktemp("fmi3"),
+                      fmi_version=3)
+
+
+def test_fmi3_states_refuse_flips_and_restore_their_own(fourbar3):
+    import fmpy
+    from fmpy.fmi3 import FMU3Slave
+
+    md = fmpy.read_model_description(str(fourbar3))
+    unzipped = fmpy.extract(str(fourbar3))
+    log, refs = [], {v.name: v.valueReference for v in md.modelVariables}
+
+    def instance(name):
+        fmu = FMU3Slave(guid=md.guid, unzipDirectory=unzipped, instanceName=name,
+                        modelIdentifier=md.coSimulation.modelIdentifier)
+        fmu.instantiate(loggingOn=True, logMessage=lambda env, status, category, message:
+                        log.append((status, message.decode())))
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()
+        fmu.doStep(0.0, 0.1)
+        return fmu
+
+    host, twin = instance("host"), instance("twin")
+    state = host.getFMUState()
+    blob = bytes(host.serializeFMUState(state))
+    host.freeFMUState(state)
+    rng = random.Random(3)
+    for _ in range(100):
+        bit = rng.randrange(8 * len(blob))
+        flipped = bytearray(blob)
+        flipped[bit // 8] ^= 1 << (bit % 8)
+        since = len(log)
+        host.setFMUState(host.deserializeFMUState(bytes(flipped)))  # fmi3OK, and logged
+        assert [m for s, m in log[since:] if "saved state refused" in m and s == 3] != []
+    q = [refs[n] for n in ("q1", "u1", "n_steps")]
+    for fmu in (host, twin):
+        fmu.doStep(0.1, 0.1)
+    assert host.getFloat64(q[:2]) == twin.getFloat64(q[:2])
+    host.setFMUState(host.deserializeFMUState(blob))  # its own state: restored
+    host.doStep(0.1, 0.1)
+    assert host.getFloat64(q[:2]) == twin.getFloat64(q[:2])
+    for fmu in (host, twin):
+        fmu.terminate()
+        fmu.freeInstance()
