@@ -60,9 +60,16 @@ CASES = [  # name, stop time, communication step, start values, outputs compared
 ]
 
 
-@pytest.mark.parametrize("integrator", ["kutta_merson", "DOP853", "RK23"])
-@pytest.mark.parametrize("name, stop, step, start, names", CASES,
-                         ids=[c[0] for c in CASES])
+# RK23, a third-order pair, takes 10^5 steps over the slider-crank's and the tricycle's runs
+# (a minute each): it is held step for step on the pendulum and the four-bar, and on every
+# method through the harness (tests/test_native_runtime.py)
+SLOW_FOR_RK23 = ("SliderCrank", "TricycleSym")
+STEP_FOR_STEP = [(*case, integrator) for integrator in ("kutta_merson", "DOP853", "RK23")
+                 for case in CASES if not (integrator == "RK23" and case[0] in SLOW_FOR_RK23)]
+
+
+@pytest.mark.parametrize("name, stop, step, start, names, integrator", STEP_FOR_STEP,
+                         ids=[f"{c[0]}-{c[-1]}" for c in STEP_FOR_STEP])
 def test_native_equals_python_step_for_step(native, fmus, model_fmus, name, stop, step, start,
                                             names, integrator):
     """Same algorithm, same steps: n_steps and n_rhs equal at every communication point,
