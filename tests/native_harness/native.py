@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from cvfmu.native.build import NATIVE_INTEGRATORS, trsm_fused
+from cvfmu.engine.simulation import MAX_STEPS, MAX_STEPS_PER_SECOND
 
 ROOT = Path(__file__).resolve().parents[2]
 RUNTIME = ROOT / "src" / "cvfmu" / "native" / "runtime"
@@ -45,7 +46,8 @@ class Options(ctypes.Structure):
                 ("beta", ctypes.POINTER(ctypes.c_double)),
                 ("track_diagnostics", ctypes.c_int),
                 ("coordinate_names", ctypes.POINTER(ctypes.c_char_p)),
-                ("speed_names", ctypes.POINTER(ctypes.c_char_p))]
+                ("speed_names", ctypes.POINTER(ctypes.c_char_p)),
+                ("max_steps", ctypes.c_double), ("max_steps_per_second", ctypes.c_double)]
 
 
 class Counters(ctypes.Structure):
@@ -119,7 +121,8 @@ class NativeSimulation:
     def __init__(self, library: Library, *, p, q0, u0, w0=(), method="reimpose",
                  integrator="kutta_merson", rtol=1e-8, atol=1e-10, project_positions=False,
                  alpha=0.0, beta=0.0, consistent_start=True, track=True, on=None,
-                 coordinate_names=None, speed_names=None):
+                 coordinate_names=None, speed_names=None, max_steps=MAX_STEPS,
+                 max_steps_per_second=MAX_STEPS_PER_SECOND):
         self.L, lib, sz = library, library.lib, library.sizes
         m = sz.m
         self._alpha, a_ptr = _arr(np.broadcast_to(np.asarray(alpha, float), (m,)))
@@ -134,7 +137,8 @@ class NativeSimulation:
                 self._names.append(arr)
                 names_ptrs.append(ctypes.cast(arr, ctypes.POINTER(ctypes.c_char_p)))
         opts = Options(METHODS[method], int(project_positions), INTEGRATORS[integrator],
-                       rtol, atol, a_ptr, b_ptr, int(track), names_ptrs[0], names_ptrs[1])
+                       rtol, atol, a_ptr, b_ptr, int(track), names_ptrs[0], names_ptrs[1],
+                       max_steps, max_steps_per_second)
         err = ctypes.create_string_buffer(1024)
         self.sim = lib.cvfmu_sim_new(library.model, ctypes.byref(opts), err, 1024)
         if not self.sim:

@@ -36,6 +36,33 @@ def make_parameters(cls: type, values: Mapping[str, Any] | None):
     return cls(**values)
 
 
+#: the defaults of the bound on the work of one advance (cvfmu issue 24): at least ten times
+#: the most any scene or test of the repository takes (docs/fmus.md says how they were
+#: measured), few enough that a runaway input is refused in seconds
+MAX_STEPS = 1e12  # TEMPORARY
+MAX_STEPS_PER_SECOND = 1e12  # TEMPORARY
+#: no bound is taken past this (the C runtime holds it in a long)
+_STEP_BOUND_CAP = 1e15
+
+
+def step_bound(max_steps: float, max_steps_per_second: float, interval: float) -> float:
+    """The most accepted steps one advance over ``interval`` seconds may take: max_steps or
+    max_steps_per_second * interval, whichever is more (a whole number; as cvfmu_sim.c)."""
+    return float(min(math.floor(max(max_steps, max_steps_per_second * interval)),
+                     _STEP_BOUND_CAP))
+
+
+def work_bound_message(t_target: float, bound: float, max_steps: float,
+                       max_steps_per_second: float, interval: float, t: float,
+                       h: float) -> str:
+    """Why a step is refused at the bound on its work; cvfmu_sim.c prints the same."""
+    return (f"step to t = {t_target:.9g} s refused: {bound:.9g} integration steps did not "
+            f"reach it (max_steps = {max_steps!r}, max_steps_per_second = "
+            f"{max_steps_per_second!r} over {interval:.9g} s); at t = {t:.9g} s with step "
+            f"size {h:.9g} s: a stiff or runaway input, or Baumgarte gains past the explicit "
+            f"integrator's limit")
+
+
 #: the options of the simulation itself: which method and which integrator, and the start
 SIMULATION_OPTIONS = (
     Option("method", str, "reimpose", "constraint method", choices=tuple(METHODS)),
@@ -43,6 +70,12 @@ SIMULATION_OPTIONS = (
     Option("consistent_start", bool, None, "complete the dependent q and u from the "
                                            "independent ones (default: the mechanism's own "
                                            "choice, as the paper starts it)"),
+    Option("max_steps", float, MAX_STEPS, "the most accepted integration steps of one "
+           "advance (one doStep), or max_steps_per_second times its interval if that is "
+           "more; past it the step is refused", positive=True),
+    Option("max_steps_per_second", float, MAX_STEPS_PER_SECOND,
+           "the most accepted integration steps per simulated second of one advance (see "
+           "max_steps)", "1/s", positive=True),
 )
 
 
@@ -267,7 +300,15 @@ class Simulation:
                 else:
                     self._impose_now()
             solver = self._solver_towards(t_target)
+            options, interval = self.options, t_target - saved["t"]
+            bound, taken = step_bound(options.max_steps, options.max_steps_per_second,
+                                      interval), 0
             while solver.status == "running":
+                if taken >= bound:  # the work of one advance is bounded (issue 24)
+                    raise StepFailure(work_bound_message(
+                        t_target, bound, options.max_steps, options.max_steps_per_second,
+                        interval, float(solver.t), float(solver.step_size or 0.0)))
+                taken += 1
                 t_prev, y_prev = solver.t, solver.y.copy()
                 self._step(solver)
                 if self.has_event and self._event_value(solver.t, solver.y) <= 0.0:
@@ -280,6 +321,11 @@ class Simulation:
                 if on_step is not None:
                     on_step(self)
             self.t, self.y, self.h = float(solver.t), solver.y.copy(), solver.step_size
+            import os as _os  # TEMPORARY measurement
+            if _os.environ.get("CVFMU_WORK_LOG"):
+                with open(_os.environ["CVFMU_WORK_LOG"], "a") as _f:
+                    _f.write(f"{self.mech.name} {self.integrator} {self.options.method} "
+                             f"{taken} {interval!r} {taken / interval!r}\n")
         except Exception as exc:  # noqa: BLE001 - generated code may raise anything (math)
             self.set_state(saved)
             self._inputs_changed = inputs_changed

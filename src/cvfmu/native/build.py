@@ -103,6 +103,7 @@ def require_toolchain() -> None:
 # -- the variable table -------------------------------------------------------------------------
 #: the options the native runtime reads (the others are left out of a native FMU)
 NATIVE_OPTIONS = ("method", "project_positions", "integrator", "rtol", "atol", "outputs",
+                  "max_steps", "max_steps_per_second",
                   "consistent_start", "alpha", "beta")
 #: a variable's meaning (cvfmu.fmi.interface) -> the C kind the runtime dispatches on
 C_KINDS = {"parameter": "CVFMU_KIND_PARAMETER", "effect": "CVFMU_KIND_EFFECT",

@@ -121,6 +121,8 @@ static void defaults(instance *c)
     c->consistent_start = f->consistent_start;
     c->rtol = 1e-8;
     c->atol = 1e-10;
+    c->max_steps = CVFMU_MAX_STEPS;
+    c->max_steps_per_second = CVFMU_MAX_STEPS_PER_SECOND;
     c->outputs[0] = '\0';
     c->refusal[0] = '\0';
     c->n_refused = 0;
@@ -233,6 +235,8 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component component)
     options.project_positions = c->project_positions;
     options.rtol = c->rtol;
     options.atol = c->atol;
+    options.max_steps = c->max_steps;
+    options.max_steps_per_second = c->max_steps_per_second;
     options.alpha = c->alpha;
     options.beta = c->beta;
     options.track_diagnostics = 1;

@@ -81,6 +81,7 @@ typedef struct instance {
     int *on;             /* ne */
     int method, integrator, project_positions, consistent_start;
     double rtol, atol;
+    double max_steps, max_steps_per_second;
     char outputs[256];
     double *alpha, *beta;   /* m */
     double *q0, *u0;        /* nq, n */

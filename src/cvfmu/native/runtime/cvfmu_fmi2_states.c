@@ -40,8 +40,8 @@ typedef struct saved {
 
 static size_t values_size(const cvfmu_model *m)
 {
-    /* p, on, alpha, beta, q0, u0, w, and 8 scalars */
-    return (size_t)(m->np + m->ne + 2 * m->m + m->nq + m->n + m->nw) + 8;
+    /* p, on, alpha, beta, q0, u0, w, and 10 scalars */
+    return (size_t)(m->np + m->ne + 2 * m->m + m->nq + m->n + m->nw) + 10;
 }
 
 static size_t state_size(instance *c)
@@ -62,6 +62,7 @@ static void pack(instance *c, double *d)
     for (int i = 0; i < m->nw; i++) d[k++] = c->w[i];
     d[k++] = c->method; d[k++] = c->integrator; d[k++] = c->project_positions;
     d[k++] = c->consistent_start; d[k++] = c->rtol; d[k++] = c->atol; d[k++] = c->n_refused;
+    d[k++] = c->max_steps; d[k++] = c->max_steps_per_second;
     d[k++] = c->sim != NULL;
     if (c->sim)
         cvfmu_sim_get_state(c->sim, d + k);
@@ -101,6 +102,7 @@ static fmi2Status unpack(instance *c, const double *d, size_t size)
     c->method = (int)d[k++]; c->integrator = (int)d[k++]; c->project_positions = (int)d[k++];
     c->consistent_start = (int)d[k++]; c->rtol = d[k++]; c->atol = d[k++];
     c->n_refused = (int)d[k++];
+    c->max_steps = d[k++]; c->max_steps_per_second = d[k++];
     if (has_run) {
         cvfmu_fmi2_publish(c);
         /* the run is back where it was saved: a running instance, whatever its state */

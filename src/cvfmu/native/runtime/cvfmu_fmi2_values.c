@@ -86,6 +86,8 @@ static double real_value(instance *c, const cvfmu_variable *v)
     case CVFMU_KIND_PARAMETER: return c->p[v->index];
     case CVFMU_KIND_RTOL: return c->rtol;
     case CVFMU_KIND_ATOL: return c->atol;
+    case CVFMU_KIND_MAX_STEPS: return c->max_steps;
+    case CVFMU_KIND_MAX_STEPS_PER_SECOND: return c->max_steps_per_second;
     case CVFMU_KIND_ALPHA: return c->alpha[v->index];
     case CVFMU_KIND_BETA: return c->beta[v->index];
     case CVFMU_KIND_Q0: return c->q0[v->index];
@@ -241,6 +243,8 @@ fmi2Status fmi2SetReal(fmi2Component component, const fmi2ValueReference vr[], s
         case CVFMU_KIND_PARAMETER: c->p[v->index] = x; break;
         case CVFMU_KIND_RTOL: c->rtol = x; break;
         case CVFMU_KIND_ATOL: c->atol = x; break;
+        case CVFMU_KIND_MAX_STEPS: c->max_steps = x; break;
+        case CVFMU_KIND_MAX_STEPS_PER_SECOND: c->max_steps_per_second = x; break;
         case CVFMU_KIND_ALPHA: c->alpha[v->index] = x; break;
         case CVFMU_KIND_BETA: c->beta[v->index] = x; break;
         case CVFMU_KIND_Q0: c->q0[v->index] = x; break;

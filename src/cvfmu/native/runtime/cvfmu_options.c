@@ -38,6 +38,14 @@ int cvfmu_options_problem(const cvfmu_model *model, const cvfmu_options *o, char
         cvfmu_python_float_repr(o->atol, num, sizeof num);
         PROBLEM("`atol` must be a positive finite number, got %s", num);
     }
+    if (!(isfinite(o->max_steps) && o->max_steps > 0)) {
+        cvfmu_python_float_repr(o->max_steps, num, sizeof num);
+        PROBLEM("`max_steps` must be a positive finite number, got %s", num);
+    }
+    if (!(isfinite(o->max_steps_per_second) && o->max_steps_per_second > 0)) {
+        cvfmu_python_float_repr(o->max_steps_per_second, num, sizeof num);
+        PROBLEM("`max_steps_per_second` must be a positive finite number, got %s", num);
+    }
     if (!k && o->project_positions && o->method != CVFMU_METHOD_REIMPOSE)
         PROBLEM("`project_positions` works with method 'reimpose' only, got method '%s'",
                 method->name);
@@ -181,6 +189,8 @@ cvfmu_sim *cvfmu_sim_new(const cvfmu_model *model, const cvfmu_options *o, char 
     s->track = o->track_diagnostics;
     s->rtol = o->rtol;
     s->atol = o->atol;
+    s->max_steps = o->max_steps;
+    s->max_steps_per_second = o->max_steps_per_second;
     s->qnames = o->coordinate_names;
     s->unames = o->speed_names;
     int fail = 0;

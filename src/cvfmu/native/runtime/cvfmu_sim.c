@@ -150,10 +150,35 @@ static cvfmu_status solver_towards(cvfmu_sim *s, double t_target)
     return CVFMU_OK;
 }
 
-/* the integrator's steps to its bound, each counted and checked (Simulation._step) */
-static cvfmu_status integrate(cvfmu_sim *s)
+/* the most accepted steps of one advance over `interval` seconds (step_bound of
+ * cvfmu.engine.simulation): max_steps or max_steps_per_second * interval, whichever is more,
+ * rounded down, at most 1e15 */
+static double step_bound(const cvfmu_sim *s, double interval)
 {
+    double per_time = s->max_steps_per_second * interval;
+    double bound = floor(s->max_steps > per_time ? s->max_steps : per_time);
+    return bound < 1e15 ? bound : 1e15;
+}
+
+/* the integrator's steps to its bound, each counted and checked (Simulation._step); at most
+ * step_bound of them (the refusal's text is work_bound_message's) */
+static cvfmu_status integrate(cvfmu_sim *s, double interval)
+{
+    double bound = step_bound(s, interval), taken = 0.0;
     while (!s->rk.finished) {
+        if (taken >= bound) {
+            char steps[64], per_second[64];
+            cvfmu_python_float_repr(s->max_steps, steps, sizeof steps);
+            cvfmu_python_float_repr(s->max_steps_per_second, per_second, sizeof per_second);
+            cvfmu_set_error(s, "step to t = %.9g s refused: %.9g integration steps did not "
+                            "reach it (max_steps = %s, max_steps_per_second = %s over %.9g s); "
+                            "at t = %.9g s with step size %.9g s: a stiff or runaway input, or "
+                            "Baumgarte gains past the explicit integrator's limit",
+                            s->rk.t_bound, bound, steps, per_second, interval, s->rk.t,
+                            s->rk.h_abs);
+            return CVFMU_ERROR;
+        }
+        taken += 1.0;
         if (s->rk.t == s->rk.t_bound) {
             s->rk.finished = 1;  /* OdeSolver.step's corner case: a step all the same */
         } else {
@@ -192,6 +217,7 @@ cvfmu_status cvfmu_sim_advance_to(cvfmu_sim *s, double t_target)
         return CVFMU_ERROR;
     }
     size_t size = cvfmu_sim_state_size(s);
+    double interval = t_target - s->t;  /* the bound on the steps is taken for it */
     cvfmu_sim_get_state(s, s->saved);
     int inputs_changed = s->inputs_changed;  /* kept through a failure: the retry needs it */
     cvfmu_status status = s->inputs_changed ? take_new_inputs(s) : CVFMU_OK;
@@ -199,7 +225,7 @@ cvfmu_status cvfmu_sim_advance_to(cvfmu_sim *s, double t_target)
         status = solver_towards(s, t_target);
     s->inputs_changed = 0;
     if (status == CVFMU_OK)
-        status = integrate(s);
+        status = integrate(s, interval);
     if (status != CVFMU_OK) {
         char why[CVFMU_ERROR_LEN];
         memcpy(why, s->err_msg, CVFMU_ERROR_LEN);

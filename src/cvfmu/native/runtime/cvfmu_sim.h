@@ -59,7 +59,15 @@ typedef struct cvfmu_options {
     /* names for messages (NULL: "q[i]", "u[i]"); the arrays must outlive the sim */
     const char *const *coordinate_names;  /* nq */
     const char *const *speed_names;       /* n */
+    /* the bound on the work of one advance (Simulation's options of the same names): at
+     * most max(max_steps, max_steps_per_second * (t_target - t)) accepted steps, rounded
+     * down; past it the advance fails with the state kept (CVFMU_MAX_STEPS, ... below) */
+    double max_steps, max_steps_per_second;
 } cvfmu_options;
+
+/* the defaults of max_steps and max_steps_per_second (cvfmu.engine.simulation's) */
+#define CVFMU_MAX_STEPS 100000.0
+#define CVFMU_MAX_STEPS_PER_SECOND 100000.0
 
 typedef struct cvfmu_sim cvfmu_sim;
 

@@ -44,6 +44,7 @@ struct cvfmu_sim {
     int project;             /* reimpose: project q onto Phi(q) = 0 first */
     int track;               /* keep max_abs_V and max_residual */
     double rtol, atol;
+    double max_steps, max_steps_per_second;  /* the bound on the work of one advance */
     double *alpha, *beta;    /* m Baumgarte gains (zeros for the other methods) */
     const char *const *qnames;
     const char *const *unames;
