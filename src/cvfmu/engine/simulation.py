@@ -39,9 +39,9 @@ def make_parameters(cls: type, values: Mapping[str, Any] | None):
 #: the defaults of the bound on the work of one advance (cvfmu issue 24): at least ten times
 #: the most any scene or test of the repository takes (docs/fmus.md says how they were
 #: measured), few enough that a runaway input is refused in seconds
-MAX_STEPS = 1e12  # TEMPORARY
-MAX_STEPS_PER_SECOND = 1e12  # TEMPORARY
-#: no bound is taken past this (the C runtime holds it in a long)
+MAX_STEPS = 10_000.0
+MAX_STEPS_PER_SECOND = 100_000.0
+#: no bound is taken past this (both runtimes count steps in doubles, exact far beyond it)
 _STEP_BOUND_CAP = 1e15
 
 
@@ -321,11 +321,6 @@ class Simulation:
                 if on_step is not None:
                     on_step(self)
             self.t, self.y, self.h = float(solver.t), solver.y.copy(), solver.step_size
-            import os as _os  # TEMPORARY measurement
-            if _os.environ.get("CVFMU_WORK_LOG"):
-                with open(_os.environ["CVFMU_WORK_LOG"], "a") as _f:
-                    _f.write(f"{self.mech.name} {self.integrator} {self.options.method} "
-                             f"{taken} {interval!r} {taken / interval!r}\n")
         except Exception as exc:  # noqa: BLE001 - generated code may raise anything (math)
             self.set_state(saved)
             self._inputs_changed = inputs_changed

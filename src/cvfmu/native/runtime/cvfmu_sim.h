@@ -66,7 +66,7 @@ typedef struct cvfmu_options {
 } cvfmu_options;
 
 /* the defaults of max_steps and max_steps_per_second (cvfmu.engine.simulation's) */
-#define CVFMU_MAX_STEPS 100000.0
+#define CVFMU_MAX_STEPS 10000.0
 #define CVFMU_MAX_STEPS_PER_SECOND 100000.0
 
 typedef struct cvfmu_sim cvfmu_sim;
