@@ -72,12 +72,16 @@ def test_a_bound_that_is_not_a_positive_number_is_refused(value):
 
 
 def runaway_through_fmpy(path):
-    """fmpy.simulate_fmu on the runaway: what it raises, and the FMU's log."""
-    log = []
-    with pytest.raises(FMICallException) as info:
-        simulate_fmu(str(path), start_values=RUNAWAY,
-                     logger=lambda *args: log.append(args[-1].decode(errors="replace")))
-    return str(info.value), log
+    """fmpy.simulate_fmu on the runaway at its defaults: the result (None where fmpy
+    raised), what it raised, and the FMU's log."""
+    log, result, error = [], None, ""
+    try:
+        result = simulate_fmu(str(path), start_values=RUNAWAY, debug_logging=True,
+                              logger=lambda *args: log.append(args[-1].decode(
+                                  errors="replace")))
+    except FMICallException as exc:
+        error = str(exc)
+    return result, error, log
 
 
 def runaway_step_by_step(path):
@@ -95,11 +99,16 @@ def runaway_step_by_step(path):
 @pytest.mark.parametrize("which", ["python", "native"])
 def test_the_fmus_refuse_the_runaway_through_fmpy(which, fmus, request):
     path = fmus["FourBar"] if which == "python" else request.getfixturevalue("native_fourbar")
-    error, log = runaway_through_fmpy(path)
-    # fmpy raises on the Discard of the first doStep (no result is returned)
-    assert "discard" in error.lower()
+    result, error, log = runaway_through_fmpy(path)
+    if which == "python":
+        # the Python FMU answers fmi2Terminated after the Discard: fmpy ends the result
+        # early, at the last successful time (the start)
+        assert result is not None and result["time"][-1] == 0.0
+    else:
+        # the native FMU has no fmi2Terminated (fmi2GetBooleanStatus: Discard): fmpy raises
+        assert result is None and "discard" in error.lower()
     refusals = [m for m in log if "integration steps did not reach it" in m]
-    assert refusals, log
+    assert len(refusals) == 1, log
     assert_names_the_bound(refusals[0])
     assert "step to t = 0.1 s refused" in refusals[0]
     assert f"{BOUND:.9g} integration steps" in refusals[0]
