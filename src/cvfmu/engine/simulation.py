@@ -36,9 +36,12 @@ def make_parameters(cls: type, values: Mapping[str, Any] | None):
     return cls(**values)
 
 
-#: the defaults of the bound on the work of one advance (cvfmu issue 24): at least ten times
-#: the most any scene or test of the repository takes (docs/fmus.md says how they were
-#: measured), few enough that a runaway input is refused in seconds
+#: the defaults of the bound on the work of one advance (cvfmu issue 24). Measured over the
+#: runs of the tests (fmu, hard, scenario, effects, bicycle, tricycle, beam, benchmarks,
+#: fourbar, integrators): at most 236 steps in one advance (the elastic beam's 1 ms step),
+#: at most 22 steps per simulated second in advances of 0.5 s or more; the beam as one
+#: advance over 0.2 s takes 3699. The four-bar at a torque of 1e12 N.m is refused after
+#: 1e4 steps of fmpy's 0.1 s step, some 6 s of CPU in the Python FMU.
 MAX_STEPS = 10_000.0
 MAX_STEPS_PER_SECOND = 100_000.0
 #: no bound is taken past this (both runtimes count steps in doubles, exact far beyond it)
