@@ -51,30 +51,32 @@ def _build(args) -> int:
 
 
 def _load_all(paths, fmu_dir):
+    """(the scenes without a problem, every problem of every scene, one line each): each
+    scene checked in one pass (:func:`cvfmu.scenes.scenario.examine`), its [study] table
+    with it wherever the scene can be read far enough (its FMU, times and outputs)."""
     from .scenes import scenario
+    from .scenes.study import study_spec
 
     loaded, problems = [], []
     for path in paths:
-        try:
-            loaded.append(scenario.load(path, fmu_dir))
-        except ScenarioError as exc:
-            problems += exc.problems
+        examined = scenario.examine(path, fmu_dir)
+        found = examined.problems
+        if examined.scenario is not None and examined.scenario.study:
+            try:
+                study_spec(examined.scenario, examined.scenario.study)
+            except ScenarioError as exc:
+                found += exc.problems
+        problems += found
+        if not found:
+            loaded.append(examined.scenario)
     return loaded, problems
 
 
 def _validate(args) -> int:
     from .chains.ssp import load
-    from .scenes.study import study_spec
 
     chains = [p for p in args.scenarios if str(p).endswith(".ssp")]
     loaded, problems = _load_all([p for p in args.scenarios if p not in chains], args.fmus)
-    for s in list(loaded):  # a scene's [study] is checked with it
-        if s.study:
-            try:
-                study_spec(s, s.study)
-            except ScenarioError as exc:
-                problems += exc.problems
-                loaded.remove(s)
     for path in chains:
         try:
             chain = load(path)
@@ -121,13 +123,26 @@ def _run(args) -> int:
                 return 2
             failures += code
             continue
-        loaded, problems = _load_all([path], args.fmus)
-        if problems:
-            for line in problems:
+        from .scenes import scenario
+
+        examined = scenario.examine(path, args.fmus)
+        refused = examined.variant_problems
+        if examined.scene_problems or examined.scenario is None or \
+                len(refused) == len(examined.scenario.variants):  # nothing of it can run
+            for line in examined.problems:
                 print(line, file=sys.stderr)
             return 2
-        summary = runner.run(loaded[0], args.results, progress=not args.quiet)
+        # the variants with a problem of their own are not run, the others are
+        summary = runner.run(examined.scenario, args.results, progress=not args.quiet,
+                             refused=refused)
         for v in summary["variants"]:
+            if v.get("refused"):
+                failures += 1
+                prefix = f"{examined.scenario.path}: "
+                reasons = "; ".join(p.removeprefix(prefix) for p in v["refused"])
+                print(f"{examined.scenario.name}/{v['variant']}: failed: not run: {reasons}",
+                      file=sys.stderr)
+                continue
             checks = v.get("checks", [])
             bad = [f"{c['check']} (worst {c['worst']:.3g})" for c in checks if not c["passed"]]
             failures += bool(bad) or not v["as_expected"]
@@ -137,7 +152,7 @@ def _run(args) -> int:
                           f" (the scene expects a failure naming {v['expect_failure']!r})")
             if bad:
                 state += "; check failed: " + "; ".join(bad)
-            line = f"{loaded[0].name}/{v['variant']}: {state} (CPU {v['cpu_time']:.2f} s)"
+            line = f"{examined.scenario.name}/{v['variant']}: {state} (CPU {v['cpu_time']:.2f} s)"
             print(line, file=sys.stdout if v["as_expected"] and not bad else sys.stderr)
     if failures:
         print(f"cvfmu run: {failures} variant(s) failed or missed a check", file=sys.stderr)

@@ -131,6 +131,14 @@ def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[n
     return result, summary
 
 
+def _refused_entry(s: Scenario, variant: Variant, problems: list[str]) -> dict:
+    """The summary of a variant that was not run: its scene's check refused it."""
+    return {"variant": variant.name, "parameters": {**s.parameters, **variant.parameters},
+            "status": "failed", "message": "not run: " + " | ".join(problems),
+            "cpu_time": 0.0, "log": [], "expect_failure": variant.expect_failure,
+            "as_expected": False, "refused": list(problems)}
+
+
 def _as_expected(expected: str | None, status: str, reason: str) -> bool:
     """Whether a run ended as its scene says: ok, or failed with the expected message."""
     if expected is None:
@@ -150,8 +158,13 @@ def write_csv(result: np.ndarray, path: Path) -> None:
         writer.writerows(result.tolist())
 
 
-def run(s: Scenario, results: Path | str = "results", progress: bool = True) -> dict:
-    """Run every variant of a scenario; write CSVs, ``summary.json`` and plots as it goes."""
+def run(s: Scenario, results: Path | str = "results", progress: bool = True,
+        refused: dict[str, list[str]] | None = None) -> dict:
+    """Run every variant of a scenario; write CSVs, ``summary.json`` and plots as it goes.
+
+    ``refused``: variants not to run, by name, with their problems (one line each); each is
+    in the summary as failed, its problems under ``refused``."""
+    refused = refused or {}
     out = Path(results) / s.name
     out.mkdir(parents=True, exist_ok=True)
     summary = {"scenario": str(s.path), "description": s.description, "fmu": s.fmu.name,
@@ -159,6 +172,10 @@ def run(s: Scenario, results: Path | str = "results", progress: bool = True) -> 
                "invariants": s.invariants, "variants": []}
     runs = {}
     for variant in s.variants:
+        if variant.name in refused:
+            summary["variants"].append(_refused_entry(s, variant, refused[variant.name]))
+            (out / "summary.json").write_text(json.dumps(summary, indent=2))
+            continue
         result, entry = run_variant(s, variant, progress)
         if result is not None:
             write_csv(result, out / f"{variant.name}.csv")

@@ -27,8 +27,11 @@ outputs to record, variants (one run each) and checks (bounds the runner evaluat
     [paper]                      # the paper's printed values per variant, for the report
     none = {f1 = 0.5827}
 
-Every problem in a file is collected before anything runs; :class:`ScenarioError` lists
-them, one line each, naming the file, the key, the value and what is expected.
+Every problem in a file is found in one pass before anything runs (:func:`examine`): each
+key is checked on its own, an unusable value is left out of only the checks that need it,
+and each variant's start goes through the FMU's own checks. Each problem is of the scene as
+a whole or of one variant; :func:`load` raises :class:`ScenarioError` listing them all, one
+line each, naming the file, the key (or the variant), the value and what is expected.
 """
 from __future__ import annotations
 
@@ -118,7 +121,7 @@ class Scenario:
     path: Path
     name: str
     description: str
-    fmu: Path
+    fmu: Path  # None (unusable) only in what :func:`examine` found
     stop_time: float
     step: float
     outputs: list[str]
@@ -161,17 +164,26 @@ def _check_keys(where: str, table: dict, allowed: dict) -> list[str]:
 
 def _tables(where: str, raw: list, allowed: dict, example: str, problems: list[str],
             required: tuple[str, ...] = ()):
-    """(place, table) for each well-formed table of a list; problems for the others."""
+    """(place, table) for each table of a list, with its usable keys only; problems for the
+    others (a table without a usable required key is not yielded: what needs it is
+    skipped)."""
     for i, entry in enumerate(raw):
         here = f"{where}[{i}]"
         if not isinstance(entry, dict):
             problems.append(f"{here}: {entry!r} must be a table like {example}")
             continue
-        found = _check_keys(here, entry, allowed)
-        found += [f"{here}: key `{k}` is missing" for k in required if k not in entry]
-        problems.extend(found)
-        if not found:
-            yield here, entry
+        problems.extend(_check_keys(here, entry, allowed))
+        missing = [f"{here}: key `{k}` is missing" for k in required if k not in entry]
+        problems.extend(missing)
+        usable = _usable(entry, allowed)
+        if not missing and all(k in usable for k in required):
+            yield here, usable
+
+
+def _usable(table: dict, allowed: dict) -> dict:
+    """The entries of a table that are known keys of the right type."""
+    return {k: v for k, v in table.items()
+            if k in allowed and _type_problem("", k, v, allowed[k]) is None}
 
 
 def _parse_checks(where: str, raw: list, problems: list[str]) -> list[Check]:
@@ -181,6 +193,7 @@ def _parse_checks(where: str, raw: list, problems: list[str]) -> list[Check]:
         check = Check(**entry)
         if check.over not in ("all", "final"):
             problems.append(f"{here}: key `over` = {check.over!r} must be 'all' or 'final'")
+            check.over = "all"
         if check.target is None and check.min is None and check.max is None:
             problems.append(f"{here}: needs `min`, `max` or `target` with `tolerance`")
         if check.target is not None and check.tolerance is None:
@@ -192,92 +205,148 @@ def _parse_checks(where: str, raw: list, problems: list[str]) -> list[Check]:
     return checks
 
 
+@dataclasses.dataclass
+class Examined:
+    """What :func:`examine` found in a scene: the scene as far as it could be read, and every
+    problem, each of the scene as a whole (``None``) or of one variant (its name)."""
+    scenario: Scenario | None  # None: no file, not TOML, or no usable `fmu`/times/outputs
+    found: list[tuple[str | None, str]]
+
+    @property
+    def problems(self) -> list[str]:
+        """Every problem, one line each, in the order found."""
+        return [line for _, line in self.found]
+
+    @property
+    def scene_problems(self) -> list[str]:
+        """The problems of the scene as a whole: with one of them nothing of it runs."""
+        return [line for variant, line in self.found if variant is None]
+
+    @property
+    def variant_problems(self) -> dict[str, list[str]]:
+        """The problems of single variants, by variant: those variants are not run."""
+        by_variant: dict[str, list[str]] = {}
+        for variant, line in self.found:
+            if variant is not None:
+                by_variant.setdefault(variant, []).append(line)
+        return by_variant
+
+
 def load(path: Path | str, fmu_dir: Path | str = "fmus") -> Scenario:
     """Read and validate a scenario file; raise :class:`ScenarioError` with every problem."""
+    examined = examine(path, fmu_dir)
+    if examined.found:
+        raise ScenarioError(examined.problems)
+    return examined.scenario
+
+
+def examine(path: Path | str, fmu_dir: Path | str = "fmus") -> Examined:
+    """Read a scenario file and find every problem of it in one pass: each key is checked
+    on its own, a key whose value is unusable is left out of the checks that need it (and
+    only of those), and every variant's start goes through the FMU's own checks."""
     path = Path(path)
     where = str(path)
     if not path.is_file():
-        raise ScenarioError([f"{where}: no such scenario file"])
+        return Examined(None, [(None, f"{where}: no such scenario file")])
     try:
         raw = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
-        raise ScenarioError([f"{where}: not valid TOML: {exc}"]) from None
-    problems = _check_keys(where, raw, TOP_KEYS)
-    problems += [f"{where}: key `{k}` is missing" for k in REQUIRED if k not in raw]
-    if problems:
-        raise ScenarioError(problems)
+        return Examined(None, [(None, f"{where}: not valid TOML: {exc}")])
+    found: list[tuple[str | None, str]] = []
+    scene = lambda lines: found.extend((None, line) for line in lines)  # noqa: E731
+    scene(_check_keys(where, raw, TOP_KEYS))
+    scene(f"{where}: key `{k}` is missing" for k in REQUIRED if k not in raw)
+    good = _usable(raw, TOP_KEYS)  # what the checks below may use
 
-    candidates = fmu_candidates(raw["fmu"], path, Path(fmu_dir))
-    fmu = next((c for c in candidates if c.is_file()), candidates[0])
-    if not fmu.is_file():
-        problems.append(f"{where}: key `fmu` = {raw['fmu']!r}: no FMU at "
-                        f"{' or '.join(map(str, candidates))} (build it with `cvfmu build`, "
-                        f"or name the folder of built FMUs with --fmus DIR)")
-    stop_time, step = float(raw["stop_time"]), float(raw["step"])
-    if not (math.isfinite(stop_time) and stop_time > 0):
-        problems.append(f"{where}: key `stop_time` = {raw['stop_time']!r} must be a positive "
-                        f"time in s")
-    if not (math.isfinite(step) and step > 0):
-        problems.append(f"{where}: key `step` = {raw['step']!r} must be a positive time in s")
-    elif stop_time > 0 and step > stop_time:
-        problems.append(f"{where}: key `step` = {step!r} must not exceed stop_time = "
-                        f"{stop_time!r}")
+    fmu = None
+    if "fmu" in good:
+        candidates = fmu_candidates(good["fmu"], path, Path(fmu_dir))
+        fmu = next((c for c in candidates if c.is_file()), candidates[0])
+        if not fmu.is_file():
+            scene([f"{where}: key `fmu` = {good['fmu']!r}: no FMU at "
+                   f"{' or '.join(map(str, candidates))} (build it with `cvfmu build`, "
+                   f"or name the folder of built FMUs with --fmus DIR)"])
+    stop_time = float(good["stop_time"]) if "stop_time" in good else None
+    step = float(good["step"]) if "step" in good else None
+    if stop_time is not None and not (math.isfinite(stop_time) and stop_time > 0):
+        scene([f"{where}: key `stop_time` = {raw['stop_time']!r} must be a positive time "
+               f"in s"])
+        stop_time = None
+    if step is not None and not (math.isfinite(step) and step > 0):
+        scene([f"{where}: key `step` = {raw['step']!r} must be a positive time in s"])
+        step = None
+    elif step is not None and stop_time is not None and step > stop_time:
+        scene([f"{where}: key `step` = {step!r} must not exceed stop_time = {stop_time!r}"])
+    outputs = []
+    for name in good.get("outputs", []):
+        if isinstance(name, str):
+            outputs.append(name)
+        else:
+            scene([f"{where}: outputs: {name!r} must be the name of an output (a string)"])
 
-    variants = []
-    for i, entry in enumerate(raw.get("variants", [])):
+    bases = []  # (variant, the problems of its own table)
+    for i, entry in enumerate(good.get("variants", [])):
         here = f"{where}: variants[{i}]"
         if not isinstance(entry, dict):
-            problems.append(f"{here}: {entry!r} must be a table with `name` and `parameters`")
+            scene([f"{here}: {entry!r} must be a table with `name` and `parameters`"])
             continue
-        found = _check_keys(here, entry, VARIANT_KEYS)
-        problems.extend(found)
-        if not found:
-            name = entry.get("name", f"variant{i}")
-            variants.append(Variant(name, dict(entry.get("parameters", {})),
-                                    _parse_checks(f"{here}.checks", entry.get("checks", []),
-                                                  problems), entry.get("effects"),
-                                    entry.get("expect_failure")))
-    sweep = raw.get("sweep", {})
-    for key, values in sweep.items():
+        own = _check_keys(here, entry, VARIANT_KEYS)
+        entry = _usable(entry, VARIANT_KEYS)
+        checks = _parse_checks(f"{here}.checks", entry.get("checks", []), own)
+        bases.append((Variant(entry.get("name", f"variant{i}"),
+                              dict(entry.get("parameters", {})), checks,
+                              entry.get("effects"), entry.get("expect_failure")), own))
+    sweep = {}
+    for key, values in good.get("sweep", {}).items():
         if not isinstance(values, list) or not values:
-            problems.append(f"{where}: sweep.{key} = {values!r} must be a non-empty list")
-    if not problems and sweep:
+            scene([f"{where}: sweep.{key} = {values!r} must be a non-empty list"])
+        else:
+            sweep[key] = values
+    if sweep:
         keys = list(sweep)
-        base = variants or [Variant("", {}, [])]
-        variants = [Variant("-".join(filter(None, [v.name] + [str(x) for x in combo])),
-                            {**v.parameters, **dict(zip(keys, combo))}, v.checks, v.effects,
-                            v.expect_failure)
-                    for v in base for combo in itertools.product(*sweep.values())]
-    if not variants:
-        variants = [Variant("default", {}, [])]
-    names = [v.name for v in variants]
-    for name in {n for n in names if names.count(n) > 1}:
-        problems.append(f"{where}: variant name {name!r} is used more than once")
-    plots = [entry for _, entry in _tables(f"{where}: plots", raw.get("plots", []), PLOT_KEYS,
-                                           '{name = "ends", outputs = ["z0"]}', problems,
+        bases = [(Variant("-".join(filter(None, [v.name] + [str(x) for x in combo])),
+                          {**v.parameters, **dict(zip(keys, combo))}, v.checks, v.effects,
+                          v.expect_failure), own)
+                 for v, own in (bases or [(Variant("", {}, []), [])])
+                 for combo in itertools.product(*sweep.values())]
+    if not bases:
+        bases = [(Variant("default", {}, []), [])]
+    names = [v.name for v, _ in bases]
+    repeated = {n for n in names if names.count(n) > 1}
+    scene(f"{where}: variant name {name!r} is used more than once" for name in repeated)
+    for v, own in bases:  # a repeated name cannot tell its variants apart: the scene's
+        found.extend((None if v.name in repeated else v.name, line) for line in own)
+    variants = [v for v, _ in bases]
+    plot_problems = []
+    plots = [entry for _, entry in _tables(f"{where}: plots", good.get("plots", []), PLOT_KEYS,
+                                           '{name = "ends", outputs = ["z0"]}', plot_problems,
                                            required=("name", "outputs"))]
-    common = _parse_checks(f"{where}: checks", raw.get("checks", []), problems)
+    scene(plot_problems)
+    common_problems = []
+    common = _parse_checks(f"{where}: checks", good.get("checks", []), common_problems)
+    scene(common_problems)
+    own_checks = {v.name: v.checks for v in variants}
     for v in variants:
         v.checks = common + v.checks
         if v.effects is None:
-            v.effects = raw.get("effects")
+            v.effects = good.get("effects")
         if v.expect_failure is None:
-            v.expect_failure = raw.get("expect_failure")
+            v.expect_failure = good.get("expect_failure")
 
-    scenario = Scenario(path=path, name=path.stem, description=raw.get("description", ""),
-                        fmu=fmu, stop_time=stop_time, step=step, outputs=list(raw["outputs"]),
-                        parameters=dict(raw.get("parameters", {})),
-                        inputs=dict(raw.get("inputs", {})), variants=variants,
-                        invariants=dict(raw.get("invariants", {})),
-                        paper=dict(raw.get("paper", {})), plots=plots,
-                        study=dict(raw.get("study", {})))
-    if fmu.is_file():
-        problems += _check_against_fmu(scenario)
+    scenario = Scenario(path=path, name=path.stem, description=good.get("description", ""),
+                        fmu=fmu, stop_time=stop_time, step=step, outputs=outputs,
+                        parameters=dict(good.get("parameters", {})),
+                        inputs=dict(good.get("inputs", {})), variants=variants,
+                        invariants=dict(good.get("invariants", {})),
+                        paper=dict(good.get("paper", {})), plots=plots,
+                        study=dict(good.get("study", {})))
+    if fmu is not None and fmu.is_file():
+        found += _check_against_fmu(scenario, common, own_checks)
         if annotation.read(fmu)["cvfmu"]:
-            problems += _start_problems(scenario)
-    if problems:
-        raise ScenarioError(problems)
-    return scenario
+            found += _start_problems(scenario)
+    usable = fmu is not None and fmu.is_file() and None not in (stop_time, step) \
+        and "outputs" in good
+    return Examined(scenario if usable else None, found)
 
 
 @contextlib.contextmanager
@@ -295,10 +364,12 @@ def log_read_here():
             os.environ["CVFMU_FMU_STDERR"] = before
 
 
-def _start_problems(s: Scenario) -> list[str]:
+def _start_problems(s: Scenario) -> list[tuple[str | None, str]]:
     """Each variant's parameters and start through the FMU's own checks (ranges, choices,
     the four-bar's loop closure, the beam's static equilibrium): instantiated and
-    initialized, every Error it logs is a problem, one line each."""
+    initialized, every Error it logs is a problem, one line each, of the scene (``None``:
+    every variant has it) or of its variant. A value whose name or type is wrong (reported
+    by :func:`_check_against_fmu`) is left out, the rest still checked."""
     import shutil
 
     import fmpy
@@ -317,9 +388,10 @@ def _start_problems(s: Scenario) -> list[str]:
                               else effect_values(variant.effects, effects))
                 except ValueError:
                     continue  # reported by the check of the scene against the FMU
-                start = {**chosen, **s.parameters, **variant.parameters}
-                if _settable(md, start):  # else a name or type is wrong: reported already
-                    found[variant.name] = _initialization_errors(unzipped, md, start)
+                start = {name: value for name, value in
+                         {**chosen, **s.parameters, **variant.parameters}.items()
+                         if _settable(md, {name: value})}  # else reported already
+                found[variant.name] = _initialization_errors(unzipped, md, start)
     finally:
         shutil.rmtree(unzipped, ignore_errors=True)
     # a problem every variant has comes from the common parameters: said once (a lone
@@ -327,9 +399,10 @@ def _start_problems(s: Scenario) -> list[str]:
     lone_variant_own = len(s.variants) == 1 and bool(s.variants[0].parameters)
     common = [] if lone_variant_own else [
         m for m in next(iter(found.values()), []) if all(m in f for f in found.values())]
-    problems = [f"{s.path}: parameters: {m}" for m in common]
+    problems = [(None, f"{s.path}: parameters: {m}") for m in common]
     for name, messages in found.items():
-        problems += [f"{s.path}: variant '{name}': {m}" for m in messages if m not in common]
+        problems += [(name, f"{s.path}: variant '{name}': {m}") for m in messages
+                     if m not in common]
     return problems
 
 
@@ -387,20 +460,26 @@ def fmu_candidates(name: str, scenario: Path, fmu_dir: Path) -> list[Path]:
     return [scenario.parent / fmu, fmu_dir / fmu.name]
 
 
-def _check_against_fmu(s: Scenario) -> list[str]:
-    """Names and types of parameters, inputs and outputs against the model description."""
+def _check_against_fmu(s: Scenario, common: list[Check] | None = None,
+                       own_checks: dict[str, list[Check]] | None = None
+                       ) -> list[tuple[str | None, str]]:
+    """Names and types of parameters, inputs and outputs against the model description:
+    each problem of the scene (``None``) or of one variant (its name). ``common`` are the
+    scene's checks, ``own_checks`` each variant's own (by default every check is taken as
+    the variant's)."""
     from fmpy import read_model_description
 
     where = str(s.path)
     variables = {v.name: v for v in read_model_description(str(s.fmu)).modelVariables}
     by_causality = lambda c: sorted(n for n, v in variables.items() if v.causality == c)
     problems = []
+    scene = lambda lines: problems.extend((None, line) for line in lines)  # noqa: E731
     for name in s.outputs:  # an input is recorded too: the value the FMU was given
         if name not in variables or variables[name].causality not in ("output", "input"):
             inputs = by_causality("input")
-            problems.append(f"{where}: outputs: {name!r} is not an output or input of "
+            scene([f"{where}: outputs: {name!r} is not an output or input of "
                             f"{s.fmu.name}; outputs are {', '.join(by_causality('output'))}"
-                            + (f"; inputs {', '.join(inputs)}" if inputs else ""))
+                            + (f"; inputs {', '.join(inputs)}" if inputs else "")])
     checked = set(s.outputs) | set(COUNTERS)
     recordable = sorted(n for n, v in variables.items() if v.causality in ("output", "input"))
 
@@ -415,43 +494,47 @@ def _check_against_fmu(s: Scenario) -> list[str]:
             f"; outputs and inputs are {', '.join(recordable)}"
         return f"{where}: {what}: {name!r} is not an output or input of {s.fmu.name}{hint}"
 
+    scene(filter(None, (unrecorded("check", c.output) for c in common or [])))
     for v in s.variants:
-        problems += filter(None, (unrecorded("check", c.output) for c in v.checks))
-    problems += filter(None, (unrecorded("invariants", key) for key in s.invariants))
+        own = v.checks if own_checks is None else own_checks.get(v.name, [])
+        problems += ((v.name, line) for line in
+                     filter(None, (unrecorded("check", c.output) for c in own)))
+    scene(filter(None, (unrecorded("invariants", key) for key in s.invariants)))
     for plot in s.plots:
-        problems += filter(None, (unrecorded(f"plots '{plot['name']}'", key)
-                                  for key in plot["outputs"]))
-    tables = [("parameters", s.parameters)] + [(f"variants '{v.name}' parameters",
-                                                v.parameters) for v in s.variants]
-    for label, table in tables:
+        scene(filter(None, (unrecorded(f"plots '{plot['name']}'", key)
+                            for key in plot["outputs"])))
+    tables = [(None, "parameters", s.parameters)] + [
+        (v.name, f"variants '{v.name}' parameters", v.parameters) for v in s.variants]
+    for owner, label, table in tables:
         for name, value in table.items():
             var = variables.get(name)
             if var is None or var.causality != "parameter":
-                problems.append(f"{where}: {label}: {name!r} is not a parameter of "
-                                f"{s.fmu.name}; parameters are "
-                                f"{', '.join(by_causality('parameter'))}")
+                problems.append((owner, f"{where}: {label}: {name!r} is not a parameter of "
+                                        f"{s.fmu.name}; parameters are "
+                                        f"{', '.join(by_causality('parameter'))}"))
                 continue
             expected = PYTHON_TYPES[var.type]
             problem = _type_problem(f"{where}: {label}", name, value, expected)
             if problem:
-                problems.append(f"{problem} ({var.type} parameter)")
+                problems.append((owner, f"{problem} ({var.type} parameter)"))
     available = fmu_effects(s.fmu, variables)
     for v in s.variants:
         if v.effects is not None:
             try:
                 effect_values(v.effects, available)
             except ValueError as exc:
-                problems.append(f"{where}: variant '{v.name}': {exc} ({s.fmu.name})")
+                problems.append((v.name, f"{where}: variant '{v.name}': {exc} "
+                                         f"({s.fmu.name})"))
     for name, spec in s.inputs.items():
         var = variables.get(name)
         if var is None or var.causality != "input":
-            problems.append(f"{where}: inputs: {name!r} is not an input of {s.fmu.name}; "
-                            f"inputs are {', '.join(by_causality('input')) or 'none'}")
+            scene([f"{where}: inputs: {name!r} is not an input of {s.fmu.name}; "
+                   f"inputs are {', '.join(by_causality('input')) or 'none'}"])
             continue
-        try:
-            input_table(s, name, spec)
+        try:  # a constant is held to the stop time: any will do where it is unusable
+            signal_table(name, spec, s.stop_time or 1.0, s.path.parent)
         except ValueError as exc:
-            problems.append(f"{where}: inputs: {exc}")  # the message names the input
+            scene([f"{where}: inputs: {exc}"])  # the message names the input
     return problems
 
 
