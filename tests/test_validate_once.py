@@ -141,3 +141,27 @@ lA = -1.0
     err = capsys.readouterr().err
     assert "`rtol` = 'tight' must be a number (Real parameter)" in err
     assert "parameters: `lA`" in err and "-1.0" in err
+
+
+def test_a_variant_left_unchecked_does_not_make_anothers_problem_the_scenes(fmus, tmp_path,
+                                                                            capsys):
+    """A variant whose effects are wrong is not put through the FMU; the other's bad value
+    stays its own, not a `parameters:` problem of every variant."""
+    path = tmp_path / "attributed.toml"
+    path.write_text("""
+fmu = "FourBar"
+stop_time = 1.0
+step = 0.5
+outputs = ["f1"]
+[[variants]]
+name = "typo"
+parameters = { method = "reimpos" }
+[[variants]]
+name = "effects"
+effects = ["nope"]
+""")
+    assert main(["validate", str(path), "--fmus", fmu_dir(fmus)]) == 2
+    err = capsys.readouterr().err
+    assert "variant 'typo': `method` must be one of" in err
+    assert "variant 'effects': effect 'nope' is not an effect" in err
+    assert "parameters:" not in err

@@ -379,7 +379,7 @@ def _start_problems(s: Scenario) -> list[tuple[str | None, str]]:
         return []
     effects = fmu_effects(s.fmu, {v.name: v for v in md.modelVariables})
     unzipped = fmpy.extract(str(s.fmu))
-    found = {}  # variant -> the FMU's Error messages
+    found = []  # (variant, the FMU's Error messages), in order (names may repeat)
     try:
         with log_read_here():
             for variant in s.variants:
@@ -391,18 +391,19 @@ def _start_problems(s: Scenario) -> list[tuple[str | None, str]]:
                 start = {name: value for name, value in
                          {**chosen, **s.parameters, **variant.parameters}.items()
                          if _settable(md, {name: value})}  # else reported already
-                found[variant.name] = _initialization_errors(unzipped, md, start)
+                found.append((variant, _initialization_errors(unzipped, md, start)))
     finally:
         shutil.rmtree(unzipped, ignore_errors=True)
     # a problem every variant has comes from the common parameters: said once (a lone
     # variant with parameters of its own is named, its values may be the cause)
     lone_variant_own = len(s.variants) == 1 and bool(s.variants[0].parameters)
-    common = [] if lone_variant_own else [
-        m for m in next(iter(found.values()), []) if all(m in f for f in found.values())]
+    every_variant_checked = len(found) == len(s.variants)  # else none can be said common
+    common = [] if lone_variant_own or not every_variant_checked else [
+        m for m in (found[0][1] if found else []) if all(m in f for _, f in found)]
     problems = [(None, f"{s.path}: parameters: {m}") for m in common]
-    for name, messages in found.items():
-        problems += [(name, f"{s.path}: variant '{name}': {m}") for m in messages
-                     if m not in common]
+    for variant, messages in found:
+        problems += [(variant.name, f"{s.path}: variant '{variant.name}': {m}")
+                     for m in messages if m not in common]
     return problems
 
 
