@@ -120,6 +120,13 @@ def _option_row(option: Option, default=None) -> Variable:
                     choices=option.choices)
 
 
+def with_choices(v: Variable, choices) -> Variable:
+    """The row of the choice option ``v`` offering only ``choices`` (a native FMU's), printed
+    again from its declaration."""
+    option = next(o for o in SIMULATION_OPTIONS if o.name == v.meaning[1])
+    return _option_row(dataclasses.replace(option, choices=tuple(choices)), v.default)
+
+
 def option_rows() -> list[Variable]:
     """The options every mechanism FMU has, in their FMU order: the method and the methods'
     own scalar options, the integrator and its options, the outputs."""

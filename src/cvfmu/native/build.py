@@ -120,15 +120,10 @@ def native_interface(table: interface.Interface) -> interface.Interface:
     native_choices = {"method": NATIVE_METHODS, "integrator": NATIVE_INTEGRATORS}
     rows = []
     for v in table.variables:
-        what = v.meaning[0]
-        if what in ("option", "gain") and v.meaning[-1 if what == "option" else 1] \
-                not in NATIVE_OPTIONS:
+        if v.meaning[0] in ("option", "gain") and v.meaning[1] not in NATIVE_OPTIONS:
             continue
         if v.name in native_choices and v.choices:
-            label = v.description.partition(": ")[0]
-            v = dataclasses.replace(v, choices=native_choices[v.name],
-                                    description=interface.choices_description(
-                                        label, native_choices[v.name]))
+            v = interface.with_choices(v, native_choices[v.name])
         rows.append(v)
     return dataclasses.replace(table, variables=tuple(rows))
 

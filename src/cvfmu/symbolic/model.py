@@ -199,14 +199,14 @@ class Model:
                                              + self.speed_names]
                    + [f"{g}{self.u.index(s) + 1}" for s in self.dependent_speeds
                       for g in ("alpha", "beta")])
-        seen = set()
+        seen, reserved = set(), reserved_names()
         for name in names:
             if not _plain_identifier(name):
                 raise self.problem(f"the name {name!r} is not an ASCII identifier or is a "
                                    f"Python keyword (FMI variable names must be identifiers)")
             if name in seen:
                 raise self.problem(f"the name {name!r} is used twice")
-            if name in reserved_names():  # the FMU's own names: cvfmu.fmi.interface
+            if name in reserved:  # the FMU's own names: cvfmu.fmi.interface
                 raise self.problem(f"the name {name!r} clashes with the FMU variable "
                                    f"{name!r} that every cvfmu mechanism has")
             if name in derived:

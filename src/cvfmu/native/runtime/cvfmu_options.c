@@ -30,22 +30,14 @@ int cvfmu_options_problem(const cvfmu_model *model, const cvfmu_options *o, char
         cvfmu_integrator_names(names, sizeof names);
         PROBLEM("`integrator` must be one of %s, got %d", names, o->integrator);
     }
-    if (!(isfinite(o->rtol) && o->rtol > 0)) {
-        cvfmu_python_float_repr(o->rtol, num, sizeof num);
-        PROBLEM("`rtol` must be a positive finite number, got %s", num);
-    }
-    if (!(isfinite(o->atol) && o->atol > 0)) {
-        cvfmu_python_float_repr(o->atol, num, sizeof num);
-        PROBLEM("`atol` must be a positive finite number, got %s", num);
-    }
-    if (!(isfinite(o->max_steps) && o->max_steps > 0)) {
-        cvfmu_python_float_repr(o->max_steps, num, sizeof num);
-        PROBLEM("`max_steps` must be a positive finite number, got %s", num);
-    }
-    if (!(isfinite(o->max_steps_per_second) && o->max_steps_per_second > 0)) {
-        cvfmu_python_float_repr(o->max_steps_per_second, num, sizeof num);
-        PROBLEM("`max_steps_per_second` must be a positive finite number, got %s", num);
-    }
+    const struct { const char *name; double value; } positive[] = {
+        {"rtol", o->rtol}, {"atol", o->atol}, {"max_steps", o->max_steps},
+        {"max_steps_per_second", o->max_steps_per_second}};
+    for (size_t i = 0; i < sizeof positive / sizeof positive[0]; ++i)
+        if (!(isfinite(positive[i].value) && positive[i].value > 0)) {
+            cvfmu_python_float_repr(positive[i].value, num, sizeof num);
+            PROBLEM("`%s` must be a positive finite number, got %s", positive[i].name, num);
+        }
     if (!k && o->project_positions && o->method != CVFMU_METHOD_REIMPOSE)
         PROBLEM("`project_positions` works with method 'reimpose' only, got method '%s'",
                 method->name);
