@@ -1,4 +1,9 @@
 """Shared fixtures: runs that several tests read are made once per session."""
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -10,7 +15,8 @@ EPS = np.finfo(float).eps
 _RUNS = {}
 
 #: fixtures that build FMUs: a test that uses one is an integration test, whatever its file says
-BUILDING_FIXTURES = {"fmus", "model_fmus", "builds", "fmus3", "cross_check_dir"}
+BUILDING_FIXTURES = {"fmus", "model_fmus", "builds", "fmus3", "cross_check_dir", "native_fmu",
+                     "native_fourbar"}
 
 
 def pytest_collection_modifyitems(items):
@@ -52,14 +58,50 @@ def fmus3(tmp_path_factory):
     return {p.stem: p for p in build_all(tmp_path_factory.mktemp("fmi3"), fmi_version=3)}
 
 
+_MODELS = Path(__file__).resolve().parent.parent / "models"
+#: the native FMUs the tests use: FMU name -> (model file, its --name)
+NATIVE_MODELS = {"Pendulum": (_MODELS / "benchmarks" / "pendulum.py", None),
+                 "SliderCrank": (_MODELS / "slider_crank.py", None),
+                 "FourBar": (_MODELS / "fourbar.py", "FourBar"),
+                 "TricycleSym": (_MODELS / "tricycle.py", None)}
+
+
+@pytest.fixture(scope="session")
+def native_fmu(tmp_path_factory):
+    """``native_fmu(name)``: the native FMU ``name`` (of :data:`NATIVE_MODELS`), built by the
+    command line on first use into a fresh folder with a fresh cache, once per test process.
+    Skips, saying why, where ``cvfmu build --native`` cannot run (no C compiler or cmake)."""
+    from cvfmu.native.build import NativeBuildError, require_toolchain
+
+    try:
+        require_toolchain()
+    except NativeBuildError as exc:
+        pytest.skip(str(exc))
+    dest = tmp_path_factory.mktemp("native")
+    env = {**os.environ, "CVFMU_CACHE": str(tmp_path_factory.mktemp("native_cache"))}
+    built = {}
+
+    def build(name):
+        if name not in built:
+            path, rename = NATIVE_MODELS[name]
+            subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", "--native", str(path),
+                            "--dest", str(dest)] + (["--name", rename] if rename else []),
+                           check=True, env=env, capture_output=True)
+            built[name] = dest / f"{name}.fmu"
+        return built[name]
+
+    return build
+
+
+@pytest.fixture(scope="session")
+def native_fourbar(native_fmu):
+    """The four-bar's re-derivation (models/fourbar.py) as a native FMU named FourBar."""
+    return native_fmu("FourBar")
+
+
 @pytest.fixture(scope="session")
 def model_fmus(tmp_path_factory):
     """The model files built by the command line into a fresh folder, with a fresh cache."""
-    import os
-    import subprocess
-    import sys
-    from pathlib import Path
-
     dest = tmp_path_factory.mktemp("model_fmus")
     models = Path(__file__).resolve().parent.parent / "models"
     # the benchmarks whose derivation takes seconds, not minutes (NFourBar's N = 40 is a scene

@@ -2,10 +2,7 @@
 from its final model description (every variable with its unit and range, the choices of
 method and integrator), one unit per quantity, the same ranges and base units in FMI 3.0 as
 in FMI 2.0, and model descriptions that fmpy and an independent checker both find clean."""
-import os
 import shutil
-import subprocess
-import sys
 import zipfile
 from html.parser import HTMLParser
 from pathlib import Path
@@ -92,19 +89,6 @@ def _page(fmu) -> tuple[Page, str]:
     with zipfile.ZipFile(fmu) as archive:
         text = archive.read(ENTRY).decode("utf-8")
     return Page(text), text
-
-
-@pytest.fixture(scope="module")
-def native_fourbar(tmp_path_factory):
-    """The four-bar's re-derivation as a native FMU named FourBar (a few seconds)."""
-    if not HAVE_TOOLS:
-        pytest.skip("no C compiler or cmake: native FMUs cannot be built here")
-    dest = tmp_path_factory.mktemp("native_doc")
-    env = {**os.environ, "CVFMU_CACHE": str(tmp_path_factory.mktemp("native_doc_cache"))}
-    subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", "--native",
-                    str(ROOT / "models" / "fourbar.py"), "--name", "FourBar", "--dest",
-                    str(dest)], check=True, capture_output=True, env=env)
-    return dest / "FourBar.fmu"
 
 
 @pytest.fixture(scope="module")

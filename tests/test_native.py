@@ -13,6 +13,7 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
+from conftest import NATIVE_MODELS
 from cvfmu.native.build import compiler
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -21,25 +22,10 @@ HAVE_TOOLS = bool(compiler() and shutil.which("cmake"))  # what cvfmu build --na
 pytestmark = [pytest.mark.integration,
               pytest.mark.skipif(not HAVE_TOOLS, reason="no C compiler or cmake on this "
                                  "machine: native FMUs cannot be built here")]
-#: model file, native FMU name, the Python FMU it stands in for
-NATIVE = {"Pendulum": (MODELS / "benchmarks" / "pendulum.py", None),
-          "SliderCrank": (MODELS / "slider_crank.py", None),
-          "FourBar": (MODELS / "fourbar.py", "FourBar"),
-          "TricycleSym": (MODELS / "tricycle.py", None)}
-
-
 @pytest.fixture(scope="module")
-def native(tmp_path_factory):
-    """The native FMUs, built by the command line into a fresh folder with a fresh cache."""
-    import os
-
-    dest = tmp_path_factory.mktemp("native")
-    env = {**os.environ, "CVFMU_CACHE": str(tmp_path_factory.mktemp("native_cache"))}
-    for name, (path, rename) in NATIVE.items():
-        command = [sys.executable, "-m", "cvfmu.cli", "build", "--native", str(path),
-                   "--dest", str(dest)] + (["--name", rename] if rename else [])
-        subprocess.run(command, check=True, env=env, capture_output=True)
-    return {p.stem: p for p in dest.glob("*.fmu")}
+def native(native_fmu):
+    """The native FMUs of the comparisons (tests/conftest.py's NATIVE_MODELS), by name."""
+    return {name: native_fmu(name) for name in NATIVE_MODELS}
 
 
 def _python_fmu(name, fmus, model_fmus):

@@ -24,7 +24,7 @@ from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYP
                        fmi2Discard, fmi2DoStepStatus, fmi2Error, fmi2LastSuccessfulTime,
                        fmi2OK, fmi2PendingStatus, fmi2Terminated, calloc, free)
 
-from test_fmu_documentation import HAVE_TOOLS, native_fourbar  # noqa: F401 (the fixture)
+from test_fmu_documentation import HAVE_TOOLS
 
 pytestmark = [pytest.mark.integration,
               pytest.mark.skipif(not HAVE_TOOLS, reason="no C compiler or cmake on this "
@@ -252,7 +252,7 @@ class Binary:
 
 
 @pytest.fixture(scope="module")
-def binary(native_fourbar, tmp_path_factory):  # noqa: F811 (the imported fixture)
+def binary(native_fourbar, tmp_path_factory):
     folder = tmp_path_factory.mktemp("fourbar_states")
     with zipfile.ZipFile(native_fourbar) as archive:
         archive.extractall(folder)

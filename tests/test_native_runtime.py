@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import cvfmu
-from cvfmu.errors import ParameterError, StepFailure
+from cvfmu.errors import ParameterError
 from cvfmu.symbolic import compile_model
 
 HARNESS = Path(__file__).resolve().parent / "native_harness"

@@ -14,12 +14,9 @@ a log line naming what is wrong, and the instance steps on from its own state:
 A Python FMU's state and a native FMU's are laid out differently (JSON values by variable
 name; binary values by the C runtime's arrays): each runtime refuses the other's, naming it.
 """
-import os
 import random
 import re
 import struct
-import subprocess
-import sys
 import zlib
 from collections import Counter
 from pathlib import Path
@@ -46,17 +43,9 @@ pytestmark = pytest.mark.integration
 
 
 @pytest.fixture(scope="module")
-def natives(tmp_path_factory):
+def natives(native_fmu):
     """The four-bar's re-derivation as a native FMU named FourBar, and a native SliderCrank."""
-    if not HAVE_TOOLS:
-        pytest.skip("no C compiler or cmake: native FMUs cannot be built here")
-    dest = tmp_path_factory.mktemp("native_states")
-    env = {**os.environ, "CVFMU_CACHE": str(tmp_path_factory.mktemp("native_states_cache"))}
-    for path, name in [(ROOT / "models" / "fourbar.py", ["--name", "FourBar"]),
-                       (ROOT / "models" / "slider_crank.py", [])]:
-        subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", "--native", str(path),
-                        "--dest", str(dest), *name], check=True, capture_output=True, env=env)
-    return {p.stem: p for p in dest.glob("*.fmu")}
+    return {name: native_fmu(name) for name in ("FourBar", "SliderCrank")}
 
 
 @pytest.fixture

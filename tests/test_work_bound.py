@@ -20,7 +20,6 @@ import cvfmu
 from cvfmu.engine.simulation import MAX_STEPS, MAX_STEPS_PER_SECOND, step_bound
 
 from fmu_host import Host
-from test_fmu_documentation import native_fourbar  # noqa: F401 - the fixture
 
 RUNTIME = Path(cvfmu.__file__).parent / "native" / "runtime"
 RUNAWAY = {"torque": 1e12}
