@@ -67,16 +67,21 @@ NATIVE_MODELS = {"Pendulum": (_MODELS / "benchmarks" / "pendulum.py", None),
 
 
 @pytest.fixture(scope="session")
-def native_fmu(tmp_path_factory):
-    """``native_fmu(name)``: the native FMU ``name`` (of :data:`NATIVE_MODELS`), built by the
-    command line on first use into a fresh folder with a fresh cache, once per test process.
-    Skips, saying why, where ``cvfmu build --native`` cannot run (no C compiler or cmake)."""
+def native_toolchain():
+    """Skips, saying why, where ``cvfmu build --native`` cannot run (no C compiler or cmake)."""
     from cvfmu.native.build import NativeBuildError, require_toolchain
 
     try:
         require_toolchain()
     except NativeBuildError as exc:
         pytest.skip(str(exc))
+
+
+@pytest.fixture(scope="session")
+def native_fmu(tmp_path_factory, native_toolchain):
+    """``native_fmu(name)``: the native FMU ``name`` (of :data:`NATIVE_MODELS`), built by the
+    command line on first use into a fresh folder with a fresh cache, once per test process.
+    Skips where the native build cannot run (:func:`native_toolchain`)."""
     dest = tmp_path_factory.mktemp("native")
     env = {**os.environ, "CVFMU_CACHE": str(tmp_path_factory.mktemp("native_cache"))}
     built = {}

@@ -1,7 +1,6 @@
 """Builds say one line per FMU, and a mistake in a model file is said in the file's own
 terms (file:line: the error), not as a traceback through cvfmu; a failed compilation shows
 the compiler's log in full."""
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -34,15 +33,7 @@ def test_a_mistake_in_a_model_file_is_one_line_naming_file_and_line(tmp_path, te
         assert expected in lines[0]
 
 
-@pytest.fixture
-def toolchain():
-    from cvfmu.native.build import compiler
-
-    if compiler() is None or shutil.which("cmake") is None:
-        pytest.skip("no C compiler or cmake here: native builds cannot run")
-
-
-def test_a_native_build_says_one_line(tmp_path, toolchain):
+def test_a_native_build_says_one_line(tmp_path, native_toolchain):
     done = cvfmu("build", "--native", str(ROOT / "models/benchmarks/pendulum.py"), "--dest",
                  str(tmp_path))
     assert done.returncode == 0, done.stderr
@@ -60,7 +51,7 @@ sys.exit(cli.main(["build", "--native", sys.argv[1], "--dest", sys.argv[2]]))
 """
 
 
-def test_a_failed_compilation_shows_the_compilers_log(tmp_path, toolchain):
+def test_a_failed_compilation_shows_the_compilers_log(tmp_path, native_toolchain):
     done = subprocess.run([sys.executable, "-c", FAILING,
                            str(ROOT / "models/benchmarks/pendulum.py"), str(tmp_path)],
                           capture_output=True, text=True, timeout=600)

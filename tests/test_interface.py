@@ -4,7 +4,6 @@ documentation page and the guide's tables agree with the table they come from
 a method appears in all of them without being named anywhere else."""
 import dataclasses
 import re
-import shutil
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
@@ -90,16 +89,14 @@ def test_every_fmi3_fmu_carries_its_tables_ranges_and_choices(fmus3, name):
                                                     for k, c in table.choices().items()}
 
 
-def test_the_native_description_and_c_table_agree_with_the_native_table(tmp_path,
-                                                                       monkeypatch):
+def test_the_native_description_and_c_table_agree_with_the_native_table(tmp_path, monkeypatch,
+                                                                       native_toolchain):
     """The native build prints its description and its C table from the same table (the
     Python one with the native runtime's choices), and makes no Python FMU on the way."""
     from cvfmu.fmi import build as python_build
     from cvfmu.native import build as native_build
     from cvfmu.symbolic import compile_model, load_model_file
 
-    if native_build.compiler() is None or shutil.which("cmake") is None:
-        pytest.skip("no C compiler or cmake: the native build cannot run here")
     made = []
     monkeypatch.setattr(python_build, "build_unit", lambda *a, **k: made.append(a))
     monkeypatch.setenv("CVFMU_CACHE", str(tmp_path / "cache"))
