@@ -22,11 +22,7 @@ from .mechanisms import mechanism_class
 
 
 class Simulation(engine.Simulation):
-    __doc__ = engine.Simulation.__doc__.replace("""    mechanism : Mechanism
-        The mechanism instance (:class:`cvfmu.Simulation` also takes a built-in name, a
-        mechanism class, a symbolic model or a model file).""", """    mechanism : Mechanism, or what :func:`cvfmu.mechanisms.mechanism_class` takes
-        A mechanism instance, or a built-in name, a mechanism class, a symbolic model or a
-        model file (made with its default parameters).""")
+    __doc__ = engine.Simulation.__doc__  # which says what this one takes beyond the engine's
 
     def __init__(self, mechanism, options: Options | None = None, **keywords):
         if not isinstance(mechanism, Mechanism):

@@ -136,8 +136,9 @@ class Simulation:
     Parameters
     ----------
     mechanism : Mechanism
-        The mechanism instance (:class:`cvfmu.Simulation` also takes a built-in name, a
-        mechanism class, a symbolic model or a model file).
+        The mechanism instance; :class:`cvfmu.Simulation` also takes what
+        :func:`cvfmu.mechanisms.mechanism_class` takes (a built-in name, a mechanism class, a
+        symbolic model or a model file), made with its default parameters.
     options : Options, optional
         How to integrate it; or give its fields as keywords (``method="none"``...).
     start : mapping of coordinate/speed name to value, optional
