@@ -18,7 +18,7 @@ def test_result_is_a_structured_array_with_time_first():
 
 @pytest.mark.parametrize("kwargs, words", [
     (dict(mechanism="fourbar", parameters={"lA": -0.2}), ["lA", "-0.2", "positive"]),
-    (dict(mechanism="tricycle", parameters={"mA": 0.0}), ["mA", "0.0", "positive"]),
+    (dict(mechanism="tricycle", parameters={"mA": 0.0}), ["parameter `mA`", "got 0", "positive [kg]"]),
     (dict(mechanism="fourbar", start={"u1": math.nan}), ["u1", "nan", "finite"]),
     (dict(mechanism="fourbar", start={"u7": 1.0}), ["u7", "u1"]),
     (dict(mechanism="fourbar", method="magic"), ["method", "magic", "reimpose"]),

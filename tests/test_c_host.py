@@ -73,4 +73,4 @@ def test_a_bad_parameter_through_the_c_host_is_named_and_refused_without_a_crash
     out = subprocess.run(command, env=c_host_environment(), capture_output=True, text=True,
                          timeout=300)
     assert out.returncode == 2, out.stderr[-2000:]  # the FMU reported it: not a signal
-    assert "`lA` of FourBarParameters must be positive [m], got -1.0" in out.stderr
+    assert "parameter `lA` must be positive [m], got -1" in out.stderr

@@ -223,4 +223,4 @@ def test_a_bad_parameter_in_a_chain_is_named_in_every_engine_without_a_crash(fmu
         '<ssv:Parameter name="lA"><ssv:Real value="-0.1"/>')]))
     result = engines.run(chain, engine)
     assert result.status != "ok" and "fourbar" in result.status.lower()
-    assert "`lA` of FourBarParameters must be positive [m], got -0.1" in capfd.readouterr().err
+    assert "parameter `lA` must be positive [m], got -0.1" in capfd.readouterr().err

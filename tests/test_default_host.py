@@ -21,10 +21,10 @@ print("rows", len(r))
 
 
 @pytest.mark.parametrize("start, expected", [
-    ({"lA": -1.0}, "`lA` of FourBarParameters must be positive [m], got -1.0"),
-    ({"method": "warp"}, "`method` must be one of none, baumgarte, reimpose, eliminate, got "
-                         "'warp'"),
-    ({"u1_0": float("nan")}, "start value `u1` must be a finite number, got nan"),
+    ({"lA": -1.0}, "parameter `lA` must be positive [m], got -1"),
+    ({"method": "warp"}, "parameter `method` must be one of none, baumgarte, reimpose, eliminate, "
+                         "got 'warp'"),
+    ({"u1_0": float("nan")}, "parameter `u1_0` must be finite, got nan"),
     ({"torque": float("nan")}, "input `torque` must be finite, got nan"),
 ])
 def test_bad_values_are_printed_by_a_default_fmpy_host(fmus, start, expected):

@@ -112,7 +112,7 @@ def test_failed_step_is_reported_and_leaves_the_state_as_it_was(fmus):
 
 
 @pytest.mark.parametrize("start_values, words", [
-    ({"lA": -1.0}, ["lA", "-1.0", "positive"]),
+    ({"lA": -1.0}, ["parameter `lA`", "got -1", "positive [m]"]),
     ({"method": "magic"}, ["method", "magic", "reimpose"]),
     ({"rtol": math.nan}, ["rtol", "nan"]),
     ({"integrator": "Euler"}, ["integrator", "Euler"]),

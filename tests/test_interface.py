@@ -157,5 +157,5 @@ def test_an_option_declared_by_one_method_reaches_the_api_and_the_fmu(monkeypatc
     assert (row.unit, row.minimum, row.positive, row.meaning) == ("1/s", 0.0, True,
                                                                   ("option", "gamma_limit"))
     assert extra.check(2.0) == 2.0
-    with pytest.raises(cvfmu.ParameterError, match="`gamma_limit` must be a positive"):
+    with pytest.raises(cvfmu.ParameterError, match="option `gamma_limit` must be positive, got -1"):
         extra.check(-1.0)

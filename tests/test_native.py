@@ -169,9 +169,9 @@ def test_the_sources_compile_elsewhere_with_fmpys_build(native, tmp_path):
 
 
 @pytest.mark.parametrize("start, expected", [
-    ({"L": -1.0}, "variable L must be positive, got -1"),
-    ({"method": "bogus"}, "variable method must be one of none, reimpose, baumgarte"),
-    ({"x_0": float("nan")}, "variable x_0 must be finite, got nan"),
+    ({"L": -1.0}, "parameter `L` must be positive [m], got -1"),
+    ({"method": "bogus"}, "parameter `method` must be one of none, baumgarte, reimpose, got 'bogus'"),
+    ({"x_0": float("nan")}, "parameter `x_0` must be finite, got nan"),
 ])
 def test_bad_input_through_fmpy_defaults_is_an_exception_and_a_message(native, start,
                                                                          expected, capfd):
@@ -189,7 +189,7 @@ def test_a_nan_input_between_steps_is_refused_and_the_run_goes_on(native):
     host.step(0.1)
     with pytest.raises(Exception, match="fmi2SetReal failed with status 3"):
         host.set("torque", float("nan"))
-    assert any("variable torque must be finite" in m for _, m in host.log)
+    assert any("input `torque` must be finite, got nan" in m for _, m in host.log)
     host.step(0.1)      # the old torque holds
     (t_steps,) = host.get("n_steps")
     host.close()
@@ -313,4 +313,4 @@ def test_a_scene_run_first_leaves_fmpys_default_logger_alive(native, model_fmus,
     out = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
                          timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert "variable L must be positive" in out.stdout and "refused:" in out.stdout
+    assert "parameter `L` must be positive [m], got -1" in out.stdout and "refused:" in out.stdout

@@ -398,7 +398,7 @@ def test_a_bad_value_is_an_error_naming_the_variable_and_the_run_goes_on(binary)
     since = len(binary.log)
     assert binary.set_real(c, "torque", float("nan")) == fmi2Error
     assert [m for s, m in binary.log[since:] if s == fmi2Error] == [
-        "variable torque must be finite, got nan"]
+        "input `torque` must be finite, got nan"]
     assert binary.set_real(c, "lA", 2.0) == fmi2Error  # a parameter, fixed by now
     assert "variable lA cannot be set after initialization" in binary.log[-1][1]
     assert binary.step(c, 0.0, 0.1) == fmi2OK

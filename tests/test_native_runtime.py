@@ -134,8 +134,7 @@ def test_failures_keep_the_state(pendulum_lib, pendulum_cls):
 
 
 def test_bad_options_and_start_are_refused(pendulum_lib):
-    with pytest.raises(native.NativeError, match="`rtol` must be a positive finite number, "
-                                                 "got -1.0"):
+    with pytest.raises(native.NativeError, match="option `rtol` must be positive, got -1"):
         native.NativeSimulation(pendulum_lib, p=P, q0=[1, 0], u0=[0, 0], rtol=-1.0)
     with pytest.raises(native.NativeError, match="`project_positions` works with method "
                                                  "'reimpose' only, got method 'none'"):
@@ -182,7 +181,7 @@ def test_the_integrators_are_declared_once(pendulum_lib):
                                     integrator="beyond")
     finally:
         del native.INTEGRATORS["beyond"]
-    assert str(refused.value) == (f"`integrator` must be one of "
+    assert str(refused.value) == (f"option `integrator` must be one of "
                                   f"{', '.join(NATIVE_INTEGRATORS)}, got {len(NATIVE_INTEGRATORS)}")
 
 

@@ -157,7 +157,7 @@ def test_six_planted_problems_are_six_lines_of_one_pass(fmus, tmp_path, capsys):
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 6, lines
     for words in (["stop_time", "-5.0"], ["step", "0.0"], ["speed", "not an output"],
-                  ["parameters:", "`lA`", "positive", "-1.0"],
+                  ["parameters:", "parameter `lA`", "positive [m]", "got -1"],
                   ["parameters:", "`integrator`", "RK99"],
                   ["variant 'reimpose'", "`method`", "'reimpos'"]):
         assert any(all(w in line for w in words) for line in lines), (words, lines)
@@ -225,7 +225,7 @@ name = "fast"
 parameters = {{ rtol = -1e-6 }}
 """)
     assert main(["validate", str(scene)]) == 1
-    assert "lone.toml: variant 'fast': `rtol` must be a positive finite number, got -1e-06" \
+    assert "lone.toml: variant 'fast': parameter `rtol` must be positive, got -1e-06" \
         in capsys.readouterr().err
 
 

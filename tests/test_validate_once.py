@@ -123,7 +123,7 @@ name = "slow"
     assert "variants[0].checks[0]: unknown key `colour`" in err
     assert "check: 'max_abs_v' is not an output or input of FourBar.fmu; did you mean " \
            "'max_abs_V'?" in err
-    assert "variant 'fast': `rtol` must be a positive finite number, got -1e-06" in err
+    assert "variant 'fast': parameter `rtol` must be positive, got -1e-06" in err
 
 
 def test_a_wrong_type_among_the_parameters_leaves_the_others_checked(fmus, tmp_path, capsys):
@@ -140,7 +140,7 @@ lA = -1.0
     assert main(["validate", str(path), "--fmus", fmu_dir(fmus)]) == 2
     err = capsys.readouterr().err
     assert "`rtol` = 'tight' must be a number (Real parameter)" in err
-    assert "parameters: `lA`" in err and "-1.0" in err
+    assert "parameters: parameter `lA`" in err and "got -1" in err
 
 
 def test_a_variant_left_unchecked_does_not_make_anothers_problem_the_scenes(fmus, tmp_path,
@@ -162,6 +162,6 @@ effects = ["nope"]
 """)
     assert main(["validate", str(path), "--fmus", fmu_dir(fmus)]) == 2
     err = capsys.readouterr().err
-    assert "variant 'typo': `method` must be one of" in err
+    assert "variant 'typo': parameter `method` must be one of" in err
     assert "variant 'effects': effect 'nope' is not an effect" in err
     assert "parameters:" not in err

@@ -29,6 +29,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from .rank import RANK_CUTOFF  # the imposition's rank decision, here too
+from . import requirements
 
 
 def parameter(default: float, unit: str, description: str, *, positive: bool = False,
@@ -73,31 +74,28 @@ def validate_parameters(params: Any) -> None:
     parameter, the value and what is allowed.
     """
     problems = [p for field in dataclasses.fields(params)
-                if (p := _parameter_problem(type(params).__name__, field,
-                                            getattr(params, field.name)))]
+                if (p := _parameter_problem(field, getattr(params, field.name)))]
     if problems:
         raise ParameterError(problems)
 
 
-def _parameter_problem(owner: str, field, value) -> str | None:
+def _parameter_problem(field, value) -> str | None:
     meta = field.metadata
     name, unit = field.name, meta.get("unit", "")
+    in_unit = f" [{unit}]" if unit else ""
     if meta.get("boolean"):
         if not isinstance(value, (bool, np.bool_)):
-            return f"`{name}` of {owner} must be a Boolean, got {value!r}"
+            return f"parameter `{name}` must be a Boolean, got {value!r}"
         return None
     if isinstance(value, bool) or not isinstance(value, (int, float, np.number)):
-        return f"`{name}` of {owner} must be a number [{unit}], got {value!r}"
-    if not math.isfinite(value):
-        return f"`{name}` of {owner} must be finite, got {value!r}"
-    if meta.get("integer") and value != int(value):
-        return f"`{name}` of {owner} must be a whole number, got {value!r}"
-    if meta.get("positive") and not value > 0:
-        return f"`{name}` of {owner} must be positive [{unit}], got {value!r}"
-    if meta.get("minimum") is not None and value < meta["minimum"]:
-        return f"`{name}` of {owner} must be >= {meta['minimum']} [{unit}], got {value!r}"
-    if meta.get("maximum") is not None and value > meta["maximum"]:
-        return f"`{name}` of {owner} must be <= {meta['maximum']} [{unit}], got {value!r}"
+        return f"parameter `{name}` must be a number{in_unit}, got {value!r}"
+    if meta.get("integer") and math.isfinite(value) and value != int(value):
+        return f"parameter `{name}` must be a whole number, got {value!r}"
+    declared = dict(unit=unit, positive=bool(meta.get("positive")),
+                    minimum=meta.get("minimum"), maximum=meta.get("maximum"))
+    if not requirements.accepts(float, float(value), **declared):
+        return requirements.refusal("parameter", name,
+                                    requirements.requirement(float, **declared), value)
     return None
 
 

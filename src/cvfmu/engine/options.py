@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 from ..errors import ParameterError
+from . import requirements
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,8 +49,8 @@ class Option:
         allowed); per-constraint values are checked where the number of constraints is
         known (:func:`cvfmu.engine.methods.gains`)."""
         if self.choices is not None and value not in self.choices:
-            raise ParameterError(f"`{self.name}` must be one of {', '.join(self.choices)}, "
-                                 f"got {value!r}")
+            raise ParameterError(requirements.refusal(
+                "option", self.name, requirements.requirement(str, choices=self.choices), value))
         if self.positive:
             return positive_finite(self.name, value)
         return value
@@ -59,6 +60,7 @@ def positive_finite(name: str, value) -> float:
     """``value`` as a float, if it is a positive finite number; else a ParameterError."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.number)) \
             or not math.isfinite(value) or not value > 0:
-        raise ParameterError(f"`{name}` must be a positive finite number, got {value!r}")
+        raise ParameterError(requirements.refusal(
+            "option", name, requirements.requirement(float, positive=True), value))
     return float(value)
 

@@ -61,37 +61,47 @@ class UnitCore:
         self.log = log
         self.init_error: str | None = None  # invalid parameters: every step is refused
         self.input_errors: dict[str, str] = {}  # refused input values, by input
+        self.refused_parameters: dict[str, str] = {}  # refused parameter values, by name
         self.initialized = False  # exitInitializationMode has been called
 
     def setter(self, variable: Variable):
-        """The function that sets ``variable`` (None for an output): inputs are checked."""
+        """The function that sets ``variable`` (None for an output). A value its declaration
+        refuses (:attr:`Variable.requirement`) is logged as an Error with the text every
+        cvfmu FMU uses, and kept out: a refused parameter refuses every step, a refused input
+        the steps until it is set again to a good value."""
         if variable.causality == OUTPUT:
             return None
         if variable.causality == PARAMETER:
-            return lambda value, name=variable.name: self._set_parameter(name, value)
+            return lambda value, v=variable: self._set_parameter(v, value)
         name = variable.name
 
         def set_input(value):
-            if not math.isfinite(value):
-                message = (f"input `{name}` must be finite, got {value!r}; value refused, "
-                           f"the next step is refused until `{name}` is finite")
-                self.input_errors[name] = message
-                self.log("error", message)
+            refusal = variable.refusal(value)
+            if refusal is not None:
+                self.input_errors[name] = refusal
+                self.log("error", refusal)
                 return
             self.input_errors.pop(name, None)
             self.values[name] = value
         return set_input
 
-    def _set_parameter(self, name, value):
+    def _set_parameter(self, variable: Variable, value):
         """Parameters are fixed (FMI 2.0): after initialization a new value is refused, not
         half-applied. The exporters cannot return fmi2Error from a setter without crashing
-        the host, so the refusal is an Error in the log and the value stays as it was."""
+        the host, so a refusal is an Error in the log and the value stays as it was."""
+        name = variable.name
         if self.initialized:
             if value != self.values[name]:
                 self.log("error", f"{self.model_name}: parameter `{name}` is fixed: set it "
                                   f"before initialization ends; {value!r} refused, it stays "
                                   f"{self.values[name]!r}")
             return
+        refusal = variable.refusal(value)
+        if refusal is not None:
+            self.refused_parameters[name] = refusal
+            self.log("error", refusal)
+            return
+        self.refused_parameters.pop(name, None)
         self.values[name] = value
 
     def _parameters(self, parameters_class):
@@ -99,13 +109,22 @@ class UnitCore:
         return make_parameters(parameters_class, {f.name: self.values[f.name]
                                                   for f in dataclasses.fields(parameters_class)})
 
-    def _refuse_all_steps(self, exc):
-        """Log each problem of ``exc`` on a line of its own; every step is then refused."""
+    def _refuse_all_steps(self, exc, logged=False):
+        """Log each problem of ``exc`` on a line of its own (unless ``logged`` already);
+        every step is then refused."""
         problems = getattr(exc, "problems", [str(exc)])
         self.init_error = f"{self.model_name}: {'; '.join(problems)}"
-        for problem in problems:
+        for problem in problems if not logged else ():
             self.log("error", f"{self.model_name}: {problem}")
         self.log("error", f"{self.model_name}: every step will be refused")
+
+    def _refused_when_set(self) -> bool:
+        """Every step refused, if a parameter's value was refused when it was set (the value
+        of the message was logged then)."""
+        if self.refused_parameters:
+            self._refuse_all_steps(ParameterError(list(self.refused_parameters.values())),
+                                   logged=True)
+        return bool(self.refused_parameters)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         """:meth:`step_unit`, counting refusals in the output ``n_refused``."""
@@ -154,6 +173,8 @@ class MechanismCore(UnitCore):
     # -- life cycle ----------------------------------------------------------------------------
     def exit_initialization_mode(self):
         self.initialized = True
+        if self._refused_when_set():
+            return
         try:
             self.sim = self._make_simulation()
             self._apply_inputs(self.sim.mech.inputs)
@@ -301,6 +322,8 @@ class PartnerCore(UnitCore):
 
     def exit_initialization_mode(self):
         self.initialized = True
+        if self._refused_when_set():
+            return
         try:
             self.block = self.partner_class(self._parameters(self.partner_class.Parameters))
         except CvfmuError as exc:

@@ -25,6 +25,7 @@ import numpy as np
 from ..engine.integrators import INTEGRATOR_OPTIONS
 from ..engine.methods import method_options
 from ..engine.model import effects
+from ..engine import requirements
 from ..engine.options import Option
 from ..engine.simulation import SIMULATION_OPTIONS, make_parameters
 from ..errors import ParameterError
@@ -75,6 +76,24 @@ class Variable:
     maximum: float | None = None
     positive: bool = False  # the minimum 0 itself is refused
     choices: tuple | None = None
+
+    @property
+    def requirement(self) -> str | None:
+        """What a value set to this variable must be, in words (None: any value goes);
+        both runtimes refuse a value that fails it, with :meth:`refusal`'s text."""
+        if self.causality == OUTPUT:
+            return None
+        return requirements.requirement(self.kind, **self._declared())
+
+    def refusal(self, value) -> str | None:
+        """The text refusing ``value`` (None where it is accepted)."""
+        if self.causality == OUTPUT or requirements.accepts(self.kind, value, **self._declared()):
+            return None
+        return requirements.refusal(self.causality, self.name, self.requirement, value)
+
+    def _declared(self) -> dict:
+        return dict(unit=self.unit, positive=self.positive, minimum=self.minimum,
+                    maximum=self.maximum, choices=self.choices)
 
 
 def choices_description(label: str, choices) -> str:

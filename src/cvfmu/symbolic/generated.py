@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import root
 
+from ..engine import requirements
 from ..errors import ParameterError
 from ..engine.model import Mechanism, Signal, parameter, switch
 
@@ -138,10 +139,10 @@ class GeneratedMechanism(Mechanism):
     def check_inputs(self, w):
         super().check_inputs(w)
         for spec, value in zip(self.layout["inputs"], w):
-            low, high = spec["minimum"], spec["maximum"]
-            if (low is not None and value < low) or (high is not None and value > high):
-                raise ParameterError(f"input `{spec['name']}` must lie in "
-                                     f"[{low}, {high}] {spec['unit']}, got {value:g}")
+            declared = dict(unit=spec["unit"], minimum=spec["minimum"], maximum=spec["maximum"])
+            if not requirements.accepts(float, value, **declared):
+                raise ParameterError(requirements.refusal(
+                    "input", spec["name"], requirements.requirement(float, **declared), value))
 
     # -- start -----------------------------------------------------------------------------------
     def consistent_start(self, q, u, w):

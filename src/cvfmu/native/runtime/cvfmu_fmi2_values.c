@@ -28,16 +28,6 @@ static int choice(const char *value, name_fn name, int count)
     return -1;
 }
 
-static void choices_text(char *out, size_t size, name_fn name, int count)
-{
-    out[0] = '\0';
-    for (int i = 0; i < count; i++) {
-        strncat(out, name(i), size - strlen(out) - 1);
-        if (i + 1 < count)
-            strncat(out, ", ", size - strlen(out) - 1);
-    }
-}
-
 /* -- the variable table */
 static const cvfmu_variable *variable(instance *c, fmi2ValueReference vr, int type,
                                       const char *call)
@@ -127,31 +117,15 @@ static int boolean_value(instance *c, const cvfmu_variable *v)
     }
 }
 
-/* the value's check; 0 with the reason logged where it is refused */
+/* the value's check, as its declaration says (cvfmu.engine.requirements.accepts); 0 with
+ * the refusal logged in the words every cvfmu FMU uses (the variable's requirement) */
 static int accept_real(instance *c, const cvfmu_variable *v, double x)
 {
-    if (!isfinite(x)) {
-        cvfmu_fmi2_say(c, fmi2Error, "logStatusError",
-                       "variable %s must be finite, got %g", v->name, x);
-        return 0;
-    }
-    if (v->positive && !(x > 0)) {
-        cvfmu_fmi2_say(c, fmi2Error, "logStatusError",
-                       "variable %s must be positive, got %g", v->name, x);
-        return 0;
-    }
-    if (x < v->minimum || x > v->maximum) {
-        cvfmu_fmi2_say(c, fmi2Error, "logStatusError", "variable %s must lie in [%g, %g], got %g",
-            v->name, v->minimum, v->maximum, x);
-        return 0;
-    }
-    if ((v->kind == CVFMU_KIND_RTOL || v->kind == CVFMU_KIND_ATOL) && !(x > 0)) {
-        cvfmu_fmi2_say(c, fmi2Error, "logStatusError",
-                       "variable %s must be a positive tolerance, got %g",
-            v->name, x);
-        return 0;
-    }
-    return 1;
+    int ok = isfinite(x) && (!v->positive || x > 0) && x >= v->minimum && x <= v->maximum;
+    if (!ok)
+        cvfmu_fmi2_say(c, fmi2Error, "logStatusError", "%s `%s` must be %s, got %.15g",
+                       v->role, v->name, v->requirement ? v->requirement : "finite", x);
+    return ok;
 }
 
 /* -- get and set */
@@ -304,7 +278,6 @@ fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueReference vr[],
         NEED(vr, "fmi2SetString");
         NEED(value, "fmi2SetString");
     }
-    char allowed[256];
     for (size_t i = 0; i < n; i++) {
         const cvfmu_variable *v = variable(c, vr[i], CVFMU_TYPE_STRING, "fmi2SetString");
         if (!v || !settable(c, v))
@@ -316,10 +289,8 @@ fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueReference vr[],
                                                      : cvfmu_integrator_count();
             int k = choice(x, names, count);
             if (k < 0) {
-                choices_text(allowed, sizeof allowed, names, count);
-                cvfmu_fmi2_say(c, fmi2Error, "logStatusError",
-                               "variable %s must be one of %s (in a "
-                    "native FMU), got '%s'", v->name, allowed, x);
+                cvfmu_fmi2_say(c, fmi2Error, "logStatusError", "%s `%s` must be %s, got '%s'",
+                               v->role, v->name, v->requirement, x);
                 return fmi2Error;
             }
             if (v->kind == CVFMU_KIND_METHOD)

@@ -27,6 +27,10 @@ typedef struct cvfmu_variable {
     int type;       /* enum cvfmu_type */
     int positive;   /* a parameter that must be > 0 */
     double minimum, maximum;   /* inclusive bounds (-HUGE_VAL, HUGE_VAL: none) */
+    /* a refused value's words, as every cvfmu FMU says them (cvfmu.engine.requirements):
+     * "<role> `<name>` must be <requirement>, got <value>" */
+    const char *role;          /* "parameter" or "input" ("" for an output) */
+    const char *requirement;   /* e.g. "positive [m]", "one of none, reimpose" (NULL: none) */
 } cvfmu_variable;
 
 typedef struct cvfmu_fmu {

@@ -23,21 +23,20 @@ int cvfmu_options_problem(const cvfmu_model *model, const cvfmu_options *o, char
     } while (0)
     const cvfmu_method_ops *method = cvfmu_method_of(o->method);
     if (!method)
-        PROBLEM("`method` must be one of none, baumgarte, reimpose, eliminate, got %d "
+        PROBLEM("option `method` must be one of none, baumgarte, reimpose, eliminate, got %d "
                 "(the native runtime has none, reimpose and baumgarte)", o->method);
     if (!cvfmu_tableau_of(o->integrator)) {
         char names[256];
         cvfmu_integrator_names(names, sizeof names);
-        PROBLEM("`integrator` must be one of %s, got %d", names, o->integrator);
+        PROBLEM("option `integrator` must be one of %s, got %d", names, o->integrator);
     }
     const struct { const char *name; double value; } positive[] = {
         {"rtol", o->rtol}, {"atol", o->atol}, {"max_steps", o->max_steps},
         {"max_steps_per_second", o->max_steps_per_second}};
     for (size_t i = 0; i < sizeof positive / sizeof positive[0]; ++i)
-        if (!(isfinite(positive[i].value) && positive[i].value > 0)) {
-            cvfmu_python_float_repr(positive[i].value, num, sizeof num);
-            PROBLEM("`%s` must be a positive finite number, got %s", positive[i].name, num);
-        }
+        if (!(isfinite(positive[i].value) && positive[i].value > 0))
+            PROBLEM("option `%s` must be positive, got %.15g", positive[i].name,
+                    positive[i].value);
     if (!k && o->project_positions && o->method != CVFMU_METHOD_REIMPOSE)
         PROBLEM("`project_positions` works with method 'reimpose' only, got method '%s'",
                 method->name);

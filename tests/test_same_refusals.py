@@ -1,0 +1,63 @@
+"""A Python FMU and a native FMU of the same model file refuse a bad value with the same
+words, through fmpy with its defaults (no debug logging): the words a user reads do not depend
+on the runtime. What the host then does differs, and is fixed here: the native FMU returns
+fmi2Error from the setter and fmpy raises; pythonfmu lets a Python FMU return no Error, so its
+FMU prints the message, refuses the step (Discard) and fmpy returns the rows up to it."""
+import subprocess
+import sys
+
+import pytest
+
+STOP = 1.0
+
+RUN = """
+import sys, numpy as np, fmpy
+start = eval(sys.argv[2])
+signal = None
+if "torque" in start:
+    signal = np.array([(0.0, 0.0), (0.5, start.pop("torque")), (1.0, 0.0)],
+                      dtype=[("time", float), ("torque", float)])
+try:
+    r = fmpy.simulate_fmu(sys.argv[1], stop_time=%r, start_values=start, input=signal)
+    print("returned", len(r), r["time"][-1], r["n_refused"][-1])
+except fmpy.fmi1.FMICallException as exc:
+    print("raised", exc.status, exc)
+""" % STOP
+
+#: what each FMU says: the value's declaration in words (hand-written here, not read back
+#: from the FMUs); the method lists are each FMU's own choices, in the same order
+CASES = [
+    ({"lA": -1.0}, "parameter `lA` must be positive [m], got -1", None),
+    ({"method": "warp"},
+     "parameter `method` must be one of none, baumgarte, reimpose, eliminate, got 'warp'",
+     "parameter `method` must be one of none, baumgarte, reimpose, got 'warp'"),
+    ({"u1_0": float("nan")}, "parameter `u1_0` must be finite, got nan", None),
+    ({"torque": float("nan")}, "input `torque` must be finite, got nan", None),
+    ({"rtol": -1e-6}, "parameter `rtol` must be positive, got -1e-06", None),
+]
+
+
+def _run(fmu, start):
+    done = subprocess.run([sys.executable, "-c", RUN, str(fmu),
+                           repr(start).replace("nan", "float('nan')")],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]  # the host never crashes
+    return done.stdout.strip().splitlines()[-1], done.stdout + done.stderr
+
+
+@pytest.mark.parametrize("start, python_text, native_text", CASES,
+                         ids=[next(iter(c[0])) for c in CASES])
+def test_python_and_native_fmus_refuse_a_bad_value_with_the_same_words(
+        model_fmus, native_fourbar, start, python_text, native_text):
+    native_text = native_text or python_text
+    outcome, printed = _run(model_fmus["FourBarSym"], start)
+    assert f"FourBarSym: error: {python_text}" in printed
+    kind, rows, t_last, refused = outcome.split()
+    # pythonfmu's setter cannot answer fmi2Error: the result stops at the refused step
+    assert kind == "returned" and float(t_last) < STOP and float(refused) >= 1
+    if "torque" not in start:   # a bad parameter: not one step taken
+        assert float(t_last) == 0.0
+
+    outcome, printed = _run(native_fourbar, start)
+    assert f"[ERROR] {native_text}" in printed  # fmpy's default logger prints Errors
+    assert outcome.startswith("raised 3 fmi2Set")  # fmi2Error from the setter: fmpy raises
