@@ -220,3 +220,137 @@ def test_a_chains_signals_carry_their_units_and_one_legend():
                                                     "controller.torque [N.m]"]
     assert len(fig.legends) == 1 and not any(ax.get_legend() for ax in fig.axes)
     plots.plt.close(fig)
+
+
+# -- told apart: coinciding runs, each run's settings, energies, paths ----------------------
+
+SETTINGS = {"none": {"method": "none", "integrator": "kutta_merson", "rtol": 1e-8},
+            "baumgarte": {"method": "baumgarte", "integrator": "kutta_merson", "rtol": 1e-8},
+            "reimpose": {"method": "reimpose", "integrator": "DOP853", "rtol": 1e-10}}
+
+
+def test_runs_that_coincide_are_named_and_drawn_apart():
+    base = runs()
+    shifted = base["none"].copy()
+    shifted["V2"] *= 1 + 1e-9   # close, but not the same run
+    three = {"none": base["none"], "baumgarte": base["none"].copy(),
+             "reimpose": base["reimpose"], "nearly": shifted}
+    assert plots.coinciding(three) == {"baumgarte": "none"}
+    labels = plots.variant_labels(three, SETTINGS)
+    assert labels["none"] == "none (none, kutta_merson, rtol 1e-8)"
+    assert labels["baumgarte"] == "baumgarte (baumgarte, kutta_merson, rtol 1e-8) = none"
+    assert labels["reimpose"] == "reimpose (reimpose, DOP853, rtol 1e-10)"
+    assert labels["nearly"] == "nearly"   # no settings known: the name alone
+    fig = plots.violation_figure(plots.labelled(three, SETTINGS), ["V2", "V3"], UNITS, "demo")
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert labels["baumgarte"] in legend and labels["reimpose"] in legend
+    lines = {line.get_label(): line for line in fig.axes[0].get_lines()}
+    twin, first = lines[labels["baumgarte"]], lines[labels["none"]]
+    assert twin.get_linestyle() != first.get_linestyle() and twin.get_marker() == "o"
+    assert first.get_marker() in ("None", "", None)
+    plots.plt.close(fig)
+
+
+def test_energies_are_found_by_their_unit():
+    assert plots.energy_outputs(runs(), UNITS) == ["KE"]
+
+
+def test_a_path_is_y_against_x_at_equal_scales_with_its_start_and_end():
+    t = np.linspace(0.0, 1.0, 11)
+    circle = result(x=np.cos(np.pi * t), y=np.sin(np.pi * t))
+    fig = plots.path_figure({"drive": circle}, [("x", "y")], {"x": "m", "y": "m"}, "track")
+    ax = visible_axes(fig)[0]
+    assert ax.get_xlabel() == "x [m]" and ax.get_ylabel() == "y [m]"
+    assert ax.get_aspect() == 1.0   # "equal"
+    drawn = [line for line in ax.get_lines() if line.get_label() == "drive"][0]
+    assert np.array_equal(drawn.get_xdata(), circle["x"])
+    assert np.array_equal(drawn.get_ydata(), circle["y"])
+    ends = [(line.get_marker(), line.get_xdata()[0]) for line in ax.get_lines()
+            if line.get_label().startswith("_")]
+    assert ("o", 1.0) in ends and ("x", -1.0) in ends   # start at (1, 0), end at (-1, 0)
+    assert_one_legend(fig)
+    plots.plt.close(fig)
+
+
+def test_a_studys_baumgarte_without_gains_is_said_to_be_none():
+    from cvfmu.scenes.study import same_as_another
+
+    gains = {"alpha2": 0.0, "beta2": 0.0, "alpha3": 0.0, "beta3": 0.0}
+    assert same_as_another({"method": "baumgarte"}, gains) == "zero gains = none"
+    assert same_as_another({"method": "baumgarte", "alpha3": 5.0}, gains) is None
+    assert same_as_another({"method": "none"}, gains) is None
+    rows = study_rows()
+    for r in rows:
+        if r["method"] == "none":   # drawn as if it were a zero-gain Baumgarte
+            r.update(method="baumgarte", note="zero gains = none")
+    fig = plots.work_precision_figure(rows, "demo")
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert "baumgarte / DOP853 (zero gains = none)" in legend
+    assert "reimpose / DOP853" in legend
+    plots.plt.close(fig)
+
+
+TWINS = """
+fmu = "{fmu}"
+stop_time = 0.5
+step = 0.1
+outputs = ["q1", "u1", "KE", "V2", "V3"]
+[[variants]]
+name = "none"
+parameters = {{ method = "none" }}
+[[variants]]
+name = "baumgarte"
+parameters = {{ method = "baumgarte" }}
+checks = [{{ output = "max_abs_V", max = 1e-30 }}]
+[[variants]]
+name = "reimpose"
+parameters = {{ method = "reimpose", integrator = "DOP853", rtol = 1e-10 }}
+"""
+
+
+@pytest.mark.integration
+def test_a_scenes_figures_tell_twins_apart_and_draw_the_energy(fmus, tmp_path, monkeypatch,
+                                                               capsys):
+    """Baumgarte with the FMU's zero gains runs as none does: its legend says so; the energy
+    is drawn though no [[plots]] asks; a missed check is not called ok."""
+    from cvfmu.cli import main
+
+    path = tmp_path / "twins.toml"
+    path.write_text(TWINS.format(fmu=fmus["FourBar"]))
+    legends = {}
+    save = plots.save
+
+    def keep_legend(fig, where):
+        legends[where.name] = [t.get_text() for t in fig.legends[0].get_texts()]
+        save(fig, where)
+
+    monkeypatch.setattr(plots, "save", keep_legend)
+    assert main(["run", str(path), "--results", str(tmp_path / "results")]) == 1
+    assert legends["violation.png"] == [
+        "none (none, kutta_merson, rtol 1e-8)",
+        "baumgarte (baumgarte, kutta_merson, rtol 1e-8) = none",
+        "reimpose (reimpose, DOP853, rtol 1e-10)"]
+    assert "energy.png" in legends
+    err = capsys.readouterr().err
+    assert "twins/baumgarte: ran to the end; check failed: max_abs_V" in err
+    assert "ok; check failed" not in err
+
+
+@pytest.mark.integration
+def test_a_path_plot_needs_x_and_y_of_recorded_outputs(fmus, tmp_path):
+    from cvfmu.errors import ScenarioError
+    from cvfmu.scenes import scenario
+
+    path = tmp_path / "paths.toml"
+    path.write_text(f'fmu = "{fmus["Tricycle"]}"\nstop_time = 1.0\nstep = 0.1\n'
+                    'outputs = ["u1", "x", "y"]\n'
+                    '[[plots]]\nname = "half"\nx = ["x"]\n'
+                    '[[plots]]\nname = "typo"\nx = ["x"]\ny = ["why"]\n'
+                    '[[plots]]\nname = "track"\nx = ["x"]\ny = ["y"]\n')
+    with pytest.raises(ScenarioError) as refused:
+        scenario.load(path)
+    problems = refused.value.problems
+    assert any("plots[0]: a path needs `x` and `y` naming as many outputs each" in p
+               for p in problems), problems
+    assert any("plots 'typo'" in p and "'why'" in p for p in problems), problems
+    assert len(problems) == 2   # the good path is not a problem

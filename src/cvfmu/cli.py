@@ -150,8 +150,9 @@ def _run(args) -> int:
             if v["expect_failure"] is not None:
                 state += (" (as the scene expects)" if v["as_expected"] else
                           f" (the scene expects a failure naming {v['expect_failure']!r})")
-            if bad:
-                state += "; check failed: " + "; ".join(bad)
+            if bad:  # a run that went to its end but missed a check is no "ok"
+                state = ("ran to the end" if v["status"] == "ok" else state) + \
+                    "; check failed: " + "; ".join(bad)
             line = f"{examined.scenario.name}/{v['variant']}: {state} (CPU {v['cpu_time']:.2f} s)"
             print(line, file=sys.stdout if v["as_expected"] and not bad else sys.stderr)
     if failures:

@@ -138,14 +138,69 @@ def _log_series(ax, series: list[tuple[str, np.ndarray, np.ndarray]], unit: str,
     _mark_floor(ax, floor, unit, values)
 
 
-def _variant_styles(variants) -> dict[str, dict]:
+def _variant_styles(runs) -> dict[str, dict]:
     """A colour per variant, the same in every panel, and widths from wide to thin, so
-    that variants lying on top of each other still show (the first drawn is widest)."""
+    that variants lying on top of each other still show (the first drawn is widest); a
+    variant whose run coincides with an earlier one's (:func:`coinciding`) is drawn dashed,
+    with markers, over it."""
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    variants = list(variants)
+    variants = list(runs)
     widths = np.linspace(2.6, 1.0, len(variants)) if len(variants) > 1 else [1.4]
-    return {v: dict(color=colours[i % len(colours)], lw=float(w))
-            for i, (v, w) in enumerate(zip(variants, widths))}
+    styles = {v: dict(color=colours[i % len(colours)], lw=float(w))
+              for i, (v, w) in enumerate(zip(variants, widths))}
+    if isinstance(runs, dict):
+        for variant in coinciding(runs):
+            styles[variant].update(ls=(0, (4, 3)), marker="o", markersize=3.5,
+                                   markevery=0.1, markerfacecolor="none")
+    return styles
+
+
+#: two runs whose every recorded value agrees to this, relative to the value's size, are
+#: drawn as one line: they are told apart in the legend
+COINCIDE_RTOL = 1e-12
+
+
+def coinciding(runs: dict) -> dict[str, str]:
+    """variant -> the earlier variant whose run it repeats (same times, every column shared
+    equal to :data:`COINCIDE_RTOL`), for the runs that would draw on top of another."""
+    same = {}
+    names = list(runs)
+    for i, variant in enumerate(names):
+        r = runs[variant]
+        for earlier in names[:i]:
+            e = runs[earlier]
+            if earlier in same or len(e) != len(r):
+                continue
+            shared = [n for n in r.dtype.names if n in e.dtype.names]
+            if all(np.allclose(r[n], e[n], rtol=COINCIDE_RTOL, atol=0, equal_nan=True)
+                   for n in shared):
+                same[variant] = earlier
+                break
+    return same
+
+
+def variant_labels(runs: dict, settings: dict[str, dict]) -> dict[str, str]:
+    """The legend's name of each variant: its name, the method, integrator and rtol it ran
+    with (``settings``: variant -> those values), and, for a run that repeats an earlier
+    one, which (``= none``)."""
+    same = coinciding(runs)
+    labels = {}
+    for variant in runs:
+        s = settings.get(variant, {})
+        ran = ", ".join(str(x) for x in (s.get("method"), s.get("integrator")) if x)
+        if s.get("rtol") is not None:
+            ran += f"{', ' if ran else ''}rtol {_rtol_text(float(s['rtol']))}"
+        label = f"{variant} ({ran})" if ran else variant
+        if variant in same:
+            label += f" = {same[variant]}"
+        labels[variant] = label
+    return labels
+
+
+def labelled(runs: dict, settings: dict[str, dict]) -> dict:
+    """``runs`` keyed by their legend names (:func:`variant_labels`), in the same order."""
+    labels = variant_labels(runs, settings)
+    return {labels[v]: r for v, r in runs.items()}
 
 
 # -- layout ---------------------------------------------------------------------------------
@@ -274,6 +329,41 @@ def output_plot(runs: dict, outputs: list, path: Path, title: str = "", log: boo
     save(output_figure(runs, outputs, units or {}, title, log), path)
 
 
+def energy_outputs(runs: dict, units: dict) -> list[str]:
+    """The recorded energies (outputs in J: kinetic, potential, total), which every scene's
+    figures show unless a ``[[plots]]`` entry already draws them."""
+    recorded = dict.fromkeys(n for r in runs.values() for n in r.dtype.names)
+    return [n for n in recorded if units.get(n) in ENERGY_UNITS and n not in BOOKKEEPING]
+
+
+def path_figure(runs: dict, pairs: list[tuple[str, str]], units: dict, title: str = ""):
+    """Where points went: y against x for each (x, y) pair of outputs, a line per variant,
+    equal scales on both axes (a linkage's coupler curve, a vehicle's track); a circle marks
+    each start, a cross each end."""
+    fig, ax = plt.subplots(figsize=(6.5, 6.0), layout="constrained")
+    styles = _variant_styles(runs)
+    for x, y in pairs:
+        for variant, r in runs.items():
+            if x in r.dtype.names and y in r.dtype.names:
+                label = variant if len(pairs) == 1 else f"{variant}: {y} against {x}"
+                ax.plot(r[x], r[y], label=label, **styles[variant])
+                ax.plot(r[x][:1], r[y][:1], "o", color=styles[variant]["color"], ms=5)
+                ax.plot(r[x][-1:], r[y][-1:], "x", color=styles[variant]["color"], ms=6)
+    xs, ys = (", ".join(dict.fromkeys(p[k] for p in pairs)) for k in (0, 1))
+    ax.set_xlabel(f"{xs} [{unit_of(units, pairs[0][0])}]")
+    ax.set_ylabel(f"{ys} [{unit_of(units, pairs[0][1])}]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+    fig.suptitle(f"{title} (o start, x end)", fontsize=11)
+    _figure_legend(fig, [ax], ncols=1)
+    return fig
+
+
+def path_plot(runs: dict, pairs: list[tuple[str, str]], path: Path, title: str = "",
+              units: dict | None = None) -> None:
+    save(path_figure(runs, pairs, units or {}, title), path)
+
+
 def motion_variables(runs: dict, units: dict, violations, exclude=()) -> list[str]:
     """The recorded outputs that show the motion: coordinates (lengths, angles) where there
     are any, else speeds, else what is left once the violation measures, the counters and
@@ -368,7 +458,7 @@ def _default_label(measure: str) -> str:
 METHOD_COLOURS = {"none": "C0", "baumgarte": "C1", "reimpose": "C2", "eliminate": "C3"}
 INTEGRATOR_MARKERS = "osD^vP*X"
 INTEGRATOR_LINES = ["-", "--", ":", "-."]
-RTOL_FONTSIZE = 5.5
+RTOL_FONTSIZE = 7
 
 
 def work_precision_figure(rows: list[dict], title: str = "", labels: dict | None = None):
@@ -388,6 +478,11 @@ def work_precision_figure(rows: list[dict], title: str = "", labels: dict | None
     methods = list(dict.fromkeys([m for m in METHOD_COLOURS if any(m == k for k, _ in series)]
                                  + [m for m, _ in series]))
     integrators = list(dict.fromkeys(i for _, i in series))
+    # a method whose parameters make it another (baumgarte with zero gains) says so
+    noted = {r["method"]: r["note"] for r in rows if r.get("note")}
+
+    def name(method, integrator):
+        return f"{method} / {integrator}" + (f" ({noted[method]})" if method in noted else "")
     spare = (f"C{i}" for i in range(len(METHOD_COLOURS), 10))
     colours = {m: METHOD_COLOURS.get(m) or next(spare, "0.3") for m in methods}
     markers = {i: INTEGRATOR_MARKERS[n % len(INTEGRATOR_MARKERS)]
@@ -412,7 +507,7 @@ def work_precision_figure(rows: list[dict], title: str = "", labels: dict | None
             x = x if linear else at_floor(x, floor)
             cpu = [p["cpu_time"] for p in points]
             ax.plot(x, cpu, color=colours[method], marker=markers[integrator], ms=4,
-                    ls=lines[integrator], lw=1.1, label=f"{method} / {integrator}")
+                    ls=lines[integrator], lw=1.1, label=name(method, integrator))
             drawn[ax].append((colours[method], [(xi, yi, p["rtol"])
                                                 for xi, yi, p in zip(x, cpu, points)]))
         ax.set_yscale("log")
@@ -425,7 +520,7 @@ def work_precision_figure(rows: list[dict], title: str = "", labels: dict | None
     fig.suptitle(f"{title}: what accuracy costs in time (each point labelled with its rtol)",
                  fontsize=11)
     # entries integrator-major in as many columns as integrators: a row per method
-    _figure_legend(fig, panels, order=[f"{m} / {i}" for i in integrators for m in methods],
+    _figure_legend(fig, panels, order=[name(m, i) for i in integrators for m in methods],
                    ncols=len(integrators))
     fig.draw_without_rendering()  # the panels' final size, for labels that do not overlap
     for ax, lines_drawn in drawn.items():

@@ -193,21 +193,46 @@ def run(s: Scenario, results: Path | str = "results", progress: bool = True,
         return summary
     units = plots.variable_units(s.fmu)
     violations = annotation.read(s.fmu)["violations"]
+    shown = plots.labelled(runs, _settings(s, summary["variants"]))  # legend names
     if any(name in r.dtype.names for r in runs.values() for name in violations):
-        plots.violation_plot(runs, violations, out / "violation.png", s.name, units)
+        plots.violation_plot(shown, violations, out / "violation.png", s.name, units)
     if s.invariants:
-        plots.invariant_plot(runs, s.invariants, out / "invariants.png", s.name, units)
+        plots.invariant_plot(shown, s.invariants, out / "invariants.png", s.name, units)
     for plot in s.plots:
-        plots.output_plot(runs, plot["outputs"], out / f"{plot['name']}.png",
-                          title=plot.get("title", f"{s.name}: {plot['name']}"),
-                          log=plot.get("log", False), units=units)
+        title = plot.get("title", f"{s.name}: {plot['name']}")
+        if "x" in plot:
+            plots.path_plot(shown, list(zip(plot["x"], plot["y"])), out / f"{plot['name']}.png",
+                            title=title, units=units)
+        else:
+            plots.output_plot(shown, plot["outputs"], out / f"{plot['name']}.png",
+                              title=title, log=plot.get("log", False), units=units)
+    drawn = {n for plot in s.plots for n in plot.get("outputs", [])}
+    energies = [n for n in plots.energy_outputs(runs, units) if n not in drawn]
+    if energies and "energy" not in {plot["name"] for plot in s.plots}:
+        plots.output_plot(shown, energies, out / "energy.png", title=f"{s.name}: energy",
+                          units=units)
     # an invariant held at a fixed value (the four-bar's f1 = 0.6) is a constraint, not motion
     held = {n for n, target in s.invariants.items() if target != "initial"}
     coordinates = plots.motion_variables(runs, units, violations,
                                          exclude=set(_fmu_inputs(s)) | held)
-    plots.motion_plot(runs, coordinates, _applied_inputs(s, runs), out / "motion.png",
+    plots.motion_plot(shown, coordinates, _applied_inputs(s, runs), out / "motion.png",
                       s.name, units)
     return summary
+
+
+#: what a figure's legend says of each variant's run, beside its name
+LEGEND_SETTINGS = ("method", "integrator", "rtol")
+
+
+def _settings(s: Scenario, entries: list[dict]) -> dict[str, dict]:
+    """variant -> the method, integrator and rtol it ran with: its own values, else the
+    FMU's start values."""
+    import fmpy
+
+    defaults = {v.name: v.start for v in fmpy.read_model_description(str(s.fmu)).modelVariables
+                if v.name in LEGEND_SETTINGS}
+    return {e["variant"]: {k: (e.get("parameters") or {}).get(k, defaults.get(k))
+                           for k in LEGEND_SETTINGS if k in defaults} for e in entries}
 
 
 def _fmu_inputs(s: Scenario) -> list[str]:

@@ -58,7 +58,8 @@ TOP_KEYS = {"description": str, "fmu": str, "stop_time": (int, float), "step": (
             "outputs": list, "parameters": dict, "inputs": dict, "sweep": dict,
             "variants": list, "checks": list, "invariants": dict, "paper": dict,
             "plots": list, "effects": list, "study": dict, "expect_failure": str}
-PLOT_KEYS = {"name": str, "outputs": list, "log": bool, "title": str}
+#: a [[plots]] entry: outputs against time, or (x, y) a path: y[i] against x[i]
+PLOT_KEYS = {"name": str, "outputs": list, "log": bool, "title": str, "x": list, "y": list}
 EVENT_OUTPUTS = ["stopped", "t_event"]  # recorded where an FMU has them
 REQUIRED = ("fmu", "stop_time", "step", "outputs")
 VARIANT_KEYS = {"name": str, "parameters": dict, "checks": list, "effects": list,
@@ -184,6 +185,23 @@ def _usable(table: dict, allowed: dict) -> dict:
     """The entries of a table that are known keys of the right type."""
     return {k: v for k, v in table.items()
             if k in allowed and _type_problem("", k, v, allowed[k]) is None}
+
+
+def _plot_problem(here: str, entry: dict, problems: list[str]) -> str | None:
+    """What keeps a [[plots]] entry from drawing (added to ``problems``), or None: it needs
+    `outputs`, or `x` and `y` naming as many outputs each."""
+    problem = None
+    if "x" in entry or "y" in entry:
+        x, y = entry.get("x"), entry.get("y")
+        if x is None or y is None or len(x) != len(y) or not x:
+            problem = (f"{here}: a path needs `x` and `y` naming as many outputs each, like "
+                       f'{{name = "path", x = ["x"], y = ["y"]}}; got x = {x!r}, y = {y!r}')
+    elif "outputs" not in entry:
+        problem = (f"{here}: key `outputs` is missing (or `x` and `y` for a path, like "
+                   f'{{name = "path", x = ["x"], y = ["y"]}})')
+    if problem:
+        problems.append(problem)
+    return problem
 
 
 def _parse_checks(where: str, raw: list, problems: list[str]) -> list[Check]:
@@ -318,9 +336,10 @@ def examine(path: Path | str, fmu_dir: Path | str = "fmus") -> Examined:
         found.extend((None if v.name in repeated else v.name, line) for line in own)
     variants = [v for v, _ in bases]
     plot_problems = []
-    plots = [entry for _, entry in _tables(f"{where}: plots", good.get("plots", []), PLOT_KEYS,
-                                           '{name = "ends", outputs = ["z0"]}', plot_problems,
-                                           required=("name", "outputs"))]
+    plots = [entry for here, entry in _tables(f"{where}: plots", good.get("plots", []),
+                                              PLOT_KEYS, '{name = "ends", outputs = ["z0"]}',
+                                              plot_problems, required=("name",))
+             if _plot_problem(here, entry, plot_problems) is None]
     scene(plot_problems)
     common_problems = []
     common = _parse_checks(f"{where}: checks", good.get("checks", []), common_problems)
@@ -503,7 +522,8 @@ def _check_against_fmu(s: Scenario, common: list[Check] | None = None,
     scene(filter(None, (unrecorded("invariants", key) for key in s.invariants)))
     for plot in s.plots:
         scene(filter(None, (unrecorded(f"plots '{plot['name']}'", key)
-                            for key in plot["outputs"])))
+                            for key in plot.get("outputs", []) + plot.get("x", [])
+                            + plot.get("y", []))))
     tables = [(None, "parameters", s.parameters)] + [
         (v.name, f"variants '{v.name}' parameters", v.parameters) for v in s.variants]
     for owner, label, table in tables:

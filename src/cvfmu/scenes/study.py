@@ -36,6 +36,8 @@ import hashlib
 import json
 import math
 import os
+import re
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -116,14 +118,42 @@ def points(s: scenarios.Scenario, spec: dict) -> list[dict]:
     """One row per method x integrator x tolerance, holding what defines the run."""
     rows = []
     base = {**s.parameters}
+    gain_defaults = _gain_defaults(s.fmu) if "baumgarte" in spec["methods"] else {}
     for method in spec["methods"]:
         for integrator in spec["integrators"]:
             for rtol in spec["rtols"]:
                 start = {**base, "method": method, "integrator": integrator,
                          "rtol": float(rtol), "atol": float(rtol) * spec["atol_per_rtol"]}
                 start.update(_variant_parameters(s, method))
-                rows.append(_row(s, spec, start))
+                row = _row(s, spec, start)
+                note = same_as_another(start, gain_defaults)
+                if note:
+                    row["note"] = note
+                rows.append(row)
     return rows
+
+
+#: an FMU's Baumgarte gains, alpha<k> and beta<k> for each constraint V_k
+GAIN = re.compile(r"(alpha|beta)\d+")
+
+
+def _gain_defaults(fmu) -> dict[str, float]:
+    from fmpy import read_model_description
+
+    return {v.name: float(v.start) for v in read_model_description(str(fmu)).modelVariables
+            if GAIN.fullmatch(v.name)}
+
+
+def same_as_another(start: dict, gain_defaults: dict) -> str | None:
+    """What a run is in fact, where its method's parameters make it another method: Baumgarte
+    stabilization with every gain zero is the unstabilized ``none`` (Eq. 4 with alpha = beta
+    = 0), step for step."""
+    if start.get("method") != "baumgarte" or not gain_defaults:
+        return None
+    gains = {**gain_defaults, **{k: v for k, v in start.items() if GAIN.fullmatch(k)}}
+    if all(float(g) == 0.0 for g in gains.values()):
+        return "zero gains = none"
+    return None
 
 
 def _variant_parameters(s, method):
@@ -284,6 +314,10 @@ def run_study(path: Path | str, results: Path | str = "results", fmu_dir="fmus",
     runs.mkdir(parents=True, exist_ok=True)
     cache = Path(results) / "study" / "references"
     rows = points(s, spec)
+    for note in dict.fromkeys(r["note"] for r in rows if r.get("note")):
+        print(f"study {s.name}: warning: method baumgarte has {note} (every alpha, beta is "
+              f"0: Baumgarte's terms vanish); give it gains in a variant named 'baumgarte'",
+              file=sys.stderr)
     done = {p.stem: json.loads(p.read_text()) for p in runs.glob("*.json")}
     todo = [r for r in rows if r["key"] not in done]
     # the reference first, once, so parallel points do not compute it twice
@@ -313,7 +347,7 @@ def run_study(path: Path | str, results: Path | str = "results", fmu_dir="fmus",
             for future in as_completed(futures):
                 keep(future.result())
     bar.close()
-    finished = [done[r["key"]] for r in rows]
+    finished = [{**done[r["key"]], "note": r.get("note", "")} for r in rows]
     write_outputs(finished, out, s.name)
     return finished
 
@@ -323,7 +357,8 @@ def table_rows(rows: list[dict]) -> list[dict]:
     for r in rows:
         entry = {"method": r["start_values"]["method"],
                  "integrator": r["start_values"]["integrator"],
-                 "rtol": r["start_values"]["rtol"], "status": r.get("status", "")}
+                 "rtol": r["start_values"]["rtol"], "status": r.get("status", ""),
+                 "note": r.get("note", "")}
         entry.update({m: r.get(m, math.nan) for m in METRICS})
         for name, err in r.get("invariant_errors", {}).items():
             entry[f"err_{name}"] = err
