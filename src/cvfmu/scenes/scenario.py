@@ -41,6 +41,7 @@ import difflib
 import os
 import itertools
 import math
+import re
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -54,10 +55,13 @@ from ..fmi.fmpy_logging import default_logger_restored
 from ..engine.simulation import COUNTERS as SIMULATION_COUNTERS
 
 COUNTERS = list(SIMULATION_COUNTERS)  # every cvfmu FMU outputs them
+#: what a study measures of a run's accuracy (:mod:`.study`), beside each invariant's error
+ACCURACY_MEASURES = ("max_abs_V", "max_residual", "reference_error", "mescd")
 TOP_KEYS = {"description": str, "fmu": str, "stop_time": (int, float), "step": (int, float),
             "outputs": list, "parameters": dict, "inputs": dict, "sweep": dict,
             "variants": list, "checks": list, "invariants": dict, "paper": dict,
-            "plots": list, "effects": list, "study": dict, "expect_failure": str}
+            "plots": list, "effects": list, "study": dict, "tune": dict,
+            "expect_failure": str}
 PLOT_KEYS = {"name": str, "outputs": list, "log": bool, "title": str}
 EVENT_OUTPUTS = ["stopped", "t_event"]  # recorded where an FMU has them
 REQUIRED = ("fmu", "stop_time", "step", "outputs")
@@ -106,6 +110,118 @@ class Check:
         return bool(ok), worst
 
 
+#: the [tune] table (:mod:`.tune`): targets as "measure <= bound", the search space
+TUNE_KEYS = {"targets": list, "methods": list, "integrators": list, "rtols": list,
+             "resolution": (int, float)}
+TUNE_DEFAULTS = {"targets": [], "methods": None, "integrators": None, "rtols": [1e-4, 1e-13],
+                 "resolution": 0.1}
+TARGET_FORM = re.compile(r"^\s*([A-Za-z_]\w*)\s*(<=|>=)\s*(\S+)\s*$")
+MARGIN_CAP = 30.0  # digits: a measure of 0 (or a failed run) is this far inside (outside)
+
+
+@dataclasses.dataclass(frozen=True)
+class Target:
+    """A bound on one measure of a study's run: ``measure <= bound`` (an error), or
+    ``mescd >= bound`` (correct digits)."""
+    measure: str
+    op: str
+    bound: float
+
+    def describe(self) -> str:
+        return f"{self.measure} {self.op} {self.bound:g}"
+
+    def margin(self, value: float) -> float:
+        """By how many digits ``value`` misses the bound (> 0) or meets it (<= 0); a NaN (a
+        failed run) misses by the cap."""
+        if value is None or math.isnan(value):
+            return MARGIN_CAP
+        if self.op == ">=":
+            digits = self.bound - value
+        else:
+            digits = math.log10(value / self.bound) if value > 0 else -MARGIN_CAP
+        return min(max(digits, -MARGIN_CAP), MARGIN_CAP)
+
+    def met(self, value: float) -> bool:
+        return value is not None and not math.isnan(value) and (
+            value >= self.bound if self.op == ">=" else value <= self.bound)
+
+
+def parse_target(text) -> Target:
+    """A target from its text, ``"err_KE <= 1e-8"``; a ValueError says what is wrong."""
+    match = TARGET_FORM.match(text) if isinstance(text, str) else None
+    try:
+        bound = float(match.group(3)) if match else math.nan
+    except ValueError:
+        bound = math.nan
+    if not match or not math.isfinite(bound):
+        raise ValueError(f"target {text!r} must read NAME<=VALUE (an error's bound) or "
+                         f"mescd>=VALUE (correct digits), VALUE a number")
+    return Target(match.group(1), match.group(2), bound)
+
+
+def measure_names(s: "Scenario") -> list[str]:
+    """The measures a study computes of each run of the scene (the columns of study.csv a
+    target may name): the accuracy measures and each invariant's error."""
+    names = list(ACCURACY_MEASURES) + [f"err_{name}" for name in s.invariants]
+    if isinstance(s.study, dict) and s.study.get("energy_balance"):
+        names.append("err_energy_balance")
+    return names
+
+
+def tune_problems(s: "Scenario", table: dict) -> list[str]:
+    """Every problem of a [tune] table (and of targets given on the command line, merged in
+    it), one line each: unknown keys, wrong types, targets that do not parse or name no
+    measure (with the likely spelling), a method or integrator the FMU lacks, a tolerance
+    range that is not two positive numbers, loosest first."""
+    where = f"{s.path}: tune"
+    problems = _check_keys(where, table, TUNE_KEYS)
+    good = _usable(table, TUNE_KEYS)
+    known = measure_names(s)
+    for text in good.get("targets", []):
+        try:
+            target = parse_target(text)
+        except ValueError as exc:
+            problems.append(f"{where}: key `targets`: {exc}")
+            continue
+        if target.measure not in known:
+            close = difflib.get_close_matches(target.measure, known, n=1)
+            hint = f"did you mean {close[0]!r}?" if close else \
+                f"the measures are {', '.join(known)}"
+            problems.append(f"{where}: key `targets`: {text!r} names no measure of a study of "
+                            f"this scene; {hint}")
+        elif (target.op == ">=") != (target.measure == "mescd"):
+            form = "mescd >= digits" if target.measure == "mescd" else \
+                f"{target.measure} <= bound"
+            problems.append(f"{where}: key `targets`: {text!r} must read {form}")
+        elif target.op == "<=" and target.bound <= 0:
+            problems.append(f"{where}: key `targets`: {text!r}: the bound must be positive "
+                            f"(an error's largest allowed value)")
+    if "targets" in good and not good["targets"]:
+        problems.append(f"{where}: key `targets` is empty: name at least one, such as "
+                        f"'{known[0]} <= 1e-10'")
+    choices = annotation.read(s.fmu)["choices"]
+    for key, option in (("methods", "method"), ("integrators", "integrator")):
+        values = good.get(key)
+        if values is None:
+            continue
+        allowed = choices.get(option, [])
+        unknown = [x for x in values if allowed and x not in allowed]
+        if not values or unknown:
+            problems.append(f"{where}: key `{key}` = {values!r}: {s.fmu.name}'s {option} "
+                            f"choices are {', '.join(allowed)}")
+    rtols = good.get("rtols")
+    if rtols is not None and not (
+            len(rtols) == 2 and all(isinstance(r, (int, float)) and not isinstance(r, bool)
+                                    and r > 0 for r in rtols) and rtols[0] > rtols[1]):
+        problems.append(f"{where}: key `rtols` = {rtols!r} must be [loosest, tightest], two "
+                        f"positive tolerances, the loosest first")
+    resolution = good.get("resolution")
+    if resolution is not None and not 0 < resolution <= 1:
+        problems.append(f"{where}: key `resolution` = {resolution!r} must be in (0, 1] "
+                        f"decades (how close the search brackets the boundary)")
+    return problems
+
+
 @dataclasses.dataclass
 class Variant:
     name: str
@@ -132,6 +248,7 @@ class Scenario:
     paper: dict[str, dict[str, float]]
     plots: list[dict] = dataclasses.field(default_factory=list)
     study: dict = dataclasses.field(default_factory=dict)  # see cvfmu.scenes.study
+    tune: dict = dataclasses.field(default_factory=dict)  # see cvfmu.scenes.tune
 
 
 def _type_problem(where: str, key: str, value, expected) -> str | None:
@@ -339,9 +456,11 @@ def examine(path: Path | str, fmu_dir: Path | str = "fmus") -> Examined:
                         inputs=dict(good.get("inputs", {})), variants=variants,
                         invariants=dict(good.get("invariants", {})),
                         paper=dict(good.get("paper", {})), plots=plots,
-                        study=dict(good.get("study", {})))
+                        study=dict(good.get("study", {})), tune=dict(good.get("tune", {})))
     if fmu is not None and fmu.is_file():
         found += _check_against_fmu(scenario, common, own_checks)
+        if "tune" in good:
+            scene(tune_problems(scenario, scenario.tune))
         if annotation.read(fmu)["cvfmu"]:
             found += _start_problems(scenario)
     usable = fmu is not None and fmu.is_file() and None not in (stop_time, step) \

@@ -31,11 +31,13 @@ under a key made of everything it depends on, so it cannot be reused for other p
 """
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import json
 import math
 import os
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -51,8 +53,7 @@ DEFAULTS = {"methods": ["none", "baumgarte", "reimpose"],
             "rtols": [1e-5, 1e-7, 1e-9], "atol_per_rtol": 1e-2, "compare": None,
             "reference": {"integrator": "DOP853", "rtol": 1e-12, "method": "reimpose"},
             "energy_balance": None, "published": None, "step": None}
-METRICS = ("cpu_time", "n_steps", "n_rhs", "max_abs_V", "max_residual", "reference_error",
-           "mescd")
+METRICS = ("cpu_time", "n_steps", "n_rhs") + scenarios.ACCURACY_MEASURES
 
 
 def study_spec(s: scenarios.Scenario, raw: dict) -> dict:
@@ -114,16 +115,18 @@ def load(path: Path | str, fmu_dir: Path | str = "fmus") -> tuple[scenarios.Scen
 
 def points(s: scenarios.Scenario, spec: dict) -> list[dict]:
     """One row per method x integrator x tolerance, holding what defines the run."""
-    rows = []
-    base = {**s.parameters}
-    for method in spec["methods"]:
-        for integrator in spec["integrators"]:
-            for rtol in spec["rtols"]:
-                start = {**base, "method": method, "integrator": integrator,
-                         "rtol": float(rtol), "atol": float(rtol) * spec["atol_per_rtol"]}
-                start.update(_variant_parameters(s, method))
-                rows.append(_row(s, spec, start))
-    return rows
+    return [point(s, spec, method, integrator, rtol) for method in spec["methods"]
+            for integrator in spec["integrators"] for rtol in spec["rtols"]]
+
+
+def point(s: scenarios.Scenario, spec: dict, method: str, integrator: str,
+          rtol: float) -> dict:
+    """The row of one run: the scene with this method, integrator and tolerance (atol tied
+    to rtol by the spec's ``atol_per_rtol``)."""
+    start = {**s.parameters, "method": method, "integrator": integrator,
+             "rtol": float(rtol), "atol": float(rtol) * spec["atol_per_rtol"]}
+    start.update(_variant_parameters(s, method))
+    return _row(s, spec, start)
 
 
 def _variant_parameters(s, method):
@@ -284,38 +287,79 @@ def run_study(path: Path | str, results: Path | str = "results", fmu_dir="fmus",
     runs.mkdir(parents=True, exist_ok=True)
     cache = Path(results) / "study" / "references"
     rows = points(s, spec)
-    done = {p.stem: json.loads(p.read_text()) for p in runs.glob("*.json")}
-    todo = [r for r in rows if r["key"] not in done]
-    # the reference first, once, so parallel points do not compute it twice
-    if todo:
-        reference(todo[0], spec["reference"], cache)
-    bar = tqdm(total=len(rows), initial=len(rows) - len(todo), desc=f"study {s.name}",
-               unit="run", disable=None if progress else True)
-
-    def keep(finished):
-        (runs / f"{finished['key']}.json").write_text(json.dumps(finished))
-        done[finished["key"]] = finished
-        bar.update(1)
-
-    if scheduler:
-        from ..extras import require
-
-        distributed = require("dask.distributed", "dask", "a study with --scheduler")
-        Client, dask_completed = distributed.Client, distributed.as_completed
-
-        with Client(scheduler) as client:
-            futures = client.map(run_point, todo, cache=str(cache.resolve()), pure=False)
-            for future in dask_completed(futures):
-                keep(future.result())
-    elif todo:
-        with ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
-            futures = [pool.submit(run_point, r, cache) for r in todo]
-            for future in as_completed(futures):
-                keep(future.result())
+    bar = tqdm(total=len(rows), desc=f"study {s.name}", unit="run",
+               disable=None if progress else True)
+    with Points(runs, cache, workers, scheduler) as pool:
+        bar.update(len(rows) - len(pool.todo(rows)))
+        finished = pool.run(rows, done=lambda _: bar.update(1))
     bar.close()
-    finished = [done[r["key"]] for r in rows]
     write_outputs(finished, out, s.name)
     return finished
+
+
+class Points:
+    """Runs rows (:func:`run_point`) on the machine's cores or a Dask cluster, each finished
+    one kept as ``runs/<key>.json`` and never run again (a study or a search resumes where
+    it stopped). A context manager: the workers live as long as it is open; :meth:`run` may
+    be called from several threads at once (one search per thread)."""
+
+    def __init__(self, runs: Path, cache: Path, workers: int | None = None,
+                 scheduler: str | None = None):
+        self.runs, self.cache = Path(runs), Path(cache)
+        self.workers, self.scheduler = workers, scheduler
+        self.runs.mkdir(parents=True, exist_ok=True)
+        self._stack = contextlib.ExitStack()
+
+    def __enter__(self):
+        if self.scheduler:
+            from ..extras import require
+
+            distributed = require("dask.distributed", "dask", "a study with --scheduler")
+            client = self._stack.enter_context(distributed.Client(self.scheduler))
+            self._submit = lambda row: client.submit(run_point, row,
+                                                     cache=str(self.cache.resolve()),
+                                                     pure=False)
+            self._completed = distributed.as_completed
+        else:
+            pool = self._stack.enter_context(
+                ProcessPoolExecutor(max_workers=self.workers or os.cpu_count()))
+            self._submit = lambda row: pool.submit(run_point, row, self.cache)
+            self._completed = as_completed
+        self._reference_lock = threading.Lock()
+        self._references = set()
+        return self
+
+    def __exit__(self, *exc):
+        return self._stack.__exit__(*exc)
+
+    def finished(self, row: dict) -> dict | None:
+        path = self.runs / f"{row['key']}.json"
+        return json.loads(path.read_text()) if path.is_file() else None
+
+    def todo(self, rows: list[dict]) -> list[dict]:
+        return [r for r in rows if self.finished(r) is None]
+
+    def run(self, rows: list[dict], done=None) -> list[dict]:
+        """The rows with their measurements, in their order: kept ones read, the others
+        run in parallel (``done(row)`` called as each finishes)."""
+        todo = self.todo(rows)
+        if todo:  # the reference first, once, so parallel points do not compute it twice
+            self._ensure_reference(todo[0])
+        futures = [self._submit(r) for r in todo]
+        for future in self._completed(futures):  # each kept as it finishes
+            finished = future.result()
+            (self.runs / f"{finished['key']}.json").write_text(json.dumps(finished))
+            if done:
+                done(finished)
+        return [self.finished(r) for r in rows]
+
+    def _ensure_reference(self, row):
+        with self._reference_lock:
+            key = _key({k: row[k] for k in ("fmu", "stop_time", "step", "inputs",
+                                            "reference", "identity")})
+            if key not in self._references:
+                reference(row, row["reference"], self.cache)
+                self._references.add(key)
 
 
 def table_rows(rows: list[dict]) -> list[dict]:
