@@ -1,4 +1,4 @@
-"""The command line: cvfmu build | run | validate | study | host-env | report."""
+"""The command line: cvfmu build | run | validate | study | tune | host-env | report."""
 from __future__ import annotations
 
 import argparse
@@ -168,7 +168,7 @@ def _study(args) -> int:
         for path in args.scenarios:
             row = json.loads(open(path).read())
             again = study.run_point(row, f"{args.results}/study/references")
-            print(json.dumps({m: again.get(m) for m in study.METRICS + ("status",)}))
+            print(json.dumps(study.table_rows([again])[0]))  # study.csv's columns
         return 0
     failures = 0
     for path in args.scenarios:
@@ -187,6 +187,29 @@ def _study(args) -> int:
             print(f"{path}: point {v.get('method')}/{v.get('integrator')}/rtol {v.get('rtol')} "
                   f"failed: {str(r.get('message'))[:200]}", file=sys.stderr)
         failures += len(failed)
+    return 1 if failures else 0
+
+
+def _tune(args) -> int:
+    from .scenes import tune
+
+    failures = 0
+    for path in args.scenarios:
+        try:
+            summary = tune.run_tune(path, args.results, args.fmus, targets=args.target,
+                                    cost_kind=args.cost, repeats=args.repeats,
+                                    workers=args.workers, scheduler=args.scheduler)
+        except ScenarioError as exc:
+            for line in exc.problems:
+                print(line, file=sys.stderr)
+            return 2
+        lines = tune.describe(summary)
+        pick = summary.get("pick")
+        proved = pick is not None and pick["proof"]["meets"] and (
+            isinstance(pick["looser"], str) or bool(pick["looser"]["misses"]))
+        print("\n".join(lines), file=sys.stdout if proved else sys.stderr)
+        print(f"-> {args.results}/tune/{summary['scene']}/")
+        failures += not proved
     return 1 if failures else 0
 
 
@@ -266,6 +289,25 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--regenerate", action="store_true", help="run row files again")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_study)
+    p = sub.add_parser("tune", help="the cheapest method, integrator and tolerance that meet "
+                                    "a scene's targets, proved in a fresh process")
+    p.add_argument("scenarios", nargs="+", help="TOML scenario files (targets in a [tune] "
+                                                "table, or --target)")
+    p.add_argument("--target", action="append", default=None, metavar="NAME<=VALUE",
+                   help="a bound on a measure of study.csv (err_KE<=1e-8, max_abs_V<=1e-10, "
+                        "mescd>=8); repeat for several; replaces the [tune] table's targets")
+    p.add_argument("--cost", choices=("cpu", "rhs"), default="cpu",
+                   help="what a setting costs: cpu (median CPU time of --repeats runs) or "
+                        "rhs (right-hand-side evaluations, noise-free); default cpu")
+    p.add_argument("--repeats", type=int, default=3, help="with --cost cpu: runs per "
+                   "candidate pick whose median is its cost (default 3)")
+    p.add_argument("--fmus", default="fmus", help="folder of built FMUs (default fmus; "
+                   "fmus/native for the native ones)")
+    p.add_argument("--results", default="results", help="output folder: the tuning goes to "
+                   "RESULTS/tune/<scene>/ (default results)")
+    p.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
+    p.add_argument("--scheduler", default=None, help="a Dask scheduler address to run on")
+    p.set_defaults(func=_tune)
     p = sub.add_parser("host-env", help="print the environment a C/C++ host needs to load "
                                         "cvfmu's FMUs (eval \"$(cvfmu host-env)\")")
     p.set_defaults(func=_host_env)
