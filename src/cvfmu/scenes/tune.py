@@ -208,6 +208,7 @@ def _pick_entry(best: Search, tune, proved: list[dict]) -> dict:
     entry = {"method": best.method, "integrator": best.integrator,
              "rtol": best.pick["start_values"]["rtol"],
              "atol": best.pick["start_values"]["atol"], "cost": best.cost,
+             "n_rhs": best.pick["n_rhs"], "cpu_time": best.pick["cpu_time"],
              "start_values": _start_values(best.pick),
              "measures": {t.measure: measures(best.pick)[t.measure] for t in targets},
              "proof": {"measures": {t.measure: fresh.get(t.measure) for t in targets},
