@@ -138,6 +138,13 @@ def test_the_guide_names_every_study_key_and_column():
     assert columns - written == {"err_energy_balance"}  # written only with an energy balance
 
 
+def test_the_guide_names_every_tune_key():
+    from cvfmu.scenes import scenario
+
+    assert documented_names("tuning.md", "The `[tune]` keys") == set(scenario.TUNE_KEYS) \
+        == set(scenario.TUNE_DEFAULTS)
+
+
 #: the keywords of Model.__init__ that the two constructors fill in themselves (from `q`, `u`,
 #: `M`, `f`, `qdot` and the constraints they take, or from the System); every other keyword
 #: of __init__ is a declaration both constructors pass on
