@@ -111,15 +111,24 @@ def search(s, spec, tune, method, integrator, pool: study.Points) -> Search:
     found = Search(method, integrator)
     targets = tune["targets"]
 
-    def worst(x: float) -> float:
+    def run(x: float) -> dict:
         rtol = _rtol(x)
         row = pool.run([study.point(s, spec, method, integrator, rtol)])[0]
         found.tried[-math.log10(rtol)] = row
+        return row
+
+    def worst(x: float) -> float:
+        row = run(x)
         return margin(row, targets) if row.get("status") == "ok" else scenarios.MARGIN_CAP
 
     loose, tight = (-math.log10(r) for r in tune["rtols"])
-    if worst(loose) > 0 and worst(tight) <= 0:
-        brentq(worst, loose, tight, xtol=tune["resolution"])  # bracket < resolution
+    if worst(loose) > 0:
+        # a tolerance too tight for the integrator fails the run (it says nothing of the
+        # targets): the tight end steps back by half-decades to one that finishes
+        while run(tight).get("status") != "ok" and tight - 0.5 > loose:
+            tight -= 0.5
+        if worst(tight) <= 0:
+            brentq(worst, loose, tight, xtol=tune["resolution"])  # bracket < resolution
     ok = sorted(x for x, r in found.tried.items() if meets(r, targets))
     if ok:
         found.pick = found.tried[ok[0]]
