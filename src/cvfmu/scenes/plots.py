@@ -225,6 +225,10 @@ def _figure_legend(fig, axes, order=None, ncols: int | None = None) -> None:
     if not labels:
         return
     ncols = ncols or (len(labels) if len(labels) <= 5 else math.ceil(len(labels) / 2))
+    # as many columns as fit the figure's width (labels that carry settings are long)
+    width_chars = fig.get_figwidth() * 72 / (0.55 * 8) - 6
+    longest = max(len(k) for k in labels) + 6  # a label and its line sample
+    ncols = max(1, min(ncols, int(width_chars // longest)))
     fig.legend([handles[k] for k in labels], labels, loc="outside lower center",
                ncols=ncols, fontsize=8, frameon=False,
                title=FLOOR_NOTE if floor is not None else None, title_fontsize=7.5)
