@@ -53,8 +53,8 @@ def test_driver_steers_by_the_feedback_linearization(fmus):
 
 
 @pytest.mark.parametrize("model, start_values, words", [
-    ("SpeedController", {"torque_max": -1.0}, ["torque_max", "-1.0", "positive"]),
-    ("PathDriver", {"steer_max": 2.0}, ["steer_max", "2.0", "1.5"]),
+    ("SpeedController", {"torque_max": -1.0}, ["parameter `torque_max`", "got -1", "positive"]),
+    ("PathDriver", {"steer_max": 2.0}, ["parameter `steer_max`", "got 2", "(0, 1.5]"]),
 ])
 def test_partner_with_a_bad_parameter_refuses_every_step_and_frees_cleanly(fmus, model,
                                                                            start_values, words):
