@@ -64,6 +64,8 @@ NATIVE_MODELS = {"Pendulum": (_MODELS / "benchmarks" / "pendulum.py", None),
                  "SliderCrank": (_MODELS / "slider_crank.py", None),
                  "FourBar": (_MODELS / "fourbar.py", "FourBar"),
                  "TricycleSym": (_MODELS / "tricycle.py", None)}
+#: native FMUs only some tests use (not built by test_native's comparisons)
+MORE_NATIVE_MODELS = {"Andrews": (_MODELS / "benchmarks" / "andrews.py", None)}
 
 
 @pytest.fixture(scope="session")
@@ -79,21 +81,25 @@ def native_toolchain():
 
 @pytest.fixture(scope="session")
 def native_fmu(tmp_path_factory, native_toolchain):
-    """``native_fmu(name)``: the native FMU ``name`` (of :data:`NATIVE_MODELS`), built by the
-    command line on first use into a fresh folder with a fresh cache, once per test process.
-    Skips where the native build cannot run (:func:`native_toolchain`)."""
-    dest = tmp_path_factory.mktemp("native")
+    """``native_fmu(name, fmi=2, platforms="linux64")``: the native FMU ``name`` (of
+    :data:`NATIVE_MODELS` or :data:`MORE_NATIVE_MODELS`) for FMI ``fmi`` with the binaries of
+    ``platforms``, built by the command line on first use into a fresh folder with a fresh
+    cache, once per test process. Skips where the native build cannot run
+    (:func:`native_toolchain`)."""
     env = {**os.environ, "CVFMU_CACHE": str(tmp_path_factory.mktemp("native_cache"))}
     built = {}
 
-    def build(name):
-        if name not in built:
-            path, rename = NATIVE_MODELS[name]
+    def build(name, fmi=2, platforms="linux64"):
+        key = (name, fmi, platforms)
+        if key not in built:
+            dest = tmp_path_factory.mktemp(f"native{fmi}")
+            path, rename = {**NATIVE_MODELS, **MORE_NATIVE_MODELS}[name]
             subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", "--native", str(path),
-                            "--dest", str(dest)] + (["--name", rename] if rename else []),
+                            "--fmi", str(fmi), "--platforms", platforms, "--dest", str(dest)]
+                           + (["--name", rename] if rename else []),
                            check=True, env=env, capture_output=True)
-            built[name] = dest / f"{name}.fmu"
-        return built[name]
+            built[key] = dest / f"{name}.fmu"
+        return built[key]
 
     return build
 

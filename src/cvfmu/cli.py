@@ -15,8 +15,6 @@ def _build(args) -> int:
     if args.native:
         from .native.build import build_native_fmu
 
-        if args.fmi != 2:
-            raise CvfmuError("native FMUs are FMI 2.0 co-simulation FMUs: leave out --fmi 3")
         if not args.models:
             raise CvfmuError("cvfmu build --native needs model files (models/fourbar.py is the "
                              "four-bar's symbolic re-derivation, models/tricycle.py the "
@@ -24,8 +22,10 @@ def _build(args) -> int:
         if args.name and len(args.models) != 1:
             raise CvfmuError("--name renames one model: give one model file with it")
         dest = Path(args.dest or "fmus/native")
+        platforms = tuple(p.strip() for p in args.platforms.split(",") if p.strip())
         for model in args.models:
-            fmu = build_native_fmu(Path(model), dest, name=args.name, verbose=args.verbose)
+            fmu = build_native_fmu(Path(model), dest, name=args.name, verbose=args.verbose,
+                                   fmi_version=args.fmi, platforms=platforms)
             print(f"built {fmu}")
         return 0
     if args.models:  # model files: one FMU each, from its generated code
@@ -221,8 +221,11 @@ def make_parser() -> argparse.ArgumentParser:
                    help="FMI version: 2 (pythonfmu) or 3 (pythonfmu3); default 2")
     p.add_argument("--native", action="store_true",
                    help="build native FMUs of the model files: their equations as C and the "
-                        "C runtime, no Python inside (FMI 2.0; needs a C compiler and cmake; "
-                        "default --dest fmus/native)")
+                        "C runtime, no Python inside (FMI 2.0, or 3.0 with --fmi 3; needs a "
+                        "C compiler and cmake; default --dest fmus/native)")
+    p.add_argument("--platforms", default="linux64", help="with --native: the binaries the "
+                   "FMU carries, comma-separated: linux64 (the host's compiler), win64 "
+                   "(cross-compiled with MinGW-w64); default linux64")
     p.add_argument("--name", default=None, help="with --native and one model file: the "
                    "FMU's model name instead of the model's (models/fourbar.py --name FourBar "
                    "stands in for the built-in FourBar, whose variables it has)")

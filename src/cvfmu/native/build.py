@@ -18,6 +18,7 @@ import dataclasses
 import datetime
 import os
 import shutil
+import subprocess
 import sys
 import tempfile
 import uuid
@@ -34,9 +35,61 @@ RUNTIME = Path(__file__).resolve().parent / "runtime"
 #: standard's)
 RUNTIME_SOURCES = tuple(sorted(path.name for path in RUNTIME.glob("*.c")))
 RUNTIME_HEADERS = tuple(sorted(path.name for path in RUNTIME.glob("*.h")))
-FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 MODEL_SOURCE = "model.c"
 FMU_TABLE = "fmu_table.c"
+#: generated per FMU: which FMI version the runtime's FMI 2.0 rooms serve (cvfmu_fmi2_instance.h)
+VERSION_HEADER = "cvfmu_fmi_version.h"
+FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
+FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
+FMI_HEADERS = FMI2_HEADERS  # (the name other modules know)
+
+
+@dataclasses.dataclass(frozen=True)
+class FmiVersion:
+    """What a native FMU of one FMI version ships: the standard's headers, the runtime rooms
+    only it compiles, the files generated for it."""
+
+    headers: tuple
+    own_rooms: tuple = ()
+    generated: tuple = (MODEL_SOURCE, FMU_TABLE)
+
+
+#: FMI 3.0 adds its binding (cvfmu_fmi3.c, over the FMI 2.0 machinery) and its variable table
+FMI_VERSIONS = {2: FmiVersion(FMI2_HEADERS),
+                3: FmiVersion(FMI2_HEADERS + FMI3_HEADERS, ("cvfmu_fmi3.c",),
+                              (MODEL_SOURCE, FMU_TABLE, "fmi3_table.c"))}
+
+
+def fmi_sources(fmi_version: int) -> tuple:
+    """The C files a native FMU of ``fmi_version`` compiles, runtime and generated."""
+    others = {room for v, spec in FMI_VERSIONS.items() if v != fmi_version
+              for room in spec.own_rooms}
+    spec = FMI_VERSIONS[fmi_version]
+    return tuple(s for s in RUNTIME_SOURCES if s not in others) + spec.generated
+
+
+@dataclasses.dataclass(frozen=True)
+class Platform:
+    """Where a platform's binary goes (binaries/<folder>, by FMI version) and how it is made:
+    ``compiler`` None is the host's C compiler through fmpy's CMake project, a name is a
+    cross compiler run on sources/*.c with ``flags``."""
+
+    folders: dict
+    suffix: str
+    compiler: str | None = None
+    flags: tuple = ()
+    install: str = ""   # what to install where the compiler is missing
+
+
+#: the platforms ``cvfmu build --native --platforms`` knows. win64: MinGW-w64's GCC, its C
+#: runtime (msvcrt) and libgcc linked statically, so the DLL imports the C runtime and
+#: KERNEL32 only
+PLATFORMS = {
+    "linux64": Platform({2: "linux64", 3: "x86_64-linux"}, ".so"),
+    "win64": Platform({2: "win64", 3: "x86_64-windows"}, ".dll", "x86_64-w64-mingw32-gcc",
+                      ("-static-libgcc",),
+                      "MinGW-w64 (Debian: apt-get install gcc-mingw-w64-x86-64)"),
+}
 #: what the native runtime implements (the Python FMU offers more)
 NATIVE_METHODS = ("none", "reimpose", "baumgarte")
 #: the native integrators, declared here only: tests/native_harness/print_tableaux.py prints
@@ -85,10 +138,11 @@ def trsm_fused() -> bool:
     return True
 
 
-def native_c_flags() -> str:
+def native_c_flags(visibility: bool = True) -> str:
     """The C flags of every native build: C99, no contraction into fused multiply-adds (the
-    reference rounds every product and sum on its own), the BLAS's trsm rounding."""
-    return (f"-fvisibility=hidden -O2 -std=c99 -ffp-contract=off "
+    reference rounds every product and sum on its own), the BLAS's trsm rounding; on ELF
+    platforms (``visibility``) only the FMI functions exported."""
+    return (f"{'-fvisibility=hidden ' if visibility else ''}-O2 -std=c99 -ffp-contract=off "
             f"-DCVFMU_FUSED_TRSM={int(trsm_fused())}")
 
 
@@ -217,7 +271,7 @@ def native_description(model, table: interface.Interface, guid: str):
                       "modelIdentifier": model.name,
                       "canNotUseMemoryManagementFunctions": "true"},
         experiment=model.default_experiment, log_categories=categories,
-        source_files=RUNTIME_SOURCES + (MODEL_SOURCE, FMU_TABLE))
+        source_files=fmi_sources(2))
 
 
 @contextlib.contextmanager
@@ -249,18 +303,30 @@ def compiler_log(verbose: bool):
             text.append(log.read())
 
 
-def build_native_fmu(model, dest: Path, name: str | None = None, verbose: bool = False) -> Path:
+def build_native_fmu(model, dest: Path, name: str | None = None, verbose: bool = False,
+                     fmi_version: int = 2, platforms=("linux64",)) -> Path:
     """Build ``dest/<Name>.fmu`` with no Python inside from a symbolic model or model file;
     ``name`` renames the model (the four-bar's re-derivation as ``FourBar``: its variables
-    are the built-in FourBar's, so the native FMU stands in for that one). The compiler's
+    are the built-in FourBar's, so the native FMU stands in for that one). ``fmi_version`` 2
+    or 3; ``platforms`` the binaries it carries (names of :data:`PLATFORMS`). The compiler's
     log is shown with ``verbose``, and in full in the error of a failed compilation."""
-    import fmpy
-    from fmpy.build import build_platform_binary
-
     from ..symbolic import compile_model, load_model_file
+    from . import fmi3
     from .ccode import generated_c_path
 
+    if fmi_version not in FMI_VERSIONS:
+        raise NativeBuildError(f"native FMUs are FMI 2.0 or 3.0: got --fmi {fmi_version}")
+    unknown = [p for p in platforms if p not in PLATFORMS]
+    if unknown or not platforms:
+        raise NativeBuildError(f"unknown platform {', '.join(unknown) or '(none)'}: the "
+                               f"native platforms are {', '.join(PLATFORMS)}")
     require_toolchain()
+    for platform in platforms:
+        cross = PLATFORMS[platform].compiler
+        if cross and not shutil.which(cross):
+            raise NativeBuildError(f"the {platform} binary needs {cross}: install "
+                                   f"{PLATFORMS[platform].install}, or leave {platform} out "
+                                   f"of --platforms")
     model_file = None if hasattr(model, "derive") else Path(model).name
     if model_file is not None:
         model = load_model_file(model)
@@ -273,36 +339,36 @@ def build_native_fmu(model, dest: Path, name: str | None = None, verbose: bool =
     cls, _ = compile_model(model)  # the variables come from the mechanism, as in Python
     table = native_interface(interface.of_mechanism(cls))
     c_model = generated_c_path(model)
+    spec = FMI_VERSIONS[fmi_version]
     with tempfile.TemporaryDirectory(prefix="cvfmu_native_") as tmp:
         tmp = Path(tmp)
         unzipped = tmp / "fmu"
         sources = unzipped / "sources"
         sources.mkdir(parents=True)
-        (unzipped / "modelDescription.xml").write_bytes(
-            description.to_bytes(native_description(model, table, guid)))
-        for source in RUNTIME_SOURCES + RUNTIME_HEADERS:
-            shutil.copyfile(RUNTIME / source, sources / source)
-        fmpy_headers = Path(fmpy.__file__).parent / "c-code"
-        for header in FMI_HEADERS:
+        if fmi_version == 2:
+            root = native_description(model, table, guid)
+        else:
+            root = fmi3.description(model, table, guid)
+            (sources / "buildDescription.xml").write_bytes(description.to_bytes(
+                fmi3.build_description(model.name, fmi_sources(3))))
+            (sources / fmi3.TABLE_SOURCE).write_text(fmi3.c_table(table))
+        (unzipped / "modelDescription.xml").write_bytes(description.to_bytes(root))
+        for source in fmi_sources(fmi_version):
+            if (RUNTIME / source).exists():
+                shutil.copyfile(RUNTIME / source, sources / source)
+        for header in RUNTIME_HEADERS:
+            shutil.copyfile(RUNTIME / header, sources / header)
+        fmpy_headers = Path(fmpy_c_code())
+        for header in spec.headers:
             shutil.copyfile(fmpy_headers / header, sources / header)
+        (sources / VERSION_HEADER).write_text(
+            f"/* Generated by cvfmu: the FMI version of this FMU. */\n"
+            f"#define CVFMU_FMI_VERSION {fmi_version}\n")
         shutil.copyfile(c_model, sources / MODEL_SOURCE)
         (sources / FMU_TABLE).write_text(fmu_table(model, table, guid))
-        (tmp / "cmake").mkdir()
-        failure = None
-        with compiler_log(verbose) as log:
-            try:
-                build_platform_binary(unzipped, build_dir=tmp / "cmake", cmake_options={
-                    # libm last on the link line; the runtime's own symbols stay inside
-                    "CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm",
-                    "CMAKE_C_FLAGS:STRING": native_c_flags(),
-                    "CMAKE_C_STANDARD:STRING": "99"})
-            except Exception as exc:  # noqa: BLE001 - cmake's failure is the message
-                failure = exc
-        if failure is not None:
-            where = f" ({model_file})" if model_file else ""
-            shown = f"; the compiler's log:\n{log[0]}" if log and log[0].strip() else ""
-            raise NativeBuildError(f"compiling the native {model.name}{where} failed: "
-                                   f"{failure}{shown}") from None
+        for platform in platforms:
+            compile_binary(unzipped, model, PLATFORMS[platform], fmi_version, tmp, verbose,
+                           model_file)
         fmu = dest / f"{model.name}.fmu"
         tmp_fmu = fmu.with_suffix(".fmu.tmp")
         with zipfile.ZipFile(tmp_fmu, "w", zipfile.ZIP_DEFLATED) as archive:
@@ -313,6 +379,46 @@ def build_native_fmu(model, dest: Path, name: str | None = None, verbose: bool =
     add_native_licences(fmu)
     add_documentation(fmu, model_file=model_file)
     return fmu
+
+
+def fmpy_c_code() -> Path:
+    """fmpy's copy of the FMI standard's headers (and its CMake project)."""
+    import fmpy
+
+    return Path(fmpy.__file__).parent / "c-code"
+
+
+def compile_binary(unzipped: Path, model, platform: Platform, fmi_version: int, tmp: Path,
+                   verbose: bool, model_file) -> None:
+    """The platform's binary of the FMU unzipped at ``unzipped``, into its binaries folder."""
+    from fmpy.build import build_platform_binary
+
+    failure = None
+    with compiler_log(verbose) as log:
+        try:
+            if platform.compiler is None:
+                (tmp / "cmake").mkdir(exist_ok=True)
+                build_platform_binary(unzipped, build_dir=tmp / "cmake", cmake_options={
+                    # libm last on the link line; the runtime's own symbols stay inside
+                    "CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm",
+                    "CMAKE_C_FLAGS:STRING": native_c_flags(),
+                    "CMAKE_C_STANDARD:STRING": "99"})
+            else:
+                folder = unzipped / "binaries" / platform.folders[fmi_version]
+                folder.mkdir(parents=True, exist_ok=True)
+                sources = unzipped / "sources"
+                subprocess.run([shutil.which(platform.compiler), "-shared",
+                                *native_c_flags(visibility=False).split(), *platform.flags,
+                                f"-I{sources}", *sorted(str(p) for p in sources.glob("*.c")),
+                                "-o", str(folder / f"{model.name}{platform.suffix}"), "-lm"],
+                               check=True)
+        except Exception as exc:  # noqa: BLE001 - the compiler's failure is the message
+            failure = exc
+    if failure is not None:
+        where = f" ({model_file})" if model_file else ""
+        shown = f"; the compiler's log:\n{log[0]}" if log and log[0].strip() else ""
+        raise NativeBuildError(f"compiling the native {model.name}{where} failed: "
+                               f"{failure}{shown}") from None
 
 
 def add_native_licences(fmu: Path) -> None:

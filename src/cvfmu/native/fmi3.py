@@ -1,0 +1,166 @@
+"""The FMI 3.0 side of a native FMU: its variables, model description, build description and
+the C table that maps its value references onto the FMI 2.0 table (runtime/cvfmu_fmi3.h).
+
+The variables are those of the Python FMI 3.0 build of the same model (:mod:`cvfmu.fmi.fmi3`),
+in the same order: the independent variable ``time``, the interface table's variables with
+the start values of each group as one array (``q_0``, ``u_0``), then the arrays ``q`` and
+``u`` of the coordinates and speeds. Each array reads and writes the scalar rows of the FMI
+2.0 table, so the C machinery behind both versions is one.
+"""
+from __future__ import annotations
+
+import dataclasses
+import datetime
+from xml.etree import ElementTree
+
+from ..fmi.annotation import annotate
+from ..fmi.interface import BASE_UNITS, OUTPUT, PARAMETER
+
+TYPES = {float: "Float64", int: "Int32", bool: "Boolean", str: "String"}
+C_TYPES = {float: "CVFMU_TYPE_REAL", int: "CVFMU_TYPE_INTEGER", bool: "CVFMU_TYPE_BOOLEAN",
+           str: "CVFMU_TYPE_STRING"}
+LOG_CATEGORIES = (("logStatusWarning", "Log messages with fmi3Warning status."),
+                  ("logStatusDiscard", "Log messages with fmi3Discard status."),
+                  ("logStatusError", "Log messages with fmi3Error status."),
+                  ("logStatusFatal", "Log messages with fmi3Fatal status."),
+                  ("logAll", "Log all messages."))
+TABLE_SOURCE = "fmi3_table.c"
+
+
+@dataclasses.dataclass(frozen=True)
+class Fmi3Variable:
+    """One FMI 3.0 variable over ``rows`` of the FMI 2.0 table (none: the time)."""
+
+    name: str
+    kind: type
+    causality: str
+    description: str
+    unit: str
+    rows: tuple
+    start: object = None     # a scalar, a tuple for an array, None for an output
+    array: bool = False
+    minimum: float | None = None
+    maximum: float | None = None
+
+
+def variables(table) -> list[Fmi3Variable]:
+    """The FMI 3.0 variables of an interface table, in value-reference order."""
+    rows = list(table.variables)
+    found = [Fmi3Variable("time", float, "independent", "simulation time [s]", "s", ())]
+
+    def array(name, group, role):
+        members = [i for i, v in enumerate(rows) if v.group == group and v.causality == role]
+        units = {rows[i].unit for i in members}
+        what = "start values of " if role == PARAMETER else ""
+        return Fmi3Variable(
+            name, float, role,
+            f"{what}{', '.join(rows[i].name.removesuffix('_0') for i in members)} as one "
+            f"array", units.pop() if len(units) == 1 and "" not in units else "",
+            tuple(members), None if role == OUTPUT else tuple(rows[i].default for i in members),
+            array=True)
+
+    for i, v in enumerate(rows):
+        if v.group is None or v.causality != PARAMETER:
+            found.append(Fmi3Variable(v.name, v.kind, v.causality, v.description, v.unit, (i,),
+                                      None if v.causality == OUTPUT else v.default,
+                                      minimum=v.minimum, maximum=v.maximum))
+        elif i == min(k for k, w in enumerate(rows) if w.group == v.group
+                      and w.causality == PARAMETER):
+            found.append(array(f"{v.group}_0", v.group, PARAMETER))
+    for group in ("q", "u"):
+        if any(v.group == group and v.causality == OUTPUT for v in rows):
+            found.append(array(group, group, OUTPUT))
+    return found
+
+
+def _text(kind, value) -> str:
+    if kind is bool:
+        return "true" if value else "false"
+    if kind is float:
+        return repr(float(value))
+    return str(value)
+
+
+def description(model, table, token: str):
+    """The FMI 3.0 model description of a native FMU."""
+    found = variables(table)
+    root = ElementTree.Element("fmiModelDescription", {
+        "fmiVersion": "3.0", "modelName": model.name, "instantiationToken": token,
+        "description": table.description, "generationTool": "cvfmu (native)",
+        "generationDateAndTime": datetime.datetime.now(datetime.timezone.utc).isoformat(
+            timespec="seconds"),
+        "variableNamingConvention": "structured", "author": "cvfmu",
+        "license": "BSD-3-Clause"})
+    ElementTree.SubElement(root, "CoSimulation", {
+        "modelIdentifier": model.name, "canHandleVariableCommunicationStepSize": "true",
+        "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUState": "true",
+        "canSerializeFMUState": "true", "hasEventMode": "false",
+        "providesIntermediateUpdate": "false", "mightReturnEarlyFromDoStep": "false"})
+    units = ElementTree.SubElement(root, "UnitDefinitions")
+    for unit in sorted({v.unit for v in found if v.unit and v.kind is float}):
+        element = ElementTree.SubElement(units, "Unit", name=unit)
+        if unit in BASE_UNITS:
+            ElementTree.SubElement(element, "BaseUnit",
+                                   {k: str(x) for k, x in BASE_UNITS[unit].items()})
+    categories = ElementTree.SubElement(root, "LogCategories")
+    for name, text in LOG_CATEGORIES:
+        ElementTree.SubElement(categories, "Category", name=name, description=text)
+    start, stop, step = model.default_experiment
+    ElementTree.SubElement(root, "DefaultExperiment", startTime=repr(float(start)),
+                           stopTime=repr(float(stop)), stepSize=repr(float(step)))
+    model_variables = ElementTree.SubElement(root, "ModelVariables")
+    outputs = []
+    for vr, v in enumerate(found):
+        variability = ("fixed" if v.causality == PARAMETER
+                       else "continuous" if v.kind is float else "discrete")
+        element = ElementTree.SubElement(model_variables, TYPES[v.kind], {
+            "name": v.name, "valueReference": str(vr), "description": v.description,
+            "causality": v.causality, "variability": variability})
+        if v.start is not None and v.kind is str:
+            ElementTree.SubElement(element, "Start", value=str(v.start))
+        elif v.start is not None:
+            element.set("start", " ".join(_text(v.kind, x) for x in v.start) if v.array
+                        else _text(v.kind, v.start))
+        if v.kind is float and v.unit:
+            element.set("unit", v.unit)
+        for attribute, value in (("min", v.minimum), ("max", v.maximum)):
+            if value is not None and v.kind in (float, int):
+                element.set(attribute, repr(v.kind(value)))
+        if v.array:
+            ElementTree.SubElement(element, "Dimension", start=str(len(v.rows)))
+        if v.causality == OUTPUT:
+            outputs.append(vr)
+    structure = ElementTree.SubElement(root, "ModelStructure")
+    for tag in ("Output", "InitialUnknown"):
+        for vr in outputs:
+            ElementTree.SubElement(structure, tag, valueReference=str(vr))
+    annotate(root, table.effects, table.violations, table.choices())
+    return root
+
+
+def build_description(model_identifier: str, sources) -> ElementTree.Element:
+    """``sources/buildDescription.xml``: how an importer compiles the source FMU."""
+    root = ElementTree.Element("fmiBuildDescription", fmiVersion="3.0")
+    configuration = ElementTree.SubElement(root, "BuildConfiguration",
+                                           modelIdentifier=model_identifier)
+    files = ElementTree.SubElement(configuration, "SourceFileSet", language="C99")
+    for name in sources:
+        ElementTree.SubElement(files, "SourceFile", name=name)
+    return root
+
+
+def c_table(table) -> str:
+    """``fmi3_table.c``: the FMI 3.0 variables as rows of the FMI 2.0 table."""
+    found = variables(table)
+    rows, entries = [], []
+    for v in found:
+        entries.append(f'    {{"{v.name}", {C_TYPES[v.kind]}, {int(not v.rows)}, {len(rows)}, '
+                       f'{len(v.rows)}}},')
+        rows.extend(v.rows)
+    return "\n".join([
+        "/* Generated by cvfmu: the native FMU's FMI 3.0 variables (value reference = row). */",
+        '#include "cvfmu_fmu.h"', '#include "cvfmu_fmi3.h"', "",
+        "static const cvfmu_fmi3_variable variables[] = {", *entries, "};",
+        f"static const int rows[] = {{{', '.join(map(str, rows or [0]))}}};", "",
+        f"const cvfmu_fmi3_table CVFMU_FMI3 = {{{len(found)}, variables, rows}};", ""])
+
