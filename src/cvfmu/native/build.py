@@ -350,7 +350,8 @@ def build_native_fmu(model, dest: Path, name: str | None = None, verbose: bool =
         else:
             root = fmi3.description(model, table, guid)
             (sources / "buildDescription.xml").write_bytes(description.to_bytes(
-                fmi3.build_description(model.name, fmi_sources(3))))
+                fmi3.build_description(model.name, fmi_sources(3),
+                                       {"CVFMU_FUSED_TRSM": int(trsm_fused())})))
             (sources / fmi3.TABLE_SOURCE).write_text(fmi3.c_table(table))
         (unzipped / "modelDescription.xml").write_bytes(description.to_bytes(root))
         for source in fmi_sources(fmi_version):

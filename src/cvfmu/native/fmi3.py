@@ -138,14 +138,17 @@ def description(model, table, token: str):
     return root
 
 
-def build_description(model_identifier: str, sources) -> ElementTree.Element:
-    """``sources/buildDescription.xml``: how an importer compiles the source FMU."""
+def build_description(model_identifier: str, sources, definitions=None) -> ElementTree.Element:
+    """``sources/buildDescription.xml``: how an importer compiles the source FMU, with the
+    preprocessor ``definitions`` the shipped binaries were compiled with."""
     root = ElementTree.Element("fmiBuildDescription", fmiVersion="3.0")
     configuration = ElementTree.SubElement(root, "BuildConfiguration",
                                            modelIdentifier=model_identifier)
     files = ElementTree.SubElement(configuration, "SourceFileSet", language="C99")
     for name in sources:
         ElementTree.SubElement(files, "SourceFile", name=name)
+    for name, value in (definitions or {}).items():
+        ElementTree.SubElement(files, "PreprocessorDefinition", name=name, value=str(value))
     return root
 
 

@@ -5,6 +5,8 @@
 #ifndef CVFMU_FMI3_H
 #define CVFMU_FMI3_H
 
+#include "cvfmu_fmu.h"
+
 typedef struct cvfmu_fmi3_variable {
     const char *name;
     int type;       /* enum cvfmu_type */
@@ -19,6 +21,6 @@ typedef struct cvfmu_fmi3_table {
     const int *rows;   /* value references of the FMI 2.0 table */
 } cvfmu_fmi3_table;
 
-extern const cvfmu_fmi3_table CVFMU_FMI3;
+extern CVFMU_INTERNAL const cvfmu_fmi3_table CVFMU_FMI3;   /* (cvfmu_fmu.h) */
 
 #endif

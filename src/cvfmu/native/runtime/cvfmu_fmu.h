@@ -43,6 +43,15 @@ typedef struct cvfmu_fmu {
     const char *const *speed_names;        /* n */
 } cvfmu_fmu;
 
-extern const cvfmu_fmu CVFMU_FMU;
+/* Data the files of one FMU share and never export: hidden, so that the sources link into a
+ * shared library as they are (cc -shared sources/*.c -lm: no -fPIC needed where the compiler
+ * makes position-independent executables by default). */
+#if defined(__GNUC__) && !defined(_WIN32) && !defined(__CYGWIN__)
+#define CVFMU_INTERNAL __attribute__((visibility("hidden")))
+#else
+#define CVFMU_INTERNAL
+#endif
+
+extern CVFMU_INTERNAL const cvfmu_fmu CVFMU_FMU;
 
 #endif
