@@ -87,7 +87,7 @@ class Platform:
 PLATFORMS = {
     "linux64": Platform({2: "linux64", 3: "x86_64-linux"}, ".so"),
     "win64": Platform({2: "win64", 3: "x86_64-windows"}, ".dll", "x86_64-w64-mingw32-gcc",
-                      ("-static-libgcc",),
+                      ("-static-libgcc", "-s"),
                       "MinGW-w64 (Debian: apt-get install gcc-mingw-w64-x86-64)"),
 }
 #: what the native runtime implements (the Python FMU offers more)
