@@ -1,5 +1,6 @@
 """Shared fixtures: runs that several tests read are made once per session."""
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -66,6 +67,16 @@ NATIVE_MODELS = {"Pendulum": (_MODELS / "benchmarks" / "pendulum.py", None),
                  "TricycleSym": (_MODELS / "tricycle.py", None)}
 #: native FMUs only some tests use (not built by test_native's comparisons)
 MORE_NATIVE_MODELS = {"Andrews": (_MODELS / "benchmarks" / "andrews.py", None)}
+#: the native FMUs built with a win64 binary too where MinGW-w64 is installed (one build serves
+#: the Windows tests and the others)
+WINDOWS_TOO = ("FourBar",)
+
+
+@pytest.fixture(scope="session")
+def derivation_cache(tmp_path_factory):
+    """A fresh derivation cache (CVFMU_CACHE) for the session's FMU builds: the Python and the
+    native FMU of one model file derive it once (the cache is keyed by the model's content)."""
+    return tmp_path_factory.mktemp("derivation_cache")
 
 
 @pytest.fixture(scope="session")
@@ -80,17 +91,19 @@ def native_toolchain():
 
 
 @pytest.fixture(scope="session")
-def native_fmu(tmp_path_factory, native_toolchain):
-    """``native_fmu(name, fmi=2, platforms="linux64")``: the native FMU ``name`` (of
-    :data:`NATIVE_MODELS` or :data:`MORE_NATIVE_MODELS`) for FMI ``fmi`` with the binaries of
-    ``platforms``, built by the command line on first use into a fresh folder with a fresh
-    cache, once per test process. Skips where the native build cannot run
-    (:func:`native_toolchain`)."""
-    env = {**os.environ, "CVFMU_CACHE": str(tmp_path_factory.mktemp("native_cache"))}
+def native_fmu(tmp_path_factory, native_toolchain, derivation_cache):
+    """``native_fmu(name, fmi=2)``: the native FMU ``name`` (of :data:`NATIVE_MODELS` or
+    :data:`MORE_NATIVE_MODELS`) for FMI ``fmi``, built by the command line on first use into a
+    fresh folder with the session's derivation cache, once per test process; with a win64
+    binary beside the linux64 one for :data:`WINDOWS_TOO` where MinGW-w64 is installed.
+    Skips where the native build cannot run (:func:`native_toolchain`)."""
+    env = {**os.environ, "CVFMU_CACHE": str(derivation_cache)}
     built = {}
+    windows = shutil.which("x86_64-w64-mingw32-gcc") is not None
 
-    def build(name, fmi=2, platforms="linux64"):
-        key = (name, fmi, platforms)
+    def build(name, fmi=2):
+        platforms = "linux64,win64" if windows and name in WINDOWS_TOO else "linux64"
+        key = (name, fmi)
         if key not in built:
             dest = tmp_path_factory.mktemp(f"native{fmi}")
             path, rename = {**NATIVE_MODELS, **MORE_NATIVE_MODELS}[name]
@@ -111,8 +124,9 @@ def native_fourbar(native_fmu):
 
 
 @pytest.fixture(scope="session")
-def model_fmus(tmp_path_factory):
-    """The model files built by the command line into a fresh folder, with a fresh cache."""
+def model_fmus(tmp_path_factory, derivation_cache):
+    """The model files built by the command line into a fresh folder, with the session's
+    derivation cache."""
     dest = tmp_path_factory.mktemp("model_fmus")
     models = Path(__file__).resolve().parent.parent / "models"
     # the benchmarks whose derivation takes seconds, not minutes (NFourBar's N = 40 is a scene
@@ -120,7 +134,7 @@ def model_fmus(tmp_path_factory):
     quick = ("pendulum", "andrews", "caraxis", "bricard")
     files = sorted(str(p) for p in [*models.glob("*.py"),
                                     *(models / "benchmarks" / f"{b}.py" for b in quick)])
-    env = {**os.environ, "CVFMU_CACHE": str(tmp_path_factory.mktemp("cache"))}
+    env = {**os.environ, "CVFMU_CACHE": str(derivation_cache)}
     subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", *files, "--dest", str(dest)],
                    check=True, env=env)
     return {p.stem: p for p in dest.glob("*.fmu")}

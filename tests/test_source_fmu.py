@@ -69,12 +69,16 @@ def test_the_source_list_names_every_c_file_shipped(shipped, fmi):
 
 @pytest.mark.parametrize("fmi", sorted(FOLDERS))
 def test_plain_cc_builds_the_sources_in_an_empty_folder(shipped, fmi, tmp_path):
-    """``cc -shared sources/*.c -lm`` and nothing else, in a folder cvfmu never saw."""
+    """``cc -shared sources/*.c -lm`` and nothing else, in a folder cvfmu never saw: equal
+    to the shipped binary to rounding; with the shipped binary's definition (FMI 2.0, whose
+    model description cannot carry it), bit for bit."""
     fmu, reference = shipped[fmi]
     compiler = shutil.which("cc") or shutil.which("gcc")
     results = {}
-    for label, flags in (("plain", []), ("defined", [
-            f"-D{k}={v}" for k, v in _definitions(fmu, fmi).items()])):
+    builds = {"plain": []}
+    if fmi == 2:  # (FMI 3.0's definitions: fmpy's build of its build description, below)
+        builds["defined"] = [f"-D{k}={v}" for k, v in _definitions(fmu, fmi).items()]
+    for label, flags in builds.items():
         folder = _unzipped_without_binaries(fmu, tmp_path / label)
         (folder / "binaries" / FOLDERS[fmi]).mkdir(parents=True)
         target = f"binaries/{FOLDERS[fmi]}/FourBar.so"
@@ -84,7 +88,8 @@ def test_plain_cc_builds_the_sources_in_an_empty_folder(shipped, fmi, tmp_path):
     for n in NAMES:
         scale = np.max(np.abs(reference[n]))
         assert np.max(np.abs(results["plain"][n] - reference[n])) <= 1e-12 * scale, n
-        np.testing.assert_array_equal(results["defined"][n], reference[n])
+        if "defined" in results:
+            np.testing.assert_array_equal(results["defined"][n], reference[n])
     assert np.ptp(reference["q1"]) > 1.0  # the crank turned: the run did something
 
 
@@ -93,6 +98,8 @@ def test_fmpys_build_compiles_the_fmi3_source_fmu_from_its_build_description(shi
     from fmpy.build import build_platform_binary
 
     fmu, reference = shipped[3]
+    # the build description carries the definition the shipped binaries were compiled with
+    assert _definitions(fmu, 3) == _definitions(shipped[2][0], 2)
     folder = _unzipped_without_binaries(fmu, tmp_path / "fmu")
     build_platform_binary(folder,
                           cmake_options={"CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm"})

@@ -27,11 +27,20 @@ def fresh_venv(tmp_path_factory, native_toolchain):
     """(the fresh venv's python, the wheel): the wheel of this checkout installed alone."""
     where = tmp_path_factory.mktemp("wheel")
     env = _env(where)
-    subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "-q",
+    # from a copy of what a source distribution holds: setuptools' build/ folder in the
+    # checkout keeps files from earlier builds, which would make their way into the wheel
+    source = where / "source"
+    for name in ("pyproject.toml", "README.md", "LICENSE"):
+        (source / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(ROOT / name, source / name)
+    shutil.copytree(ROOT / "src", source / "src", ignore=shutil.ignore_patterns(
+        "__pycache__", "*.egg-info"))
+    subprocess.run([sys.executable, "-m", "pip", "wheel", str(source), "--no-deps", "-q",
                     "-w", str(where)], check=True, capture_output=True, env=env)
     (wheel,) = where.glob("cvfmu-*.whl")
     venv = where / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, env=env)
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True,
+                   env=env)
     python = venv / "bin" / "python"
     subprocess.run([sys.executable, "-m", "pip", "--python", str(python), "install", "-q",
                     "--no-deps", "--no-index", str(wheel)], check=True, capture_output=True,
@@ -40,16 +49,18 @@ def fresh_venv(tmp_path_factory, native_toolchain):
                               "get_paths()['purelib'])"], check=True, capture_output=True,
                              text=True, env=env).stdout.strip()
     Path(purelib, "test-dependencies.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    return python, wheel
+    return python, wheel, env
 
 
-def _env(tmp_path):
+def _env(where):
+    """The environment of a user's shell: no checkout on the path, a derivation cache of
+    this session's own."""
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    return {**env, "CVFMU_CACHE": str(tmp_path / "cache")}
+    return {**env, "CVFMU_CACHE": str(where / "cache")}
 
 
 def test_the_wheel_carries_the_runtime_sources(fresh_venv):
-    _, wheel = fresh_venv
+    _, wheel, _ = fresh_venv
     names = set(zipfile.ZipFile(wheel).namelist())
     runtime = ROOT / "src" / "cvfmu" / "native" / "runtime"
     expected = {f"cvfmu/native/runtime/{p.name}" for p in runtime.iterdir()
@@ -64,16 +75,16 @@ def test_an_installed_wheel_builds_a_native_fmu_in_an_empty_folder(fresh_venv, t
     from rest at the horizontal) and its length, and reaches the bottom after a quarter
     period, T/4 = sqrt(L/g) K(1/2) for a release from 90 degrees (K the complete elliptic
     integral of the first kind)."""
-    python, _ = fresh_venv
+    python, _, env = fresh_venv
     work = tmp_path / "empty"
     work.mkdir()
     shutil.copyfile(ROOT / "models" / "benchmarks" / "pendulum.py", work / "pendulum.py")
     where = subprocess.run([str(python), "-c", "import cvfmu; print(cvfmu.__file__)"],
-                           cwd=work, env=_env(tmp_path), check=True, capture_output=True,
+                           cwd=work, env=env, check=True, capture_output=True,
                            text=True).stdout
     assert Path(where).is_relative_to(python.parent.parent)  # the wheel's, not the checkout's
     done = subprocess.run([str(python.parent / "cvfmu"), "build", "--native", "--fmi", fmi,
-                           "pendulum.py", "--dest", "out"], cwd=work, env=_env(tmp_path),
+                           "pendulum.py", "--dest", "out"], cwd=work, env=env,
                           capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     fmu = work / "out" / "Pendulum.fmu"

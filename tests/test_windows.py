@@ -60,7 +60,8 @@ def wine(mingw, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def windows_fourbar(native_fmu, mingw):
-    return native_fmu("FourBar", 2, "linux64,win64")
+    """The FMI 2.0 FourBar, which conftest builds with its win64 binary where MinGW-w64 is."""
+    return native_fmu("FourBar", 2)
 
 
 def _is_pe32_plus(path):
@@ -81,7 +82,7 @@ def _imports(path):
 @pytest.mark.parametrize("fmi, folder", [(2, "win64"), (3, "x86_64-windows")])
 def test_the_win64_dll_is_pe32_plus_and_imports_only_the_c_runtime_and_kernel32(
         native_fmu, mingw, tmp_path, fmi, folder):
-    fmu = native_fmu("FourBar", fmi, "linux64,win64")
+    fmu = native_fmu("FourBar", fmi)  # (with its win64 binary: conftest.WINDOWS_TOO)
     with zipfile.ZipFile(fmu) as archive:
         archive.extractall(tmp_path)
     dll = tmp_path / "binaries" / folder / "FourBar.dll"
