@@ -18,6 +18,7 @@ fmus: $(STAMP)
 	$(BIN)/cvfmu build models/*.py models/benchmarks/*.py --dest fmus
 	@if command -v cmake >/dev/null && (command -v cc || command -v gcc) >/dev/null; then \
 	  $(BIN)/cvfmu build --native models/fourbar.py --name FourBar --dest fmus/native && \
+	  $(BIN)/cvfmu build --native --fmi 3 models/fourbar.py --name FourBar --dest fmus/native/fmi3 && \
 	  $(BIN)/cvfmu build --native models/tricycle.py models/slider_crank.py \
 	    models/rolling_disk.py models/benchmarks/pendulum.py models/benchmarks/andrews.py \
 	    models/benchmarks/caraxis.py models/benchmarks/bricard.py --dest fmus/native; \

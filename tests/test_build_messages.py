@@ -59,3 +59,36 @@ def test_a_failed_compilation_shows_the_compilers_log(tmp_path, native_toolchain
     assert "compiling the native Pendulum (pendulum.py) failed" in done.stderr
     assert "the compiler's log:" in done.stderr
     assert "not_a_number" in done.stderr  # the compiler's own complaint, from its log
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["--native", "--platforms", "linux64,mac"],
+     "unknown platform mac: the native platforms are linux64, win64"),
+    (["--platforms", "win64"], "--platforms chooses the binaries of native FMUs: add --native"),
+])
+def test_a_platform_mistake_is_one_line_naming_it(tmp_path, args, expected):
+    done = cvfmu("build", *args, str(ROOT / "models/benchmarks/pendulum.py"), "--dest",
+                 str(tmp_path))
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode != 0 and len(lines) == 1, done.stderr
+    assert lines[0].startswith(f"cvfmu build: {expected}")
+    assert not list(tmp_path.iterdir())  # refused before anything was built
+
+
+def test_win64_without_mingw_says_what_to_install(tmp_path, native_toolchain):
+    """A PATH without MinGW-w64's compiler (and everything else the build needs kept)."""
+    import os
+    import shutil
+
+    bin_dir = tmp_path / "bin"
+    bin_dir.mkdir()
+    for tool in ("cc", "gcc", "cmake"):
+        if shutil.which(tool):
+            (bin_dir / tool).symlink_to(shutil.which(tool))
+    env = {**os.environ, "PATH": f"{bin_dir}{os.pathsep}{Path(sys.executable).parent}"}
+    done = cvfmu("build", "--native", "--platforms", "linux64,win64",
+                 str(ROOT / "models/benchmarks/pendulum.py"), "--dest", str(tmp_path / "out"),
+                 env=env)
+    assert done.returncode != 0
+    assert "the win64 binary needs x86_64-w64-mingw32-gcc: install MinGW-w64 (Debian: " \
+           "apt-get install gcc-mingw-w64-x86-64)" in done.stderr

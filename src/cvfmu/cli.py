@@ -28,6 +28,9 @@ def _build(args) -> int:
                                    fmi_version=args.fmi, platforms=platforms)
             print(f"built {fmu}")
         return 0
+    if args.platforms != "linux64":
+        raise CvfmuError("--platforms chooses the binaries of native FMUs: add --native (a "
+                         "Python FMU runs wherever its host's Python does)")
     if args.models:  # model files: one FMU each, from its generated code
         dest = Path(args.dest or ".")
         for model in args.models:
