@@ -29,6 +29,7 @@ from xml.etree import ElementTree
 from ..errors import CvfmuError
 from ..fmi import description, interface
 from ..fmi.documentation import add_documentation
+from . import fmi3
 
 RUNTIME = Path(__file__).resolve().parent / "runtime"
 #: the runtime's files, every one in runtime/ (the FMI headers come from fmpy's copy of the
@@ -41,7 +42,6 @@ FMU_TABLE = "fmu_table.c"
 VERSION_HEADER = "cvfmu_fmi_version.h"
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
-FMI_HEADERS = FMI2_HEADERS  # (the name other modules know)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,7 +57,7 @@ class FmiVersion:
 #: FMI 3.0 adds its binding (cvfmu_fmi3.c, over the FMI 2.0 machinery) and its variable table
 FMI_VERSIONS = {2: FmiVersion(FMI2_HEADERS),
                 3: FmiVersion(FMI2_HEADERS + FMI3_HEADERS, ("cvfmu_fmi3.c",),
-                              (MODEL_SOURCE, FMU_TABLE, "fmi3_table.c"))}
+                              (MODEL_SOURCE, FMU_TABLE, fmi3.TABLE_SOURCE))}
 
 
 def fmi_sources(fmi_version: int) -> tuple:
@@ -311,7 +311,6 @@ def build_native_fmu(model, dest: Path, name: str | None = None, verbose: bool =
     or 3; ``platforms`` the binaries it carries (names of :data:`PLATFORMS`). The compiler's
     log is shown with ``verbose``, and in full in the error of a failed compilation."""
     from ..symbolic import compile_model, load_model_file
-    from . import fmi3
     from .ccode import generated_c_path
 
     if fmi_version not in FMI_VERSIONS:
@@ -352,7 +351,7 @@ def build_native_fmu(model, dest: Path, name: str | None = None, verbose: bool =
             (sources / "buildDescription.xml").write_bytes(description.to_bytes(
                 fmi3.build_description(model.name, fmi_sources(3),
                                        {"CVFMU_FUSED_TRSM": int(trsm_fused())})))
-            (sources / fmi3.TABLE_SOURCE).write_text(fmi3.c_table(table))
+            (sources / fmi3.TABLE_SOURCE).write_text(fmi3.c_table(table, TYPES))
         (unzipped / "modelDescription.xml").write_bytes(description.to_bytes(root))
         for source in fmi_sources(fmi_version):
             if (RUNTIME / source).exists():

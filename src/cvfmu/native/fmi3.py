@@ -17,8 +17,6 @@ from ..fmi.annotation import annotate
 from ..fmi.interface import BASE_UNITS, OUTPUT, PARAMETER
 
 TYPES = {float: "Float64", int: "Int32", bool: "Boolean", str: "String"}
-C_TYPES = {float: "CVFMU_TYPE_REAL", int: "CVFMU_TYPE_INTEGER", bool: "CVFMU_TYPE_BOOLEAN",
-           str: "CVFMU_TYPE_STRING"}
 LOG_CATEGORIES = (("logStatusWarning", "Log messages with fmi3Warning status."),
                   ("logStatusDiscard", "Log messages with fmi3Discard status."),
                   ("logStatusError", "Log messages with fmi3Error status."),
@@ -152,12 +150,13 @@ def build_description(model_identifier: str, sources, definitions=None) -> Eleme
     return root
 
 
-def c_table(table) -> str:
-    """``fmi3_table.c``: the FMI 3.0 variables as rows of the FMI 2.0 table."""
+def c_table(table, c_types: dict) -> str:
+    """``fmi3_table.c``: the FMI 3.0 variables as rows of the FMI 2.0 table; ``c_types`` the
+    C type of each Python kind (the FMI 2.0 table's, :data:`cvfmu.native.build.TYPES`)."""
     found = variables(table)
     rows, entries = [], []
     for v in found:
-        entries.append(f'    {{"{v.name}", {C_TYPES[v.kind]}, {int(not v.rows)}, {len(rows)}, '
+        entries.append(f'    {{"{v.name}", {c_types[v.kind]}, {int(not v.rows)}, {len(rows)}, '
                        f'{len(v.rows)}}},')
         rows.extend(v.rows)
     return "\n".join([
