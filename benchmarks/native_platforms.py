@@ -24,7 +24,9 @@ sys.path.insert(0, str(ROOT / "src"))
 MODELS = {"FourBar": (ROOT / "models" / "fourbar.py", "FourBar", 100.0, 0.1, {}),
           "SliderCrank": (ROOT / "models" / "slider_crank.py", None, 4.0, 0.05,
                           {"torque": 0.5}),
-          "Andrews": (ROOT / "models" / "benchmarks" / "andrews.py", None, 0.03, 1e-3, {})}
+          "Andrews": (ROOT / "models" / "benchmarks" / "andrews.py", None, 0.03, 1e-3, {}),
+          # (its derivation takes half a minute of CPU: measured here, not in the tests)
+          "Bicycle": (ROOT / "models" / "benchmarks" / "bicycle.py", None, 1.0, 0.01, {})}
 
 
 def build(model, rename, fmi, dest, platforms="linux64"):
