@@ -185,3 +185,31 @@ def test_saved_states_replay_the_same_motion_and_a_refused_step_keeps_the_state(
                for s, m in host.log), host.log
     fmu.terminate()
     fmu.freeInstance()
+
+
+def test_no_call_crashes_on_a_null_instance_and_a_wrong_kind_is_refused(native_fmu, tmp_path):
+    """Every function checks its instance (NULL: fmi3Error, nothing touched); model exchange,
+    scheduled execution and a wrong instantiation token give no instance, with a log line."""
+    with zipfile.ZipFile(native_fmu("SliderCrank", 3)) as archive:
+        archive.extractall(tmp_path)
+    lib = ctypes.CDLL(str(tmp_path / "binaries" / "x86_64-linux" / "SliderCrank.so"))
+    null = ctypes.c_void_p(None)
+    assert lib.fmi3DoStep(null, ctypes.c_double(0.0), ctypes.c_double(0.1), ctypes.c_bool(True),
+                          None, None, None, None) == 3
+    assert lib.fmi3EnterInitializationMode(null, False, ctypes.c_double(0), ctypes.c_double(0),
+                                           False, ctypes.c_double(0)) == 3
+    assert lib.fmi3GetFloat64(null, None, ctypes.c_size_t(0), None, ctypes.c_size_t(0)) == 3
+    lib.fmi3FreeInstance(null)  # does nothing
+    said = []
+    log_type = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_int, ctypes.c_char_p,
+                                ctypes.c_char_p)
+    log = log_type(lambda env, status, category, message: said.append(message.decode()))
+    lib.fmi3InstantiateModelExchange.restype = ctypes.c_void_p
+    lib.fmi3InstantiateCoSimulation.restype = ctypes.c_void_p
+    assert not lib.fmi3InstantiateModelExchange(b"me", b"{token}", None, False, False, None,
+                                                log)
+    assert not lib.fmi3InstantiateCoSimulation(b"cs", b"{not this FMU's}", None, False, False,
+                                               False, False, None, ctypes.c_size_t(0), None,
+                                               log, None)
+    assert any("co-simulation FMU only (no model exchange)" in m for m in said), said
+    assert any("does not match" in m and "{not this FMU's}" in m for m in said), said
