@@ -1,8 +1,8 @@
 """Windows binaries beside the Linux ones (`cvfmu build --native --platforms linux64,win64`),
-cross-compiled with MinGW-w64 and checked by running them: the tests' C host
-(tests/c_host/fmi2_host.c), cross-compiled the same way, loads the win64 DLL under Wine and
-steps the four-bar 100 s; the same host compiled for Linux steps the linux64 binary of the
-same FMU. The two C libraries' sin and cos differ in the last bits (msvcrt's against glibc's),
+cross-compiled with MinGW-w64 and checked by running them: the tests' C hosts
+(tests/c_host/fmi2_host.c and fmi3_host.c), cross-compiled the same way, load the DLL under
+Wine and step the four-bar 100 s; the same hosts compiled for Linux step the Linux binary of
+the same FMU. The two C libraries' sin and cos differ in the last bits (msvcrt's against glibc's),
 so the outputs agree to rounding, 1e-12 relative, not bit for bit.
 
 Runs where MinGW-w64 and Wine are installed (`.ci/run` installs them with apt-get); skips
@@ -58,12 +58,6 @@ def wine(mingw, tmp_path_factory):
         subprocess.run([str(server), "-k"], env=env, capture_output=True, timeout=60)
 
 
-@pytest.fixture(scope="module")
-def windows_fourbar(native_fmu, mingw):
-    """The FMI 2.0 FourBar, which conftest builds with its win64 binary where MinGW-w64 is."""
-    return native_fmu("FourBar", 2)
-
-
 def _is_pe32_plus(path):
     """PE32+ from the bytes: 'MZ', the PE signature at e_lfanew, optional-header magic 0x20b."""
     data = Path(path).read_bytes()
@@ -102,29 +96,36 @@ def test_the_win64_dll_is_pe32_plus_and_imports_only_the_c_runtime_and_kernel32(
 
 @pytest.fixture(scope="module")
 def hosts(mingw, tmp_path_factory):
-    """The C host for Linux and for Windows, from one source."""
+    """FMI version -> the C host for Linux and for Windows, each from one source."""
     folder = tmp_path_factory.mktemp("hosts")
     compiler = shutil.which("cc") or shutil.which("gcc")
-    subprocess.run([compiler, "-O1", "-Wall", "-Werror", f"-I{HEADERS}", "-o",
-                    str(folder / "fmi2_host"), str(SOURCE), "-ldl"], check=True)
-    # MinGW's own printf: %.17g printed as glibc prints it
-    subprocess.run([MINGW, "-O1", "-Wall", "-Werror", "-D__USE_MINGW_ANSI_STDIO=1",
-                    f"-I{HEADERS}", "-o", str(folder / "fmi2_host.exe"), str(SOURCE)],
-                   check=True)
-    return folder / "fmi2_host", folder / "fmi2_host.exe"
+    built = {}
+    for fmi, source in ((2, SOURCE), (3, SOURCE.with_name("fmi3_host.c"))):
+        linux, windows = folder / source.stem, folder / f"{source.stem}.exe"
+        subprocess.run([compiler, "-O1", "-Wall", "-Werror", f"-I{HEADERS}", "-o", str(linux),
+                        str(source), "-ldl"], check=True)
+        # MinGW's own printf: %.17g printed as glibc prints it
+        subprocess.run([MINGW, "-O1", "-Wall", "-Werror", "-D__USE_MINGW_ANSI_STDIO=1",
+                        f"-I{HEADERS}", "-o", str(windows), str(source)], check=True)
+        built[fmi] = linux, windows
+    return built
 
 
-@pytest.mark.parametrize("integrator", ["kutta_merson", "DOP853"])
+@pytest.mark.parametrize("fmi, integrator", [(2, "kutta_merson"), (2, "DOP853"),
+                                             (3, "kutta_merson"), (3, "DOP853")])
 def test_the_win64_dll_under_wine_runs_the_fourbar_as_the_linux64_binary(
-        windows_fourbar, hosts, wine, tmp_path, integrator):
-    md = read_model_description(str(windows_fourbar))
+        native_fmu, hosts, wine, tmp_path, fmi, integrator):
+    """FMI 2.0: binaries/win64 against binaries/linux64 through tests/c_host/fmi2_host.c;
+    FMI 3.0: binaries/x86_64-windows against binaries/x86_64-linux through fmi3_host.c."""
+    fmu = native_fmu("FourBar", fmi)  # (with its win64 binary: conftest.WINDOWS_TOO)
+    md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     folder = tmp_path / "fmu"
-    with zipfile.ZipFile(windows_fourbar) as archive:
+    with zipfile.ZipFile(fmu) as archive:
         archive.extractall(folder)
     arguments = [md.coSimulation.modelIdentifier, md.guid, "0.1", "1000",
                  f"text:{vr['integrator']}={integrator}", *[f"get:{vr[n]}" for n in NAMES]]
-    linux_host, windows_host = hosts
+    linux_host, windows_host = hosts[fmi]
     on_linux = subprocess.run([str(linux_host), str(folder), *arguments], capture_output=True,
                               text=True, timeout=300)
     binary, env = wine
