@@ -1,6 +1,7 @@
 """How far apart the native FMU's builds are: FMI 3.0 against FMI 2.0, the win64 DLL under
 Wine against the linux64 binary, a plain compile of the shipped sources against the shipped
-binary (the numbers docs/native.md quotes; the tests hold the bounds).
+binary, the four-bar chain in ecos (FMI 3.0) and as an fmucontainer container against the
+chain in fmpy (the numbers docs/native.md and docs/hosts.md quote; the tests hold the bounds).
 
     .venv/bin/python benchmarks/native_platforms.py
 
@@ -72,6 +73,7 @@ def main():
                       f"{worst[1]:.2g} ({worst[0]})")
         plain_compile(built["FourBar"][1], tmp)
         windows_under_wine(built["FourBar"][0], tmp)
+        hosts(*built["FourBar"], tmp)
 
 
 def plain_compile(fmu, tmp):
@@ -130,6 +132,68 @@ def windows_under_wine(fmu, tmp):
     server = Path(wine).with_name("wineserver")
     if server.exists():
         subprocess.run([str(server), "-k"], env=env, capture_output=True)
+
+
+def hosts(two, three, tmp):
+    """The four-bar PI chain (scenarios/chains/fourbar_pi) in ecos with the FMI 3.0 FourBar and
+    as fmucontainer's container in fmpy, against the FMI 2.0 chain in cvfmu's fmpy master (as
+    tests/test_hosts.py builds them; the ecos chains without the q, u start bindings, which
+    FMI 3.0's arrays q_0, u_0 cannot take)."""
+    import dataclasses
+    import re
+
+    from cvfmu.chains import engines, ssp as chains
+    from cvfmu.fmi.build import BUILT_IN, build_unit
+
+    kind, target, experiment = BUILT_IN["SpeedController"]
+    controller = build_unit("SpeedController", kind, target, experiment, tmp / "controller")
+    source = tmp / "chain"
+    source.mkdir()
+    ssd = (ROOT / "scenarios/chains/fourbar_pi/SystemStructure.ssd").read_text()
+    (source / "SystemStructure.ssd").write_text(
+        re.sub(r'\s*<ssv:Parameter name="[qu]\d_0">.*?</ssv:Parameter>', "", ssd))
+
+    def packed(chain_source, fourbar, name):
+        folder = tmp / name
+        folder.mkdir()
+        shutil.copyfile(fourbar, folder / "FourBar.fmu")
+        shutil.copyfile(controller, folder / "SpeedController.fmu")
+        return chains.pack(chain_source, folder, folder / "fourbar_pi.ssp")
+
+    chain = chains.load(packed(source, two, "ecos2"))
+    reference = engines.run(chain, "fmpy")
+    for label, path in (("FMI 3.0", packed(source, three, "ecos3")), ("FMI 2.0", chain.path)):
+        mine = engines.run(dataclasses.replace(chain, path=path), "ecos")
+        gap = max((float(np.max(np.abs(mine[k] - reference[k]))), k) for k in reference.values)
+        print(f"ecos with the {label} FourBar vs the FMI 2.0 chain in fmpy: largest difference "
+              f"{gap[0]:.2g} ({gap[1]})")
+    from fmu_manipulation_toolbox.assembly import AssemblyNode
+
+    chain = chains.load(packed(ROOT / "scenarios/chains/fourbar_pi", two, "container"))
+    reference = engines.run(chain, "fmpy")
+    work = tmp / "assembly"
+    work.mkdir()
+    node = AssemblyNode("fourbar_pi.fmu", step_size=chain.step, auto_link=False,
+                        auto_input=False, auto_output=False)
+    files = {}
+    for c in chain.components.values():
+        files[c.name] = Path(c.source).name
+        shutil.copyfile(c.fmu, work / files[c.name])
+        node.add_fmu(files[c.name])
+        for name, value in c.bindings.items():
+            node.add_start_value(files[c.name], name,
+                                 str(int(value)) if isinstance(value, bool) else repr(value))
+    for link in chain.connections:
+        node.add_link(files[link.start[0]], link.start[1], files[link.end[0]], link.end[1])
+    for element, variable in chain.recorded():
+        node.add_output(files[element], variable, f"{element}_{variable}")
+    node.make_fmu(work)
+    result = simulate_fmu(str(work / "fourbar_pi.fmu"), stop_time=chain.stop_time,
+                          output_interval=chain.step)
+    gap = max((float(np.max(np.abs(result[k.replace(".", "_")][1:] - reference[k]))), k)
+              for k in reference.values)
+    print(f"fmucontainer's container of the FMI 2.0 chain in fmpy vs the chain in fmpy: "
+          f"largest difference {gap[0]:.2g} ({gap[1]})")
 
 
 if __name__ == "__main__":
