@@ -114,9 +114,10 @@ def test_the_fmu_exports_the_fmi3_api_only(native_fmu, tmp_path):
 
 
 @pytest.mark.parametrize("start, expected", [
-    ({"r": -1.0}, "variable r must be positive, got -1"),
-    ({"method": "bogus"}, "variable method must be one of none, reimpose, baumgarte"),
-    ({"torque": float("nan")}, "variable torque must be finite, got nan"),
+    ({"r": -1.0}, "parameter `r` must be positive [m], got -1"),
+    ({"method": "bogus"}, "parameter `method` must be one of none, baumgarte, reimpose, got "
+                          "'bogus'"),
+    ({"torque": float("nan")}, "input `torque` must be finite, got nan"),
 ])
 def test_bad_values_raise_in_fmpys_defaults_naming_the_variable(native_fmu, start, expected,
                                                                  capfd):
