@@ -63,6 +63,11 @@ def study_spec(s: scenarios.Scenario, raw: dict) -> dict:
     """The [study] table of a scenario with defaults filled in, checked."""
     where = f"{s.path}: study"
     spec = {**DEFAULTS, **raw}
+    for key, option in (("methods", "method"), ("integrators", "integrator")):
+        allowed = _choices(s.fmu, option)
+        if key not in raw and allowed:  # a default the FMU lacks (a native FMU has no
+            # Radau) is no problem of the scene's: the defaults it has, or all its choices
+            spec[key] = [x for x in DEFAULTS[key] if x in allowed] or allowed
     problems = [f"{where}: unknown key `{k}`; expected one of {', '.join(DEFAULTS)}"
                 for k in raw if k not in DEFAULTS]
     for key in ("methods", "integrators", "rtols"):
