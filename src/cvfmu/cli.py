@@ -171,7 +171,11 @@ def _study(args) -> int:
     if args.regenerate:
         for path in args.scenarios:
             row = json.loads(open(path).read())
-            again = study.run_point(row, f"{args.results}/study/references")
+            if row.get("chain"):  # a chain's run (cvfmu tune CHAIN.ssp)
+                from .chains import tune as runner
+            else:
+                runner = study
+            again = runner.run_point(row, f"{args.results}/study/references")
             print(json.dumps(study.table_rows([again])[0]))  # study.csv's columns
         return 0
     failures = 0
@@ -194,15 +198,44 @@ def _study(args) -> int:
     return 1 if failures else 0
 
 
+def _names(text):
+    return [x.strip() for x in text.split(",") if x.strip()] if text else None
+
+
+def _numbers(text):
+    """A comma list of numbers; a word that is not one is kept, for the check to name."""
+    def number(x):
+        try:
+            return float(x)
+        except ValueError:
+            return x
+    return [number(x) for x in _names(text)] if text else None
+
+
 def _tune(args) -> int:
     from .scenes import tune
 
     failures = 0
+    space = {"methods": _names(args.methods), "integrators": _names(args.integrators),
+             "rtols": _numbers(args.rtols)}
     for path in args.scenarios:
+        options = dict(cost_kind=args.cost, repeats=args.repeats, workers=args.workers,
+                       scheduler=args.scheduler, space=space)
         try:
-            summary = tune.run_tune(path, args.results, args.fmus, targets=args.target,
-                                    cost_kind=args.cost, repeats=args.repeats,
-                                    workers=args.workers, scheduler=args.scheduler)
+            if str(path).endswith(".ssp"):
+                from .chains import tune as chain_tune
+
+                summary = chain_tune.run_chain_tune(
+                    path, args.component, args.target, args.results, compare=args.compare,
+                    stop=args.stop, step=args.step, **options)
+            elif args.component or args.compare or args.stop or args.step:
+                print(f"{path}: --component, --compare, --stop and --step are for a chain "
+                      f"(.ssp); a scene's tuning takes its times from the scene",
+                      file=sys.stderr)
+                return 2
+            else:
+                summary = tune.run_tune(path, args.results, args.fmus, targets=args.target,
+                                        **options)
         except ScenarioError as exc:
             for line in exc.problems:
                 print(line, file=sys.stderr)
@@ -299,7 +332,8 @@ def make_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("tune", help="the cheapest method, integrator and tolerance that meet "
                                     "a scene's targets, proved in a fresh process")
     p.add_argument("scenarios", nargs="+", help="TOML scenario files (targets in a [tune] "
-                                                "table, or --target)")
+                                                "table, or --target), or .ssp chains "
+                                                "(with --component and --target)")
     p.add_argument("--target", action="append", default=None, metavar="NAME<=VALUE",
                    help="a bound on a measure of study.csv (err_KE<=1e-8, max_abs_V<=1e-10, "
                         "mescd>=8); repeat for several; replaces the [tune] table's targets")
@@ -314,6 +348,20 @@ def make_parser() -> argparse.ArgumentParser:
                    "RESULTS/tune/<scene>/ (default results)")
     p.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
     p.add_argument("--scheduler", default=None, help="a Dask scheduler address to run on")
+    p.add_argument("--methods", default=None, metavar="A,B", help="the methods searched "
+                   "(default: the [tune] table's, else the FMU's choices)")
+    p.add_argument("--integrators", default=None, metavar="A,B", help="the integrators "
+                   "searched (default: the [tune] table's, else the FMU's choices)")
+    p.add_argument("--rtols", default=None, metavar="LOOSEST,TIGHTEST",
+                   help="the tolerance range (default: the [tune] table's, else 1e-4,1e-13)")
+    p.add_argument("--component", default=None, help="for a chain: the component tuned")
+    p.add_argument("--compare", action="append", default=None, metavar="ELEMENT.VARIABLE",
+                   help="for a chain: a signal whose reference_error the targets bound "
+                        "(repeat for several; default: every connected output)")
+    p.add_argument("--stop", type=float, default=None, help="for a chain: the stop time "
+                   "(default: the .ssp's)")
+    p.add_argument("--step", type=float, default=None, help="for a chain: the communication "
+                   "step (default: the .ssp's)")
     p.set_defaults(func=_tune)
     p = sub.add_parser("host-env", help="print the environment a C/C++ host needs to load "
                                         "cvfmu's FMUs (eval \"$(cvfmu host-env)\")")

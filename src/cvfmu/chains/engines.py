@@ -71,12 +71,17 @@ def steps_of(chain: Chain, step: float | None, stop: float | None) -> tuple[floa
 
 
 def run(chain: Chain, engine: str, step: float | None = None,
-        stop: float | None = None) -> ChainResult:
-    """Run ``chain`` in ``engine``; a failed step ends the run with what was recorded."""
+        stop: float | None = None, also: list[tuple[str, str]] = ()) -> ChainResult:
+    """Run ``chain`` in ``engine``; a failed step ends the run with what was recorded.
+    ``also``: (element, variable) pairs recorded besides the Real outputs, of any type
+    (a component's counters, engine fmpy only)."""
     if engine not in ENGINES:
         raise EngineError(f"engine must be one of {', '.join(ENGINES)}, got {engine!r}")
+    if also and engine != "fmpy":
+        raise EngineError(f"engine {engine} records Real outputs only; {list(also)} need "
+                          f"engine fmpy")
     h, n = steps_of(chain, step, stop)
-    recorded = chain.recorded()
+    recorded = chain.recorded() + [p for p in also if p not in chain.recorded()]
     rows, times = [], []
     started = time.process_time()
     status = "ok"
@@ -181,7 +186,7 @@ def _run_fmpy(chain, h, n, recorded):
         for slave in slaves.values():
             slave.exitInitializationMode()
         transfer()
-        refs = [(slaves[e], chain.components[e].variables[v].valueReference) for e, v in recorded]
+        refs = [(slaves[e], chain.components[e].variables[v]) for e, v in recorded]
         for k in range(n):
             t = chain.start_time + k * h
             for name, slave in slaves.items():
@@ -192,7 +197,7 @@ def _run_fmpy(chain, h, n, recorded):
                     raise StepFailure(f"engine fmpy: {name}.doStep at t = {t!r} s failed "
                                       f"({exc}){said}; the run ends at t = {t!r} s") from None
             transfer()
-            yield chain.start_time + (k + 1) * h, [s.getReal([vr])[0] for s, vr in refs]
+            yield chain.start_time + (k + 1) * h, [_fmpy_get(s, v) for s, v in refs]
     finally:
         for slave in slaves.values():
             try:

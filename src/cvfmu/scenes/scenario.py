@@ -174,33 +174,21 @@ def tune_problems(s: "Scenario", table: dict) -> list[str]:
     it), one line each: unknown keys, wrong types, targets that do not parse or name no
     measure (with the likely spelling), a method or integrator the FMU lacks, a tolerance
     range that is not two positive numbers, loosest first."""
-    where = f"{s.path}: tune"
+    return space_problems(f"{s.path}: tune", table, measure_names(s),
+                          annotation.read(s.fmu)["choices"], s.fmu.name)
+
+
+def space_problems(where: str, table: dict, known: list[str], choices: dict,
+                   fmu_name: str, of: str = "a study of this scene") -> list[str]:
+    """The checks of :func:`tune_problems` for any tuning (a scene's, a chain's component's):
+    ``known`` the measures a target may name, ``choices`` the FMU's method and integrator
+    choices."""
     problems = _check_keys(where, table, TUNE_KEYS)
     good = _usable(table, TUNE_KEYS)
-    known = measure_names(s)
-    for text in good.get("targets", []):
-        try:
-            target = parse_target(text)
-        except ValueError as exc:
-            problems.append(f"{where}: key `targets`: {exc}")
-            continue
-        if target.measure not in known:
-            close = difflib.get_close_matches(target.measure, known, n=1)
-            hint = f"did you mean {close[0]!r}?" if close else \
-                f"the measures are {', '.join(known)}"
-            problems.append(f"{where}: key `targets`: {text!r} names no measure of a study of "
-                            f"this scene; {hint}")
-        elif (target.op == ">=") != (target.measure == "mescd"):
-            form = "mescd >= digits" if target.measure == "mescd" else \
-                f"{target.measure} <= bound"
-            problems.append(f"{where}: key `targets`: {text!r} must read {form}")
-        elif target.op == "<=" and target.bound <= 0:
-            problems.append(f"{where}: key `targets`: {text!r}: the bound must be positive "
-                            f"(an error's largest allowed value)")
+    problems += target_problems(where, good.get("targets", []), known, of)
     if "targets" in good and not good["targets"]:
         problems.append(f"{where}: key `targets` is empty: name at least one, such as "
                         f"'{known[0]} <= 1e-10'")
-    choices = annotation.read(s.fmu)["choices"]
     for key, option in (("methods", "method"), ("integrators", "integrator")):
         values = good.get(key)
         if values is None:
@@ -208,7 +196,7 @@ def tune_problems(s: "Scenario", table: dict) -> list[str]:
         allowed = choices.get(option, [])
         unknown = [x for x in values if allowed and x not in allowed]
         if not values or unknown:
-            problems.append(f"{where}: key `{key}` = {values!r}: {s.fmu.name}'s {option} "
+            problems.append(f"{where}: key `{key}` = {values!r}: {fmu_name}'s {option} "
                             f"choices are {', '.join(allowed)}")
     rtols = good.get("rtols")
     if rtols is not None and not (
@@ -220,6 +208,33 @@ def tune_problems(s: "Scenario", table: dict) -> list[str]:
     if resolution is not None and not 0 < resolution <= 1:
         problems.append(f"{where}: key `resolution` = {resolution!r} must be in (0, 1] "
                         f"decades (how close the search brackets the boundary)")
+    return problems
+
+
+def target_problems(where: str, texts: list, known: list[str],
+                    of: str = "a study of this scene") -> list[str]:
+    """Targets that do not parse or name no measure of ``known`` (the measures ``of`` a
+    run, in words), with the likely spelling, one line each."""
+    problems = []
+    for text in texts:
+        try:
+            target = parse_target(text)
+        except ValueError as exc:
+            problems.append(f"{where}: key `targets`: {exc}")
+            continue
+        if target.measure not in known:
+            close = difflib.get_close_matches(target.measure, known, n=1)
+            hint = f"did you mean {close[0]!r}?" if close else \
+                f"the measures are {', '.join(known)}"
+            problems.append(f"{where}: key `targets`: {text!r} names no measure of {of}; "
+                            f"{hint}")
+        elif (target.op == ">=") != (target.measure == "mescd"):
+            form = "mescd >= digits" if target.measure == "mescd" else \
+                f"{target.measure} <= bound"
+            problems.append(f"{where}: key `targets`: {text!r} must read {form}")
+        elif target.op == "<=" and target.bound <= 0:
+            problems.append(f"{where}: key `targets`: {text!r}: the bound must be positive "
+                            f"(an error's largest allowed value)")
     return problems
 
 

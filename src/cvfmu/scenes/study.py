@@ -345,12 +345,17 @@ class Points:
     """Runs rows (:func:`run_point`) on the machine's cores or a Dask cluster, each finished
     one kept as ``runs/<key>.json`` and never run again (a study or a search resumes where
     it stopped). A context manager: the workers live as long as it is open; :meth:`run` may
-    be called from several threads at once (one search per thread)."""
+    be called from several threads at once (one search per thread).
+
+    ``runner`` runs other rows (a chain's, :mod:`cvfmu.chains.tune`): a module-level
+    ``run_point(row, cache)`` with a ``reference(row, cache)`` beside it, which the first
+    row of each reference runs once before the others go out in parallel."""
 
     def __init__(self, runs: Path, cache: Path, workers: int | None = None,
-                 scheduler: str | None = None):
+                 scheduler: str | None = None, runner=None):
         self.runs, self.cache = Path(runs), Path(cache)
         self.workers, self.scheduler = workers, scheduler
+        self.runner = runner or sys.modules[__name__]
         self.runs.mkdir(parents=True, exist_ok=True)
         self._stack = contextlib.ExitStack()
 
@@ -360,14 +365,14 @@ class Points:
 
             distributed = require("dask.distributed", "dask", "a study with --scheduler")
             client = self._stack.enter_context(distributed.Client(self.scheduler))
-            self._submit = lambda row: client.submit(run_point, row,
+            self._submit = lambda row: client.submit(self.runner.run_point, row,
                                                      cache=str(self.cache.resolve()),
                                                      pure=False)
             self._completed = distributed.as_completed
         else:
             pool = self._stack.enter_context(
                 ProcessPoolExecutor(max_workers=self.workers or os.cpu_count()))
-            self._submit = lambda row: pool.submit(run_point, row, self.cache)
+            self._submit = lambda row: pool.submit(self.runner.run_point, row, self.cache)
             self._completed = as_completed
         self._reference_lock = threading.Lock()
         self._references = set()
@@ -399,10 +404,11 @@ class Points:
 
     def _ensure_reference(self, row):
         with self._reference_lock:
-            key = _key({k: row[k] for k in ("fmu", "stop_time", "step", "inputs",
-                                            "reference", "identity")})
+            # rows of one reference differ only in their own settings
+            key = _key({k: v for k, v in row.items() if k not in ("start_values", "key",
+                                                                  "note", "repeat")})
             if key not in self._references:
-                reference(row, row["reference"], self.cache)
+                self.runner.reference(row, row["reference"], self.cache)
                 self._references.add(key)
 
 

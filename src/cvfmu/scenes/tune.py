@@ -51,19 +51,23 @@ class Search:
         return f"{self.method}/{self.integrator}"
 
 
-def load(path: Path | str, fmu_dir: Path | str = "fmus", targets: list[str] | None = None
-         ) -> tuple[scenarios.Scenario, dict, dict]:
+def load(path: Path | str, fmu_dir: Path | str = "fmus", targets: list[str] | None = None,
+         space: dict | None = None) -> tuple[scenarios.Scenario, dict, dict]:
     """(scene, study spec, tune spec) of a scene; ``targets`` (the command line's) replace
-    the [tune] table's. Raises :class:`ScenarioError` with every problem, one line each."""
+    the [tune] table's, and so do the keys of ``space`` (``methods``, ``integrators``,
+    ``rtols``). Raises :class:`ScenarioError` with every problem, one line each."""
     examined = scenarios.examine(path, fmu_dir)
     problems = examined.problems
     s = examined.scenario
     if s is None:
         raise ScenarioError(problems)
     table = {**scenarios.TUNE_DEFAULTS, **s.tune}
+    given = {k: v for k, v in (space or {}).items() if v is not None}
     if targets:
-        table["targets"] = list(targets)
-        problems += scenarios.tune_problems(s, {"targets": table["targets"]})
+        given["targets"] = list(targets)
+    if given:
+        table.update(given)
+        problems += scenarios.tune_problems(s, given)
     if not table["targets"]:
         problems.append(f"{s.path}: tune: no targets: give them in the scene's [tune] table "
                         f"(targets = [\"{scenarios.measure_names(s)[0]} <= 1e-10\"]) or with "
@@ -105,15 +109,16 @@ def _rtol(x: float) -> float:
     return float(f"{10.0 ** -x:.3g}")
 
 
-def search(s, spec, tune, method, integrator, pool: study.Points) -> Search:
+def search(make_row, tune, method, integrator, pool: study.Points) -> Search:
     """The loosest rtol of the range at which this method x integrator meets every target,
-    bracketed to the tune spec's resolution (in decades)."""
+    bracketed to the tune spec's resolution (in decades); ``make_row(method, integrator,
+    rtol)`` is the row of one run (a study point, or a chain's)."""
     found = Search(method, integrator)
     targets = tune["targets"]
 
     def run(x: float) -> dict:
         rtol = _rtol(x)
-        row = pool.run([study.point(s, spec, method, integrator, rtol)])[0]
+        row = pool.run([make_row(method, integrator, rtol)])[0]
         found.tried[-math.log10(rtol)] = row
         return row
 
@@ -137,13 +142,12 @@ def search(s, spec, tune, method, integrator, pool: study.Points) -> Search:
     return found
 
 
-def cost(s, spec, found: Search, kind: str, repeats: int, pool: study.Points) -> float:
+def cost(make_row, found: Search, kind: str, repeats: int, pool: study.Points) -> float:
     """The cost of a search's pick: its RHS evaluations, or the median CPU time of
     ``repeats`` runs (the pick and copies of its row that differ in their repeat number)."""
     if kind == "rhs":
         return float(found.pick["n_rhs"])
-    base = study.point(s, spec, found.method, found.integrator,
-                       found.pick["start_values"]["rtol"])
+    base = make_row(found.method, found.integrator, found.pick["start_values"]["rtol"])
     copies = [dict(base, repeat=i, key=study._key([base["key"], i])) for i in range(1, repeats)]
     again = pool.run(copies) if copies else []
     return statistics.median([found.pick["cpu_time"]] + [r["cpu_time"] for r in again])
@@ -166,28 +170,43 @@ def prove(rows: list[dict], out: Path, results: Path) -> list[dict]:
     return [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]
 
 
-def run_tune(path: Path | str, results: Path | str = "results", fmu_dir="fmus",
-             targets: list[str] | None = None, cost_kind: str = "rhs", repeats: int = 3,
-             workers: int | None = None, scheduler: str | None = None) -> dict:
-    """Search, pick, prove; write the table, the TOML snippet, the start values and the
-    figure to ``results/tune/<scene>/``; return what was found (see ``tune.json``)."""
+def check_cost(cost_kind: str, repeats: int) -> None:
     if cost_kind not in COSTS:
         raise ValueError(f"cost {cost_kind!r} must be one of {', '.join(COSTS)}")
     if repeats < 1:
         raise ValueError(f"repeats = {repeats!r} must be at least 1")
-    s, spec, tune = load(path, fmu_dir, targets)
-    out = Path(results) / "tune" / s.name
+
+
+def run_tune(path: Path | str, results: Path | str = "results", fmu_dir="fmus",
+             targets: list[str] | None = None, cost_kind: str = "rhs", repeats: int = 3,
+             workers: int | None = None, scheduler: str | None = None,
+             space: dict | None = None) -> dict:
+    """Search, pick, prove; write the table, the TOML snippet, the start values and the
+    figure to ``results/tune/<scene>/``; return what was found (see ``tune.json``)."""
+    check_cost(cost_kind, repeats)
+    s, spec, tune = load(path, fmu_dir, targets, space)
+    return tune_space(s.name, lambda m, i, r: study.point(s, spec, m, i, r), tune,
+                      Path(results), cost_kind, repeats, workers, scheduler)
+
+
+def tune_space(name: str, make_row, tune: dict, results: Path, cost_kind: str = "rhs",
+               repeats: int = 3, workers: int | None = None, scheduler: str | None = None,
+               runner=None) -> dict:
+    """The search over ``tune``'s methods x integrators, its pick proved; the outputs in
+    ``results/tune/<name>/``. ``make_row`` and ``runner`` (:class:`.study.Points`) make
+    and run one run's row: a scene's study points by default, a chain's otherwise."""
+    out = Path(results) / "tune" / name
     combos = [(m, i) for m in tune["methods"] for i in tune["integrators"]]
     with study.Points(out / "runs", Path(results) / "study" / "references", workers,
-                      scheduler) as pool:
+                      scheduler, runner=runner) as pool:
         with ThreadPoolExecutor(max_workers=len(combos)) as threads:
-            searches = list(threads.map(lambda c: search(s, spec, tune, *c, pool), combos))
+            searches = list(threads.map(lambda c: search(make_row, tune, *c, pool), combos))
         for found in searches:
             if found.pick is not None:
-                found.cost = cost(s, spec, found, cost_kind, repeats, pool)
+                found.cost = cost(make_row, found, cost_kind, repeats, pool)
     reached = [f for f in searches if f.pick is not None]
     best = min(reached, key=lambda f: f.cost) if reached else None
-    summary = {"scene": s.name, "targets": [t.describe() for t in tune["targets"]],
+    summary = {"scene": name, "targets": [t.describe() for t in tune["targets"]],
                "cost": cost_kind, "cost_label": COSTS[cost_kind], "repeats": repeats,
                "runs": sum(len(f.tried) for f in searches),
                "searches": [_search_entry(f, tune) for f in searches]}
@@ -197,7 +216,7 @@ def run_tune(path: Path | str, results: Path | str = "results", fmu_dir="fmus",
         proved = prove([best.pick] + ([best.looser] if best.looser else []), out,
                        Path(results))
         summary["pick"] = _pick_entry(best, tune, proved)
-        write_pick(best.pick, out, s.name, summary)
+        write_pick(best.pick, out, name, summary)
     write_outputs(searches, summary, tune["targets"], out)
     return summary
 
