@@ -138,3 +138,154 @@ def test_misspelt_measures_and_bad_targets_are_refused_by_validate(fmus, tmp_pat
                  str(tmp_path / "r")]) == 2
     assert "did you mean 'err_KE'?" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+ANDREWS = """
+fmu = "{fmu}"
+stop_time = 0.03
+step = 0.03
+outputs = ["beta", "Theta", "gamma", "Phi", "delta", "Omega", "epsilon"]
+[study]
+atol_per_rtol = 1.0
+compare = ["beta", "Theta", "gamma", "Phi", "delta", "Omega", "epsilon"]
+reference = {{ integrator = "DOP853", rtol = 1e-13, method = "reimpose", project_positions = true }}
+[tune]
+targets = ["reference_error <= 1e-8"]
+methods = ["reimpose"]
+"""
+ANGLES = ["beta", "Theta", "gamma", "Phi", "delta", "Omega", "epsilon"]
+
+
+def andrews_error(fmu, start) -> float | None:
+    """max |angle - reference angle| at 0.03 s by fmpy alone; None where the run fails."""
+    try:
+        r = fmpy.simulate_fmu(str(fmu), stop_time=0.03, output_interval=0.03,
+                              start_values=start, output=ANGLES)
+    except Exception:  # the FMU refuses the step: too tight for the integrator
+        return None
+    return r
+
+
+def test_a_tightest_rtol_that_fails_steps_back_to_the_first_that_finishes(native_fmu, tmp_path):
+    """Native Andrews, RK23: a run at rtol 1e-13 (atol = rtol) cannot finish within the step
+    limit; the search steps its tight end back by half-decades to the first rtol whose run
+    finishes and brackets the boundary between that and the loosest."""
+    fmu = native_fmu("Andrews")
+    path = tmp_path / "andrews.toml"
+    path.write_text(ANDREWS.format(fmu=fmu))
+    assert main(["validate", str(path)]) == 0  # no Radau in the study's defaults for it
+    # the space given on the command line (the FMU's choices: the native runtime's)
+    code = main(["tune", str(path), "--integrators", "RK23", "--rtols", "1e-4,1e-13",
+                 "--cost", "rhs", "--results", str(tmp_path / "r"), "--workers", "1"])
+    assert code == 0
+    out = tmp_path / "r" / "tune" / "andrews"
+    summary = json.loads((out / "tune.json").read_text())
+    with open(out / "candidates.csv") as f:
+        tried = {float(r["rtol"]): r for r in csv.DictReader(f)}
+    ref = fmpy.simulate_fmu(str(fmu), stop_time=0.03, output_interval=0.03, start_values={
+        "method": "reimpose", "integrator": "DOP853", "rtol": 1e-13, "atol": 1e-15,
+        "project_positions": True}, output=ANGLES)
+
+    def error(rtol):
+        r = andrews_error(fmu, {"method": "reimpose", "integrator": "RK23", "rtol": rtol,
+                                "atol": rtol})
+        return None if r is None else max(float(np.max(np.abs(r[n] - ref[n])))
+                                          for n in ANGLES)
+
+    # fmpy alone: from 1e-13 up by half-decades, the runs that fail, then the first that
+    # finishes; tune tried exactly these and marked the same ones failed
+    half = [float(f"{10.0 ** -x:.3g}") for x in np.arange(13.0, 3.99, -0.5)]
+    failing = []
+    for rtol in half:
+        e = error(rtol)
+        if e is not None:
+            first = rtol
+            break
+        failing.append(rtol)
+    assert failing, "the case no longer fails at 1e-13: it tests no step-back"
+    assert all(tried[r]["status"] == "failed" for r in failing)
+    assert tried[first]["status"] == "ok"
+    assert min(r for r, row in tried.items() if row["status"] == "ok") == first
+    assert error(first) <= 1e-8  # the stepped-back end meets the target: a pick exists
+    pick = summary["pick"]
+    assert pick["proof"]["meets"] and first <= pick["rtol"] < 1e-4
+    assert error(pick["rtol"]) <= 1e-8 < error(pick["looser"]["rtol"])
+    assert math.log10(pick["looser"]["rtol"] / pick["rtol"]) <= 0.1 + 1e-9
+
+
+CHAIN_TARGET = 1e-9
+
+
+def test_a_chain_component_tuned_against_a_chain_signal(fmus, tmp_path, capsys):
+    """The four-bar of the PI chain (0.5 s), tuned for the speed tracking error signal
+    controller.error within 1e-9 of the chain with the four-bar at the reference setting;
+    the grid and the reference are computed here with the chain's fmpy engine."""
+    import xml.etree.ElementTree as ET
+
+    from cvfmu.chains import engines, ssp as chains
+    from test_chains import make_chain
+
+    path = make_chain(fmus, tmp_path, "fourbar_pi")
+    args = ["tune", str(path), "--component", "fourbar", "--compare", "controller.error",
+            "--target", f"reference_error<={CHAIN_TARGET}", "--stop", "0.5",
+            "--methods", "reimpose", "--integrators", "RK23", "--rtols", "1e-2,1e-8",
+            "--cost", "rhs", "--results", str(tmp_path / "r"), "--workers", "2"]
+    assert main(args) == 0
+    out = tmp_path / "r" / "tune" / "fourbar_pi-fourbar"
+    summary = json.loads((out / "tune.json").read_text())
+    assert "right-hand-side evaluations" in capsys.readouterr().out
+
+    def run(start):
+        chain = chains.load(path)
+        chain.components["fourbar"].bindings.update(start)
+        r = engines.run(chain, "fmpy", stop=0.5, also=[("fourbar", "n_rhs")])
+        chain.workdir.cleanup()
+        assert r.status == "ok"
+        return r
+
+    ref = run({"method": "reimpose", "integrator": "DOP853", "rtol": 1e-12, "atol": 1e-14})
+
+    def point(rtol):
+        r = run({"method": "reimpose", "integrator": "RK23", "rtol": rtol, "atol": rtol * 1e-2})
+        err = float(np.max(np.abs(r["controller.error"] - ref["controller.error"])))
+        return err, int(r["fourbar.n_rhs"][-1])
+
+    grid = [10.0 ** -x for x in np.arange(2.0, 8.01, 0.5)]
+    results = [point(r) for r in grid]
+    first = next(k for k, (e, _) in enumerate(results) if e <= CHAIN_TARGET)
+    assert 0 < first and all(e <= CHAIN_TARGET for e, _ in results[first:])
+    pick = summary["pick"]
+    assert abs(math.log10(pick["rtol"] / grid[first])) <= 0.5 + 0.1
+    assert pick["cost"] <= 1.1 * min(n for e, n in results if e <= CHAIN_TARGET)
+    err, n_rhs = point(pick["rtol"])
+    assert err <= CHAIN_TARGET and n_rhs == pick["cost"] and pick["proof"]["meets"]
+    assert point(pick["looser"]["rtol"])[0] > CHAIN_TARGET
+    assert summary["runs"] < len(grid)
+    # the pick as SSV parameter values a binding can name
+    values = {p.get("name"): p[0].get("value") for p in ET.parse(out / "pick.ssv").iter(
+        "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}Parameter")}
+    assert values["method"] == "reimpose" and float(values["rtol"]) == pick["rtol"]
+
+
+def test_a_chain_tuning_with_bad_input_is_refused_before_anything_runs(fmus, tmp_path,
+                                                                         capsys):
+    from test_chains import make_chain
+
+    path = make_chain(fmus, tmp_path, "fourbar_pi")
+    results = tmp_path / "r"
+    base = ["tune", str(path), "--results", str(results)]
+    assert main(base + ["--component", "fourbr", "--target", "max_abs_V<=1e-10"]) == 2
+    assert "--component 'fourbr' is not a component of the chain" in capsys.readouterr().err
+    assert main(base + ["--component", "controller", "--target", "max_abs_V<=1e-10"]) == 2
+    assert "declares no method and integrator choices" in capsys.readouterr().err
+    assert main(base + ["--component", "fourbar", "--target", "reference_eror<=1e-8",
+                        "--compare", "controller.eror", "--rtols", "1e-8,1e-2"]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 3 and all(line.startswith(f"{path}: tune: ") for line in lines)
+    for words in (["'reference_eror<=1e-8' names no measure", "'reference_error'?"],
+                  ["--compare 'controller.eror'", "did you mean 'controller.error'?"],
+                  ["key `rtols` = [1e-08, 0.01]", "the loosest first"]):
+        assert sum(all(w in line for w in words) for line in lines) == 1, (words, lines)
+    assert main(base + ["--component", "fourbar"]) == 2
+    assert "no targets" in capsys.readouterr().err
+    assert not (results / "tune").exists()

@@ -54,11 +54,12 @@ def load(path: Path | str, component: str | None, targets: list[str] | None,
         raise ChainError([f"{where}: component {component!r} ({Path(comp.source).name}) "
                           f"declares no method and integrator choices: only a cvfmu "
                           f"mechanism FMU can be tuned"])
-    table = {**scenarios.TUNE_DEFAULTS,
-             **{k: v for k, v in (space or {}).items() if v is not None},
-             "targets": list(targets or [])}
-    problems += scenarios.space_problems(where, table, MEASURES, choices,
-                                         Path(comp.source).name, of="a chain's run")
+    given = {k: v for k, v in (space or {}).items() if v is not None}
+    table = {**scenarios.TUNE_DEFAULTS, **given, "targets": list(targets or [])}
+    checked = {**given, **({"targets": table["targets"]} if table["targets"] else {})}
+    problems += scenarios.space_problems(where, checked,
+                                         MEASURES, choices, Path(comp.source).name,
+                                         of="a chain's run")
     if not table["targets"]:
         problems.append(f"{where}: no targets: give them with --target "
                         f"(reference_error<=1e-8, max_abs_V<=1e-10)")
