@@ -9,6 +9,8 @@ study), by scipy's Brent root finder on the worst target's margin in digits: the
 where the targets start to hold, bracketed to ``resolution`` decades. Every run is a study
 point (:func:`.study.point`), run and kept by the study's :class:`.study.Points` (cache,
 resume, cores or Dask), so a search resumes after a kill and shares its runs with a study.
+:func:`tune_space` searches any rows made and run alike: a chain's component's
+(:mod:`cvfmu.chains.tune`) are.
 
 The cost is the run's right-hand-side evaluations (``rhs``, deterministic) or its CPU time
 (``cpu``: the median of ``repeats`` runs of each candidate pick). Each method x integrator
