@@ -38,6 +38,14 @@ def load(path: Path | str, component: str | None, targets: list[str] | None,
     """(chain, tune spec, compared signals, step, stop) of a chain's tuning; raises
     :class:`ChainError` with every problem, one line each, naming the .ssp."""
     chain = chains.load(path)
+    try:
+        return _checked(chain, path, component, targets, compare, space, stop, step)
+    except ChainError:
+        chain.workdir.cleanup()
+        raise
+
+
+def _checked(chain, path, component, targets, compare, space, stop, step):
     where = f"{path}: tune"
     names = list(chain.components)
     if component not in chain.components:
