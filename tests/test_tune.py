@@ -289,3 +289,30 @@ def test_a_chain_tuning_with_bad_input_is_refused_before_anything_runs(fmus, tmp
     assert main(base + ["--component", "fourbar"]) == 2
     assert "no targets" in capsys.readouterr().err
     assert not (results / "tune").exists()
+
+
+def test_the_space_is_the_fmus_declared_choices(native_fmu, tmp_path, capsys):
+    """With no methods or integrators in [tune], the search space is what the FMU's
+    modelDescription.xml declares (read here with ElementTree); one it lacks is refused."""
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    from cvfmu.scenes import tune
+
+    fmu = native_fmu("Andrews")
+    path = tmp_path / "andrews.toml"
+    path.write_text(ANDREWS.format(fmu=fmu).replace('methods = ["reimpose"]\n', ""))
+    with zipfile.ZipFile(fmu) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    declared = {c.get("variable"): [x.get("value") for x in c.iter("Choice")]
+                for c in root.iter("Choices")}
+    assert "Radau" not in declared["integrator"]  # the native runtime's four
+    _, _, space = tune.load(path)
+    assert space["methods"] == declared["method"]
+    assert space["integrators"] == declared["integrator"]
+    assert main(["tune", str(path), "--integrators", "DOP853,Radau", "--results",
+                 str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert "key `integrators` = ['DOP853', 'Radau']" in err
+    assert ", ".join(declared["integrator"]) in err
+    assert not (tmp_path / "r").exists()
