@@ -348,8 +348,8 @@ class Points:
     be called from several threads at once (one search per thread).
 
     ``runner`` runs other rows (a chain's, :mod:`cvfmu.chains.tune`): a module-level
-    ``run_point(row, cache)`` with a ``reference(row, cache)`` beside it, which the first
-    row of each reference runs once before the others go out in parallel."""
+    ``run_point(row, cache)`` with a ``reference(row, spec_reference, cache)`` beside it, which
+    the first row of each reference runs once before the others go out in parallel."""
 
     def __init__(self, runs: Path, cache: Path, workers: int | None = None,
                  scheduler: str | None = None, runner=None):
