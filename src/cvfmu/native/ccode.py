@@ -10,14 +10,16 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import sympy as sm
 from sympy.printing.c import C99CodePrinter
 
 from ..symbolic.cache import cache_dir, derivation, derivation_key, printed_key, write_atomically
 from ..symbolic.model import Equations, Model
+from ..symbolic.structure import csr_values, structure
 
 #: bump when the printed C changes shape: cached C files of other versions are remade
-C_PRINTER_VERSION = 1
+C_PRINTER_VERSION = 2
 
 #: the signature of each function, as in cvfmu_model.h (after the name)
 SIGNATURES = {
@@ -69,6 +71,19 @@ def _plain_names(model: Model) -> dict:
     return table
 
 
+#: the nonzeros printed as values in the order of their pattern (symbolic.structure), for the
+#: runtime's sparse path
+VALUE_SIGNATURES = {
+    "mass_values": "double t, const double *q, const double *w, const double *p, double *Mx",
+    "constraint_values": "double t, const double *q, const double *w, const double *p, "
+                         "double *Gx, double *g",
+    "speed_map_values": "double t, const double *q, const double *w, const double *p, "
+                        "double *Ax",
+    "residual_values": "double t, const double *q, const double *w, const double *p, "
+                       "double *Phi",
+}
+
+
 class _Emitter:
     def __init__(self, model: Model):
         self.names = _plain_names(model)
@@ -77,17 +92,20 @@ class _Emitter:
     def expr(self, e) -> str:
         return self.printer.doprint(sm.sympify(e).xreplace(self.names))
 
-    def function(self, name, results, effects=()) -> str:
-        """``results``: (array name, matrix) pairs written row-major."""
-        entries = [e for _, mat in results for e in mat]
+    def function(self, name, results, effects=(), signature=None) -> str:
+        """``results``: (array name, matrix) pairs written row-major; a large sparse matrix
+        is cleared first and only its nonzeros written. (name, list) pairs are values."""
+        written = [_written(label, mat) for label, mat in results]
+        entries = [e for _, _, pairs in written for _, e in pairs]
         # prefixed: libm declares gamma() in some dialects
-        lines = [f"static void model_{name}({SIGNATURES[name]})", "{"]
-        replacements, reduced = sm.cse(entries, symbols=sm.numbered_symbols("x"),
-                                       order="none") if entries else ([], [])
+        lines = [f"static void model_{name}({signature or SIGNATURES[name]})", "{"]
+        replacements, reduced = cse_blocks(entries, "x")
         lines += [f"    const double {s} = {self.expr(e)};" for s, e in replacements]
         values = iter(reduced)
-        for label, mat in results:
-            for k in range(mat.rows * mat.cols):
+        for label, size, pairs in written:
+            if size is not None:
+                lines.append(f"    memset({label}, 0, sizeof(double) * {size});")
+            for k, _ in pairs:
                 lines.append(f"    {label}[{k}] = {self.expr(next(values))};")
         for k, forces in effects:
             block, terms = sm.cse(list(forces), symbols=sm.numbered_symbols(f"e{k}_"),
@@ -99,6 +117,43 @@ class _Emitter:
                 lines += [f"    if (on[{k}]) {{"] + body + ["    }"]
         lines.append("}")
         return "\n".join(lines)
+
+
+#: up to this many entries a matrix is printed whole (zeros too) and its function's common
+#: subexpressions found in one pass, as small models always were; beyond, one pass per block
+#: of this many entries, so that the printing grows with the model, not with its square
+WHOLE = 256
+
+
+def _written(label, mat):
+    """(label, the size to clear or None, [(flat index, expression)]) of one result."""
+    if isinstance(mat, list):  # values, in order
+        return label, None, list(enumerate(mat))
+    size = mat.rows * mat.cols
+    if size <= WHOLE or not isinstance(mat, sm.SparseMatrix):
+        return label, None, [(k, e) for k, e in enumerate(mat)]
+    dok = mat.todok()
+    return label, size, [(i * mat.cols + j, dok[i, j]) for i, j in sorted(dok)]
+
+
+def cse_blocks(entries, prefix):
+    """sympy.cse over blocks of WHOLE entries (one block, named as before, for small
+    functions): (replacements, reduced entries)."""
+    if not entries:
+        return [], []
+    replacements, reduced = [], []
+    for b, start in enumerate(range(0, len(entries), WHOLE)):
+        names = sm.numbered_symbols(prefix if b == 0 else f"{prefix}{b}_")
+        r, e = sm.cse(entries[start:start + WHOLE], symbols=names, order="none")
+        replacements += r
+        reduced += e
+    return replacements, reduced
+
+
+def _int_array(name, values) -> str:
+    values = [int(v) for v in values] or [0]
+    rows = [", ".join(map(str, values[i:i + 16])) for i in range(0, len(values), 16)]
+    return f"static const int {name}[] = {{\n    " + ",\n    ".join(rows) + "\n};"
 
 
 def generate_c(model: Model, eq: Equations | None = None) -> str:
@@ -116,6 +171,17 @@ def generate_c(model: Model, eq: Equations | None = None) -> str:
                  emit.function("gamma", [("gamma", eq.gamma)]),
                  emit.function("holonomic", [("Phi", eq.Phi), ("Phi_q", eq.Phi_q)]),
                  emit.function("outputs", [("y", outputs)])]
+    shape = structure(eq)
+    if shape.sparse:
+        functions += [
+            emit.function("mass_values", [("Mx", csr_values(eq.M))],
+                          signature=VALUE_SIGNATURES["mass_values"]),
+            emit.function("constraint_values", [("Gx", csr_values(eq.G)), ("g", eq.g)],
+                          signature=VALUE_SIGNATURES["constraint_values"]),
+            emit.function("speed_map_values", [("Ax", csr_values(eq.A))],
+                          signature=VALUE_SIGNATURES["speed_map_values"]),
+            emit.function("residual_values", [("Phi", list(eq.Phi))],
+                          signature=VALUE_SIGNATURES["residual_values"])]
     layout = model.layout()
     dep_u = layout["dependent_speeds"] or [-1]
     dep_q = layout["dependent_coordinates"] or [-1]
@@ -123,14 +189,29 @@ def generate_c(model: Model, eq: Equations | None = None) -> str:
                   nw=len(model.inputs), np=len(model.parameters), ne=len(model.effects),
                   nout=len(eq.outputs))
     table = [f"static const int dependent_speeds[] = {{{', '.join(map(str, dep_u))}}};",
-             f"static const int dependent_coordinates[] = {{{', '.join(map(str, dep_q))}}};",
-             "", "const cvfmu_model CVFMU_MODEL = {", f"    \"{model.name}\","]
+             f"static const int dependent_coordinates[] = {{{', '.join(map(str, dep_q))}}};"]
+    if shape.sparse:
+        arrays = {"M_rowptr": shape.M[0], "M_cols": shape.M[1], "G_rowptr": shape.G[0],
+                  "G_cols": shape.G[1], "A_rowptr": shape.A[0], "A_cols": shape.A[1],
+                  "block_ptr": np.cumsum([0] + [len(b) for b in shape.blocks]),
+                  "block_coords": np.concatenate(shape.blocks),
+                  "W_order": shape.order, "W_colptr": shape.W[0], "W_rows": shape.W[1]}
+        table += [_int_array(k, v) for k, v in arrays.items()]
+        sparse_fields = (["    1,  /* sparse */"]
+                         + ["    " + ", ".join(list(arrays)[:6]) + ","]
+                         + [f"    {len(shape.blocks)}, block_ptr, block_coords,",
+                            "    W_order, W_colptr, W_rows,",
+                            "    " + ", ".join(f"model_{f}" for f in VALUE_SIGNATURES)])
+    else:
+        sparse_fields = ["    0  /* sparse: the dense path */"]
+    table += ["", "const cvfmu_model CVFMU_MODEL = {", f"    \"{model.name}\","]
     table += [f"    {v},  /* {k} */" for k, v in counts.items()]
     table += ["    dependent_speeds, dependent_coordinates,",
-              "    " + ", ".join(f"model_{f}" for f in SIGNATURES), "};"]
+              "    " + ", ".join(f"model_{f}" for f in SIGNATURES) + ","]
+    table += sparse_fields + ["};"]
     header = (f"/* Generated by cvfmu from the symbolic model {model.name!r}: do not edit;\n"
               f" * `cvfmu build --native` writes it again from the model. C99 and libm. */\n"
-              f"#include <math.h>\n#include \"cvfmu_model.h\"\n\n"
+              f"#include <math.h>\n#include <string.h>\n#include \"cvfmu_model.h\"\n\n"
               f"/* every function takes the whole argument list of its kind; unused ones are\n"
               f" * fine (t in a scleronomic model) */\n"
               f"#if defined(__GNUC__)\n#pragma GCC diagnostic ignored \"-Wunused-parameter\"\n"
@@ -138,11 +219,14 @@ def generate_c(model: Model, eq: Equations | None = None) -> str:
     return header + "\n\n".join(functions) + "\n\n" + "\n".join(table) + "\n"
 
 
+STRUCTURE_FILE = Path(__file__).parent.parent / "symbolic" / "structure.py"
+
+
 def generated_c_path(model: Model) -> Path:
     """The cached C source of ``model``, printed now (from the cached derivation) if it is
     not there yet."""
     key = derivation_key(model)
-    c_key = printed_key(key, C_PRINTER_VERSION, [Path(__file__)])
+    c_key = printed_key(key, C_PRINTER_VERSION, [Path(__file__), STRUCTURE_FILE])
     path = cache_dir() / f"{model.name}_{c_key[:20]}.c"
     if not path.exists():
         write_atomically(path, generate_c(model, derivation(model, key)))

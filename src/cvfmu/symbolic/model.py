@@ -239,11 +239,16 @@ class Model:
 
     # -- derivation -------------------------------------------------------------------------------
     def derive(self) -> Equations:
-        """M, f, effect forces, G, g, gamma, Phi, Phi_q and the outputs, in plain symbols."""
+        """M, f, effect forces, G, g, gamma, Phi, Phi_q and the outputs, in plain symbols.
+
+        A, M, G and Phi_q are sparse matrices: each row is differentiated in the symbols it
+        holds and every product runs over the nonzeros, so a model of hundreds of bodies
+        (a few symbols per constraint row) derives in seconds; the nonzeros are the
+        structure the printers and the runtimes read."""
         qd = self.kinematics
         qdot = sm.Matrix([qd[s.diff(t)] for s in self.q])
-        A = qdot.jacobian(self.u)
-        b = qdot.subs({s: 0 for s in self.u})
+        A = _jacobian(qdot, self.u)
+        b = qdot.xreplace({s: 0 for s in self.u})  # exact atoms: no subs search
         if self.system is not None:
             M, f = self._kane(_system_loads(self.system))
             effect_forces = [self._generalized_forces(e.loads) for e in self.effects]
@@ -251,21 +256,22 @@ class Model:
             M, f = self.M, self.f
             effect_forces = [sm.Matrix(list(e.forcing)) if e.forcing is not None
                              else sm.zeros(len(self.u), 1) for e in self.effects]
-        Phi = self.holonomic.subs(qd)
-        Phi_q = Phi.jacobian(self.q) if len(Phi) else sm.zeros(0, len(self.q))
-        G_h = Phi_q * A if len(Phi) else sm.zeros(0, len(self.u))
+        M = sm.SparseMatrix(M)
+        Phi = self.holonomic.xreplace(qd)
+        Phi_q = _jacobian(Phi, self.q)
+        G_h = _product(Phi_q, A)
         held = self.q + [i.symbol for i in self.inputs]  # inputs: constant over a step
-        g_h = (-(Phi_q * b + _explicit_time_derivative(Phi, held)) if len(Phi)
+        g_h = (-(_product(Phi_q, b) + _explicit_time_derivative(Phi, held)) if len(Phi)
                else sm.zeros(0, 1))
-        nh = self.nonholonomic.subs(qd)
-        G_n = nh.jacobian(self.u) if len(nh) else sm.zeros(0, len(self.u))
+        nh = self.nonholonomic.xreplace(qd)
+        G_n = _jacobian(nh, self.u)
         self._check_linear(nh, G_n)
-        g_n = -nh.subs({s: 0 for s in self.u}) if len(nh) else sm.zeros(0, 1)
+        g_n = -nh.xreplace({s: 0 for s in self.u}) if len(nh) else sm.zeros(0, 1)
         G = G_h.col_join(G_n)
-        g = g_h.col_join(g_n)
+        g = sm.Matrix(g_h).col_join(g_n)
         # (dG/dt) u row by row as the rate of G u with u held: one derivative per row, not
         # one per entry of G
-        Gu = G * sm.Matrix(self.u)
+        Gu = _product(G, sm.Matrix(self.u))
         gamma = sm.Matrix([self._rate(g[i]) - self._rate(Gu[i]) for i in range(G.rows)])
         outputs = [sm.sympify(o.expression) for o in self.outputs]
         if self.system is not None:
@@ -280,8 +286,8 @@ class Model:
         for what, mat in (("the mass matrix M", eq.M), ("the kinematics q' = A u + b (A)", eq.A),
                           ("the constraints' G", eq.G), ("the constraints' g", eq.g),
                           ("the holonomic constraints", eq.Phi)):
-            found = set().union(*(e.atoms(sm.Function) for e in mat)) & speeds if len(mat) \
-                else set()
+            found = set().union(*(e.atoms(sm.Function) for e in _nonzeros(mat))) & speeds \
+                if len(mat) else set()
             if found:
                 s = sorted(map(_name, found))[0]
                 raise self.problem(f"{what} depends on the speed {s}; it may depend on q, t, "
@@ -313,19 +319,20 @@ class Model:
         """d/dt along q' = A u + b, explicit time included, the speeds u held (for the rate
         of G u); inputs constant over a step."""
         qd = self.kinematics
-        rate = sum((sm.diff(expr, s) * qd[s.diff(t)] for s in self.q), sm.S.Zero)
+        present = expr.atoms(sm.core.function.AppliedUndef)
+        rate = sum((_diff(expr, s) * qd[s.diff(t)] for s in self.q if s in present),
+                   sm.S.Zero)
         held = self.q + self.u + [i.symbol for i in self.inputs]
         return rate + _explicit_time_derivative(sm.Matrix([expr]), held)[0]
 
     def _check_linear(self, nh, G_n):
-        for i in range(G_n.rows):
-            for j in range(G_n.cols):
-                for s in self.u:
-                    d = sm.diff(G_n[i, j], s)
-                    if d != 0 and sm.simplify(d) != 0:
-                        raise self.problem(f"velocity constraint {i + 1} ({nh[i]} = 0) is not "
-                                           f"linear in the speeds: d/d{_name(s)} of its "
-                                           f"coefficient of {_name(self.u[j])} is {d}")
+        for (i, j), entry in sorted(G_n.todok().items()):
+            for s in self.u:
+                d = sm.diff(entry, s)
+                if d != 0 and sm.simplify(d) != 0:
+                    raise self.problem(f"velocity constraint {i + 1} ({nh[i]} = 0) is not "
+                                       f"linear in the speeds: d/d{_name(s)} of its "
+                                       f"coefficient of {_name(self.u[j])} is {d}")
 
     # -- plain symbols ------------------------------------------------------------------------------
     def layout_symbols(self) -> dict:
@@ -362,6 +369,9 @@ class Model:
             return expr
 
         def matrix(mat, what):
+            if isinstance(mat, sm.SparseMatrix):  # the nonzeros only
+                return sm.SparseMatrix(mat.rows, mat.cols, {
+                    k: plain(e, what) for k, e in mat.todok().items()})
             return sm.Matrix(mat.rows, mat.cols, [plain(e, what) for e in mat])
 
         names = [o.name for o in self.outputs]
@@ -444,6 +454,46 @@ def _solve_kinematics(name, kdes: sm.Matrix, q) -> dict:
                          f"solved for q' (singular in q')")
     solution = -K.LUsolve(rest)
     return {d: sm.simplify(e) if e.count_ops() < 40 else e for d, e in zip(qd, solution)}
+
+
+def _nonzeros(mat) -> list:
+    return list(mat.todok().values())
+
+
+def _jacobian(rows: sm.Matrix, symbols) -> sm.SparseMatrix:
+    """d rows / d symbols, each row differentiated only in the symbols it holds."""
+    index = {s: k for k, s in enumerate(symbols)}
+    entries = {}
+    for i, expr in enumerate(rows):
+        held = (expr.atoms(sm.core.function.AppliedUndef) | expr.free_symbols) & index.keys()
+        for s in sorted(held, key=index.get):
+            d = _diff(expr, s)
+            if d != 0:
+                entries[i, index[s]] = d
+    return sm.SparseMatrix(len(rows), len(symbols), entries)
+
+
+def _diff(expr, s):
+    """d expr / d s; a function of time s stands in for a symbol while it is differentiated
+    (the same result as sympy's diff, which does that through a much slower search)."""
+    if not isinstance(s, sm.core.function.AppliedUndef):
+        return sm.diff(expr, s)
+    stand_in = sm.Dummy()
+    return sm.diff(expr.xreplace({s: stand_in}), stand_in).xreplace({stand_in: s})
+
+
+def _product(a: sm.SparseMatrix, b) -> sm.SparseMatrix:
+    """a b over the nonzeros of a and b (b sparse, or a dense column)."""
+    b = sm.SparseMatrix(b)
+    by_row = {}
+    for (k, j), e in b.todok().items():
+        by_row.setdefault(k, []).append((j, e))
+    terms = {}
+    for (i, k), e in sorted(a.todok().items()):
+        for j, f in by_row.get(k, ()):
+            terms.setdefault((i, j), []).append(e * f)
+    entries = {key: sm.Add(*parts) for key, parts in terms.items()}
+    return sm.SparseMatrix(a.rows, b.cols, {k: v for k, v in entries.items() if v != 0})
 
 
 def _explicit_time_derivative(Phi: sm.Matrix, q) -> sm.Matrix:

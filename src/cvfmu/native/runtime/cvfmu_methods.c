@@ -21,6 +21,66 @@ cvfmu_status cvfmu_metric_of(cvfmu_sim *s, const double *M, const double *G, int
     return CVFMU_ERROR;
 }
 
+/* -- the two paths: dense (M, G, metric) or sparse (their nonzeros, sparse_metric) */
+
+static void evaluate_mass(cvfmu_sim *s, double t, const double *q)
+{
+    if (s->sparse)
+        s->model->mass_values(t, q, s->w, s->p, s->sparse_metric.Mx);
+    else
+        s->model->mass_matrix(t, q, s->w, s->p, s->M);
+}
+
+/* G and g at q (G's nonzeros on the sparse path) */
+static void evaluate_constraints(cvfmu_sim *s, double t, const double *q)
+{
+    if (s->sparse)
+        s->model->constraint_values(t, q, s->w, s->p, s->sparse_metric.Gx, s->g);
+    else
+        s->model->constraints(t, q, s->w, s->p, s->G, s->g);
+}
+
+/* out = G x (m rows) */
+static void G_times(cvfmu_sim *s, const double *x, double *out)
+{
+    if (s->sparse)
+        cvfmu_sparse_G_times(&s->sparse_metric, s->m, x, out);
+    else
+        cvfmu_matvec(s->m, s->n, s->G, x, out);
+}
+
+/* the metric of the evaluated M and the first `rows` rows of G (dense: of G_dense) */
+static cvfmu_status factor(cvfmu_sim *s, const double *G_dense, int rows)
+{
+    if (!s->sparse)
+        return cvfmu_metric_of(s, s->M, G_dense, rows);
+    if (cvfmu_sparse_factor(&s->sparse_metric, rows) == CVFMU_OK)
+        return CVFMU_OK;
+    cvfmu_set_error(s, "mass matrix M is not positive definite");
+    return CVFMU_ERROR;
+}
+
+static void correction(cvfmu_sim *s, const double *r, double *out)
+{
+    if (s->sparse)
+        cvfmu_sparse_correction(&s->sparse_metric, r, out);
+    else
+        cvfmu_metric_correction(&s->metric, r, out);
+}
+
+static void solve(cvfmu_sim *s, const double *f, double *out)
+{
+    if (s->sparse)
+        cvfmu_sparse_solve(&s->sparse_metric, f, out);
+    else
+        cvfmu_metric_solve(&s->metric, f, out);
+}
+
+static int lost_rank(const cvfmu_sim *s)
+{
+    return s->sparse ? s->sparse_metric.lost_rank : s->metric.lost_rank;
+}
+
 /* -- Method.rhs */
 
 cvfmu_status cvfmu_method_rhs(cvfmu_sim *s, double t, const double *y, double *out)
@@ -29,27 +89,27 @@ cvfmu_status cvfmu_method_rhs(cvfmu_sim *s, double t, const double *y, double *o
     int nq = s->nq, n = s->n, m = s->m;
     const double *q = y, *u = y + nq;
     md->qdot(t, q, u, s->w, s->p, s->qdot);
-    md->mass_matrix(t, q, s->w, s->p, s->M);
+    evaluate_mass(s, t, q);
     md->forces(t, q, u, s->w, s->p, s->on, s->f);
     if (m) {
-        md->constraints(t, q, s->w, s->p, s->G, s->g);
+        evaluate_constraints(s, t, q);
         md->gamma(t, q, u, s->w, s->p, s->gamma);
     }
     const double *target = s->method->acceleration_target(s, u, y);
-    if (cvfmu_metric_of(s, s->M, s->G, m) != CVFMU_OK)
+    if (factor(s, s->G, m) != CVFMU_OK)
         return CVFMU_ERROR;
     /* constrained accelerations (constrained_accelerations) with one refinement pass */
-    cvfmu_metric_solve(&s->metric, s->f, s->accel_free);
-    cvfmu_matvec(m, n, s->G, s->accel_free, s->accel_residual);
+    solve(s, s->f, s->accel_free);
+    G_times(s, s->accel_free, s->accel_residual);
     for (int i = 0; i < m; ++i)
         s->accel_residual[i] = target[i] - s->accel_residual[i];
-    cvfmu_metric_correction(&s->metric, s->accel_residual, s->accel_correction);
+    correction(s, s->accel_residual, s->accel_correction);
     for (int i = 0; i < n; ++i)
         s->accel[i] = s->accel_free[i] + s->accel_correction[i];
-    cvfmu_matvec(m, n, s->G, s->accel, s->accel_residual);
+    G_times(s, s->accel, s->accel_residual);
     for (int i = 0; i < m; ++i)
         s->accel_residual[i] = target[i] - s->accel_residual[i];
-    cvfmu_metric_correction(&s->metric, s->accel_residual, s->accel_correction);
+    correction(s, s->accel_residual, s->accel_correction);
     for (int i = 0; i < nq; ++i)
         out[i] = s->qdot[i];
     for (int i = 0; i < n; ++i)
@@ -87,7 +147,7 @@ static void baumgarte_configure(cvfmu_sim *s, const cvfmu_options *o)
 static const double *baumgarte_target(cvfmu_sim *s, const double *u, const double *y)
 {
     int m = s->m, own = s->nq + s->n;
-    cvfmu_matvec(m, s->n, s->G, u, s->Gu);
+    G_times(s, u, s->Gu);
     for (int i = 0; i < m; ++i) {
         s->target[i] = s->gamma[i] - 2.0 * s->alpha[i] * (s->Gu[i] - s->g[i]);
         if (s->n_own)
@@ -99,7 +159,7 @@ static const double *baumgarte_target(cvfmu_sim *s, const double *u, const doubl
 /* (int V)' = G u - g */
 static void baumgarte_own_rate(cvfmu_sim *s, const double *u, double *rate)
 {
-    cvfmu_matvec(s->m, s->n, s->G, u, s->Gu);
+    G_times(s, u, s->Gu);
     for (int i = 0; i < s->m; ++i)
         rate[i] = s->Gu[i] - s->g[i];
 }
@@ -138,8 +198,12 @@ static void rank_note(cvfmu_sim *s, double t, int lost, int rows, int first)
 
 /* Newton with the metric frozen at the step's end: q <- q - A M^-1 G_h^T (G_h M^-1
  * G_h^T)^+ Phi, G_h = Phi_q A, to max|Phi| <= tol (Reimpose.project_coordinates) */
+static cvfmu_status project_coordinates_sparse(cvfmu_sim *s, double t, double *q);
+
 static cvfmu_status project_coordinates(cvfmu_sim *s, double t, double *q)
 {
+    if (s->sparse)
+        return project_coordinates_sparse(s, t, q);
     const cvfmu_model *md = s->model;
     int nq = s->nq, n = s->n, nh = s->nh;
     md->mass_matrix(t, q, s->w, s->p, s->M);
@@ -182,14 +246,44 @@ static cvfmu_status project_coordinates(cvfmu_sim *s, double t, double *q)
     return CVFMU_ERROR;
 }
 
+/* the same Newton on the sparse path: G_h = Phi_q A is the holonomic rows of G (the
+ * derivation's), here at each iterate, with M and A frozen at the step's end */
+static cvfmu_status project_coordinates_sparse(cvfmu_sim *s, double t, double *q)
+{
+    const cvfmu_model *md = s->model;
+    cvfmu_sparse_metric *sm = &s->sparse_metric;
+    int nq = s->nq, nh = s->nh;
+    md->mass_values(t, q, s->w, s->p, sm->Mx);
+    md->speed_map_values(t, q, s->w, s->p, sm->Ax);
+    for (int it = 0; it < MAX_NEWTON; ++it) {
+        md->residual_values(t, q, s->w, s->p, s->Phi);
+        if (cvfmu_max_abs(s->Phi, nh) <= POSITION_TOL)
+            return CVFMU_OK;
+        md->constraint_values(t, q, s->w, s->p, sm->Gx, s->g);
+        if (factor(s, NULL, nh) != CVFMU_OK)
+            return CVFMU_ERROR;
+        cvfmu_sparse_correction(sm, s->Phi, s->position_correction);
+        cvfmu_sparse_A_times(sm, s->position_correction, s->q_correction);
+        for (int i = 0; i < nq; ++i)
+            q[i] = q[i] - s->q_correction[i];
+    }
+    md->residual_values(t, q, s->w, s->p, s->Phi);
+    double worst = cvfmu_max_abs(s->Phi, nh);
+    if (worst <= 100 * POSITION_TOL)
+        return CVFMU_OK;
+    cvfmu_set_error(s, "position projection did not converge: max|Phi| = %.3e after %d Newton "
+                    "steps", worst, MAX_NEWTON);
+    return CVFMU_ERROR;
+}
+
 /* u_imposed <- u_imposed - M^-1 G^T (G M^-1 G^T)^+ (G u_from - g) */
 static void impose_pass(cvfmu_sim *s, const double *u_from)
 {
     int m = s->m, n = s->n;
-    cvfmu_matvec(m, n, s->G, u_from, s->speed_residual);
+    G_times(s, u_from, s->speed_residual);
     for (int i = 0; i < m; ++i)
         s->speed_residual[i] -= s->g[i];
-    cvfmu_metric_correction(&s->metric, s->speed_residual, s->speed_correction);
+    correction(s, s->speed_residual, s->speed_correction);
     for (int i = 0; i < n; ++i)
         s->u_imposed[i] = u_from[i] - s->speed_correction[i];
 }
@@ -205,14 +299,14 @@ static cvfmu_status reimpose_post_step(cvfmu_sim *s, double t, const double *y, 
     if (s->project && project_coordinates(s, t, q) != CVFMU_OK)
         return CVFMU_ERROR;
     if (m)
-        md->constraints(t, q, s->w, s->p, s->G, s->g);
-    md->mass_matrix(t, q, s->w, s->p, s->M);
-    if (cvfmu_metric_of(s, s->M, s->G, m) != CVFMU_OK)
+        evaluate_constraints(s, t, q);
+    evaluate_mass(s, t, q);
+    if (factor(s, s->G, m) != CVFMU_OK)
         return CVFMU_ERROR;
     impose_pass(s, u);
     impose_pass(s, u1);
     if (s->watch_rank) {
-        int first = s->rank_lost_before < 0, lost = s->metric.lost_rank;
+        int first = s->rank_lost_before < 0, lost = lost_rank(s);
         if (lost > (first ? 0 : s->rank_lost_before))
             rank_note(s, t, lost, m, first);
         if (first)
@@ -224,7 +318,11 @@ static cvfmu_status reimpose_post_step(cvfmu_sim *s, double t, const double *y, 
     for (int i = 0; i < n; ++i)
         s->half_jump[i] = 0.5 * (u[i] - u1[i]);
     double e = 0.0;
-    for (int j = 0; j < n; ++j) {
+    for (int i = 0; s->sparse && i < n; ++i)
+        s->accel[i] = u[i] + u1[i];  /* accel: free between two rhs, a work array here */
+    if (s->sparse)
+        e = cvfmu_sparse_M_form(&s->sparse_metric, s->half_jump, s->accel);
+    for (int j = 0; !s->sparse && j < n; ++j) {
         double acc = 0.0;
         for (int i = 0; i < n; ++i)
             acc += s->half_jump[i] * s->M[i * n + j];

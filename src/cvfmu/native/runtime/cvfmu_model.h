@@ -2,7 +2,9 @@
  *
  * A symbolic model (cvfmu.symbolic) is printed as C functions of plain arrays; the runtime
  * (integrators, the imposition in the mass metric, the FMI layer) reads a model only through
- * this table. Matrices are dense and row-major. Arguments: t the time, q the nq coordinates,
+ * this table. Matrices are dense and row-major; a model with the sparse structure of many
+ * bodies (symbolic/structure.py) also gives M, G and A as their nonzeros in compressed sparse
+ * rows (CSR: the pattern here, the values from the *_values functions). Arguments: t the time, q the nq coordinates,
  * u the n speeds, w the inputs (held over a step), p the parameters, on the effect switches.
  * C99 and libm only.
  */
@@ -42,6 +44,27 @@ typedef struct cvfmu_model {
                       double *Phi /* nh */, double *Phi_q /* nh x nq */);
     void (*outputs)(double t, const double *q, const double *u, const double *w,
                     const double *p, const int *on, double *y /* nout */);
+
+    /* the structure: sparse = 1 where the runtime's sparse path is the faster one (chosen
+     * when the model is printed); the rest is NULL/0 otherwise */
+    int sparse;
+    const int *M_rowptr, *M_cols;        /* n + 1; nnz(M) */
+    const int *G_rowptr, *G_cols;        /* m + 1; nnz(G), holonomic rows first */
+    const int *A_rowptr, *A_cols;        /* nq + 1; nnz(A) */
+    int n_blocks;                        /* the blocks of M (its connected components) */
+    const int *block_ptr, *block_coords; /* n_blocks + 1; n: the speeds of each block */
+    const int *W_order;                  /* m: W's fill-reducing ordering, position k holds
+                                          * constraint row W_order[k] */
+    const int *W_colptr, *W_rows;        /* m + 1; W's upper triangle in that ordering (CSC,
+                                          * rows ascending, the diagonal last) */
+    void (*mass_values)(double t, const double *q, const double *w, const double *p,
+                        double *Mx /* nnz(M) */);
+    void (*constraint_values)(double t, const double *q, const double *w, const double *p,
+                              double *Gx /* nnz(G) */, double *g /* m */);
+    void (*speed_map_values)(double t, const double *q, const double *w, const double *p,
+                             double *Ax /* nnz(A) */);
+    void (*residual_values)(double t, const double *q, const double *w, const double *p,
+                            double *Phi /* nh */);
 } cvfmu_model;
 
 #endif

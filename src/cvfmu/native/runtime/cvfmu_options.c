@@ -146,6 +146,8 @@ void cvfmu_sim_free(cvfmu_sim *s)
     free(s->newton_piv);
     cvfmu_rk_free(&s->rk);
     cvfmu_metric_free(&s->metric);
+    if (s->sparse)
+        cvfmu_sparse_free(&s->sparse_metric);
     free(s);
 }
 
@@ -208,6 +210,10 @@ cvfmu_sim *cvfmu_sim_new(const cvfmu_model *model, const cvfmu_options *o, char 
     fail |= cvfmu_rk_alloc(&s->rk, s->tableau, s->ny, s->rtol, s->atol, cvfmu_sim_rhs,
                            cvfmu_sim_post_step, s) != CVFMU_OK;
     fail |= cvfmu_metric_alloc(&s->metric, s->n, mm) != CVFMU_OK;
+    if (model->sparse) {
+        s->sparse = 1;
+        fail |= cvfmu_sparse_alloc(&s->sparse_metric, model) != CVFMU_OK;
+    }
     if (fail) {
         cvfmu_sim_free(s);
         if (err && errlen)

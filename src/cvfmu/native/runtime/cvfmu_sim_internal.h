@@ -9,6 +9,7 @@
 #include "cvfmu_metric.h"
 #include "cvfmu_rk.h"
 #include "cvfmu_sim.h"
+#include "cvfmu_sparse.h"
 
 #define CVFMU_ERROR_LEN 1024
 #define CVFMU_NOTE_LEN 512
@@ -73,6 +74,10 @@ struct cvfmu_sim {
     double energy_change;
 
     cvfmu_metric metric;     /* the mass metric of the configuration at hand */
+    int sparse;              /* the model's sparse path (cvfmu_model.sparse): then the hot
+                              * path (rhs, imposition, projection) uses sparse_metric, its
+                              * nonzeros, not M, G and metric */
+    cvfmu_sparse_metric sparse_metric;
 
     /* the model's evaluation (the last one: rhs, imposition, start) */
     double *qdot, *M, *f;    /* nq; n x n; n */

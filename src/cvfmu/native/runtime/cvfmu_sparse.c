@@ -1,0 +1,350 @@
+/* The sparse mass metric (cvfmu_sparse.h). */
+#include "cvfmu_sparse.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cvfmu_linalg.h"
+#include "cvfmu_metric.h"
+
+static void *zeroed(size_t count, size_t size)
+{
+    return calloc(count ? count : 1, size);
+}
+
+/* the position of speed c inside its block, and that block's size */
+static int block_size(const cvfmu_model *md, int b)
+{
+    return md->block_ptr[b + 1] - md->block_ptr[b];
+}
+
+cvfmu_status cvfmu_sparse_alloc(cvfmu_sparse_metric *sm, const cvfmu_model *md)
+{
+    memset(sm, 0, sizeof *sm);
+    sm->md = md;
+    int n = md->n, m = md->m, nb = md->n_blocks;
+    sm->n = n;
+    sm->m = m;
+    sm->nnz_M = md->M_rowptr[n];
+    sm->nnz_G = md->G_rowptr[m];
+    sm->nnz_A = md->A_rowptr[md->nq];
+    int *block_of = zeroed((size_t)n, sizeof(int));
+    sm->pos_of = zeroed((size_t)n, sizeof(int));
+    sm->Rb_off = zeroed((size_t)nb + 1, sizeof(int));
+    sm->M_slot = zeroed((size_t)sm->nnz_M, sizeof(int));
+    sm->Bp = zeroed((size_t)m + 1, sizeof(int));
+    sm->Bseg_p = zeroed((size_t)m + 1, sizeof(int));
+    sm->G_slot = zeroed((size_t)sm->nnz_G, sizeof(int));
+    sm->flag = zeroed((size_t)(m > nb ? m : nb), sizeof(int));
+    if (!block_of || !sm->pos_of || !sm->Rb_off || !sm->M_slot || !sm->Bp || !sm->Bseg_p
+        || !sm->G_slot || !sm->flag) {
+        free(block_of);
+        return CVFMU_ERROR;
+    }
+    for (int b = 0; b < nb; ++b) {
+        int size = block_size(md, b);
+        sm->Rb_off[b + 1] = sm->Rb_off[b] + size * size;
+        for (int k = md->block_ptr[b]; k < md->block_ptr[b + 1]; ++k) {
+            block_of[md->block_coords[k]] = b;
+            sm->pos_of[md->block_coords[k]] = k;
+        }
+    }
+    for (int i = 0; i < n; ++i)  /* M(i, j) at row-major (i, j) of its block */
+        for (int p = md->M_rowptr[i]; p < md->M_rowptr[i + 1]; ++p) {
+            int j = md->M_cols[p], b = block_of[i], base = md->block_ptr[b];
+            sm->M_slot[p] = sm->Rb_off[b] + (sm->pos_of[i] - base) * block_size(md, b)
+                            + (sm->pos_of[j] - base);
+        }
+    /* the blocks of each row of G: a bucket per row, marked by flag */
+    for (int b = 0; b < nb; ++b)
+        sm->flag[b] = -1;
+    int segments = 0;
+    for (int j = 0; j < m; ++j)
+        for (int p = md->G_rowptr[j]; p < md->G_rowptr[j + 1]; ++p) {
+            int b = block_of[md->G_cols[p]];
+            if (sm->flag[b] != j) {
+                sm->flag[b] = j;
+                ++segments;
+            }
+        }
+    sm->Bseg = zeroed((size_t)segments, sizeof(int));
+    if (!sm->Bseg) {
+        free(block_of);
+        return CVFMU_ERROR;
+    }
+    for (int b = 0; b < nb; ++b)
+        sm->flag[b] = -1;
+    for (int j = 0; j < m; ++j) {
+        int start = sm->Bseg_p[j], count = 0;
+        for (int p = md->G_rowptr[j]; p < md->G_rowptr[j + 1]; ++p) {
+            int b = block_of[md->G_cols[p]];
+            if (sm->flag[b] != j) {
+                sm->flag[b] = j;
+                /* insertion: the row's blocks ascending */
+                int k = start + count++;
+                while (k > start && sm->Bseg[k - 1] > b) {
+                    sm->Bseg[k] = sm->Bseg[k - 1];
+                    --k;
+                }
+                sm->Bseg[k] = b;
+            }
+        }
+        sm->Bseg_p[j + 1] = start + count;
+        int width = 0;
+        for (int k = start; k < start + count; ++k)
+            width += block_size(md, sm->Bseg[k]);
+        sm->Bp[j + 1] = sm->Bp[j] + width;
+        for (int p = md->G_rowptr[j]; p < md->G_rowptr[j + 1]; ++p) {
+            int c = md->G_cols[p], b = block_of[c], offset = sm->Bp[j];
+            for (int k = start; sm->Bseg[k] != b; ++k)
+                offset += block_size(md, sm->Bseg[k]);
+            sm->G_slot[p] = offset + sm->pos_of[c] - md->block_ptr[b];
+        }
+    }
+    free(block_of);
+    sm->nnz_B = sm->Bp[m];
+    /* the symbolic factorization of W: elimination tree and column counts of L */
+    sm->parent = zeroed((size_t)m, sizeof(int));
+    sm->Lnz = zeroed((size_t)m, sizeof(int));
+    sm->Lp = zeroed((size_t)m + 1, sizeof(int));
+    if (!sm->parent || !sm->Lnz || !sm->Lp)
+        return CVFMU_ERROR;
+    for (int k = 0; k < m; ++k) {
+        sm->parent[k] = -1;
+        sm->flag[k] = k;
+        for (int p = md->W_colptr[k]; p < md->W_colptr[k + 1]; ++p)
+            for (int i = md->W_rows[p]; i < k && sm->flag[i] != k; i = sm->parent[i]) {
+                if (sm->parent[i] == -1)
+                    sm->parent[i] = k;
+                sm->Lnz[i]++;
+                sm->flag[i] = k;
+            }
+    }
+    for (int k = 0; k < m; ++k)
+        sm->Lp[k + 1] = sm->Lp[k] + sm->Lnz[k];
+    sm->nnz_L = sm->Lp[m];
+    double **values[] = {&sm->Mx, &sm->Gx, &sm->Ax, &sm->Rb, &sm->Bx, &sm->Wx, &sm->Lx, &sm->D,
+                         &sm->y, &sm->work_m, &sm->work_n};
+    size_t counts[] = {(size_t)sm->nnz_M, (size_t)sm->nnz_G, (size_t)sm->nnz_A,
+                       (size_t)sm->Rb_off[nb], (size_t)sm->nnz_B,
+                       (size_t)md->W_colptr[m], (size_t)sm->nnz_L, (size_t)m, (size_t)m,
+                       (size_t)m, (size_t)n};
+    cvfmu_status status = CVFMU_OK;
+    for (size_t i = 0; i < sizeof values / sizeof values[0]; ++i)
+        if (!(*values[i] = zeroed(counts[i], sizeof(double))))
+            status = CVFMU_ERROR;
+    sm->Li = zeroed((size_t)sm->nnz_L, sizeof(int));
+    sm->stack = zeroed((size_t)m, sizeof(int));
+    sm->dropped = zeroed((size_t)m, sizeof(char));
+    if (!sm->Li || !sm->stack || !sm->dropped)
+        status = CVFMU_ERROR;
+    return status;
+}
+
+void cvfmu_sparse_free(cvfmu_sparse_metric *sm)
+{
+    void *all[] = {sm->Mx, sm->Gx, sm->Ax, sm->Rb, sm->Bx, sm->Wx, sm->Lx, sm->D, sm->y,
+                   sm->work_m, sm->work_n, sm->Rb_off, sm->M_slot, sm->pos_of, sm->Bp,
+                   sm->Bseg_p, sm->Bseg, sm->G_slot, sm->parent, sm->Lp, sm->Lnz, sm->Li,
+                   sm->flag, sm->stack, sm->dropped};
+    for (size_t i = 0; i < sizeof all / sizeof all[0]; ++i)
+        free(all[i]);
+    memset(sm, 0, sizeof *sm);
+}
+
+/* b_i . b_j over the blocks both rows touch */
+static double row_dot(const cvfmu_sparse_metric *sm, int i, int j)
+{
+    const cvfmu_model *md = sm->md;
+    int a = sm->Bseg_p[i], a_end = sm->Bseg_p[i + 1], c = sm->Bseg_p[j],
+        c_end = sm->Bseg_p[j + 1];
+    const double *x = sm->Bx + sm->Bp[i], *y = sm->Bx + sm->Bp[j];
+    double acc = 0.0;
+    while (a < a_end && c < c_end) {
+        int ba = sm->Bseg[a], bc = sm->Bseg[c];
+        if (ba == bc) {
+            int size = block_size(md, ba);
+            for (int k = 0; k < size; ++k)
+                acc = fma(x[k], y[k], acc);
+        }
+        if (ba <= bc) {
+            x += block_size(md, ba);
+            ++a;
+        }
+        if (bc <= ba) {
+            y += block_size(md, bc);
+            ++c;
+        }
+    }
+    return acc;
+}
+
+cvfmu_status cvfmu_sparse_factor(cvfmu_sparse_metric *sm, int rows)
+{
+    const cvfmu_model *md = sm->md;
+    int m = sm->m, nb = md->n_blocks;
+    /* M = R^T R per block */
+    memset(sm->Rb, 0, sizeof(double) * (size_t)sm->Rb_off[nb]);
+    for (int p = 0; p < sm->nnz_M; ++p)
+        sm->Rb[sm->M_slot[p]] = sm->Mx[p];
+    for (int b = 0; b < nb; ++b)
+        if (cvfmu_chol_upper(block_size(md, b), sm->Rb + sm->Rb_off[b]) != 0)
+            return CVFMU_ERROR;
+    sm->rows = rows;
+    sm->lost_rank = 0;
+    if (rows == 0)
+        return CVFMU_OK;
+    /* the rows of B = R^-T G^T */
+    memset(sm->Bx, 0, sizeof(double) * (size_t)sm->Bp[rows]);
+    for (int p = 0; p < md->G_rowptr[rows]; ++p)
+        sm->Bx[sm->G_slot[p]] = sm->Gx[p];
+    for (int j = 0; j < rows; ++j) {
+        double *x = sm->Bx + sm->Bp[j];
+        for (int k = sm->Bseg_p[j]; k < sm->Bseg_p[j + 1]; ++k) {
+            int b = sm->Bseg[k], size = block_size(md, b);
+            cvfmu_trsv_upper_t(size, sm->Rb + sm->Rb_off[b], x);
+            x += size;
+        }
+    }
+    /* W = B B^T on its pattern, rows past `rows` left out */
+    const int *order = md->W_order;
+    for (int k = 0; k < m; ++k)
+        for (int p = md->W_colptr[k]; p < md->W_colptr[k + 1]; ++p) {
+            int i = md->W_rows[p];
+            sm->Wx[p] = order[i] < rows && order[k] < rows ? row_dot(sm, order[i], order[k])
+                                                            : 0.0;
+        }
+    /* L D L^T, up-looking: row k of L from a sparse triangular solve along the tree */
+    for (int k = 0; k < m; ++k) {
+        int top = m;
+        sm->flag[k] = k;
+        sm->Lnz[k] = 0;
+        double diag = 0.0;
+        for (int p = md->W_colptr[k]; p < md->W_colptr[k + 1]; ++p) {
+            int i = md->W_rows[p];
+            if (i == k) {
+                diag = sm->Wx[p];
+                continue;
+            }
+            sm->y[i] = sm->Wx[p];
+            int len = 0;
+            for (; sm->flag[i] != k; i = sm->parent[i]) {
+                sm->stack[len++] = i;
+                sm->flag[i] = k;
+            }
+            while (len > 0)
+                sm->stack[--top] = sm->stack[--len];
+        }
+        double d = diag;
+        for (; top < m; ++top) {
+            int i = sm->stack[top];
+            double yi = sm->y[i];
+            sm->y[i] = 0.0;
+            int end = sm->Lp[i] + sm->Lnz[i];
+            for (int p = sm->Lp[i]; p < end; ++p)
+                sm->y[sm->Li[p]] = fma(-sm->Lx[p], yi, sm->y[sm->Li[p]]);
+            double l = sm->dropped[i] ? 0.0 : yi / sm->D[i];
+            d = fma(-l, yi, d);
+            sm->Li[end] = k;
+            sm->Lx[end] = l;
+            sm->Lnz[i]++;
+        }
+        /* a pivot lost to rounding relative to its row: the row depends on those before */
+        int drop = order[k] >= rows || !(d > CVFMU_RANK_CUTOFF * CVFMU_RANK_CUTOFF * diag);
+        sm->dropped[k] = (char)drop;
+        sm->D[k] = drop ? 1.0 : d;
+        if (drop && order[k] < rows)
+            sm->lost_rank++;
+    }
+    return CVFMU_OK;
+}
+
+void cvfmu_sparse_solve(cvfmu_sparse_metric *sm, const double *f, double *out)
+{
+    const cvfmu_model *md = sm->md;
+    double *v = sm->work_n;
+    for (int c = 0; c < sm->n; ++c)
+        v[sm->pos_of[c]] = f[c];
+    for (int b = 0; b < md->n_blocks; ++b)
+        cvfmu_chol_solve(block_size(md, b), sm->Rb + sm->Rb_off[b], 1,
+                         v + md->block_ptr[b]);
+    for (int c = 0; c < sm->n; ++c)
+        out[c] = v[sm->pos_of[c]];
+}
+
+void cvfmu_sparse_correction(cvfmu_sparse_metric *sm, const double *r, double *out)
+{
+    const cvfmu_model *md = sm->md;
+    int m = sm->m, rows = sm->rows;
+    const int *order = md->W_order;
+    double *x = sm->work_m, *v = sm->work_n;
+    memset(v, 0, sizeof(double) * (size_t)sm->n);
+    if (rows > 0) {
+        for (int k = 0; k < m; ++k)
+            x[k] = order[k] < rows ? r[order[k]] : 0.0;
+        for (int j = 0; j < m; ++j)  /* L z = x */
+            for (int p = sm->Lp[j]; p < sm->Lp[j + 1]; ++p)
+                x[sm->Li[p]] = fma(-sm->Lx[p], x[j], x[sm->Li[p]]);
+        for (int j = 0; j < m; ++j)
+            x[j] = sm->dropped[j] ? 0.0 : x[j] / sm->D[j];
+        for (int j = m - 1; j >= 0; --j) {  /* L^T lambda = z; dropped columns of L are 0 */
+            double acc = x[j];
+            for (int p = sm->Lp[j]; p < sm->Lp[j + 1]; ++p)
+                acc = fma(-sm->Lx[p], x[sm->Li[p]], acc);
+            x[j] = sm->dropped[j] ? 0.0 : acc;
+        }
+        for (int k = 0; k < m; ++k) {  /* v = B^T lambda, in block order */
+            int j = order[k];
+            if (j >= rows || x[k] == 0.0)
+                continue;
+            const double *b = sm->Bx + sm->Bp[j];
+            for (int s = sm->Bseg_p[j]; s < sm->Bseg_p[j + 1]; ++s) {
+                int blk = sm->Bseg[s], size = block_size(md, blk), base = md->block_ptr[blk];
+                for (int i = 0; i < size; ++i)
+                    v[base + i] = fma(b[i], x[k], v[base + i]);
+                b += size;
+            }
+        }
+        for (int b = 0; b < md->n_blocks; ++b)  /* R dx = v */
+            cvfmu_trsv_upper(block_size(md, b), sm->Rb + sm->Rb_off[b], v + md->block_ptr[b]);
+    }
+    for (int c = 0; c < sm->n; ++c)
+        out[c] = v[sm->pos_of[c]];
+}
+
+void cvfmu_sparse_G_times(const cvfmu_sparse_metric *sm, int rows, const double *x,
+                          double *out)
+{
+    const cvfmu_model *md = sm->md;
+    for (int i = 0; i < rows; ++i) {
+        double acc = 0.0;
+        for (int p = md->G_rowptr[i]; p < md->G_rowptr[i + 1]; ++p)
+            acc = fma(sm->Gx[p], x[md->G_cols[p]], acc);
+        out[i] = acc;
+    }
+}
+
+void cvfmu_sparse_A_times(const cvfmu_sparse_metric *sm, const double *x, double *out)
+{
+    const cvfmu_model *md = sm->md;
+    for (int i = 0; i < md->nq; ++i) {
+        double acc = 0.0;
+        for (int p = md->A_rowptr[i]; p < md->A_rowptr[i + 1]; ++p)
+            acc = fma(sm->Ax[p], x[md->A_cols[p]], acc);
+        out[i] = acc;
+    }
+}
+
+double cvfmu_sparse_M_form(const cvfmu_sparse_metric *sm, const double *x, const double *y)
+{
+    const cvfmu_model *md = sm->md;
+    double e = 0.0;
+    for (int i = 0; i < sm->n; ++i) {
+        double acc = 0.0;
+        for (int p = md->M_rowptr[i]; p < md->M_rowptr[i + 1]; ++p)
+            acc += sm->Mx[p] * y[md->M_cols[p]];
+        e += x[i] * acc;
+    }
+    return e;
+}

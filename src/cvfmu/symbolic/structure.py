@@ -1,0 +1,120 @@
+"""The nonzero structure of a derivation, known before any number: what the sparse runtimes read.
+
+From the sparse M, G and A of :class:`~cvfmu.symbolic.model.Equations`:
+
+* each pattern in compressed sparse rows (CSR: row pointers, column indices; the values are
+  printed in that order);
+* M's blocks, the connected components of its graph (one per body in redundant coordinates),
+  so that M^-1 is factored block by block and B = R^-T G^T (M = R^T R) keeps the pattern of
+  G widened to whole blocks;
+* the pattern of W = G M^-1 G^T (rows sharing a block) and a fill-reducing ordering of it
+  (SuperLU's minimum degree on W, through scipy), found once per model, so that a runtime
+  only refactors W numerically;
+* whether the sparse path is the faster one: chosen by the structure, never by a user's flag.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+from scipy.sparse.linalg import splu
+
+#: below this many speeds the dense path wins (a few microseconds a rhs either way)
+SPARSE_MIN_SPEEDS = 32
+#: above this many coordinates in one block of M the dense path is kept (joint coordinates)
+SPARSE_MAX_BLOCK = 24
+#: above this share of nonzeros in W's lower triangle the dense path is kept
+SPARSE_MAX_DENSITY = 0.25
+
+
+@dataclasses.dataclass
+class Structure:
+    n: int
+    m: int
+    M: tuple          # (rowptr, cols) of M, n x n
+    G: tuple          # (rowptr, cols) of G, m x n
+    A: tuple          # (rowptr, cols) of A, nq x n
+    blocks: list      # per block the coordinates (speeds) it holds, ascending
+    order: np.ndarray  # W's fill-reducing ordering: position k holds constraint row order[k]
+    W: tuple          # (colptr, rows) of W's upper triangle in that ordering, diagonal last
+    sparse: bool      # the runtimes take the sparse path
+
+    @property
+    def block_of(self) -> np.ndarray:
+        out = np.empty(self.n, dtype=int)
+        for b, members in enumerate(self.blocks):
+            out[members] = b
+        return out
+
+
+def csr_pattern(mat) -> tuple[np.ndarray, np.ndarray]:
+    """(row pointers, column indices) of a sympy matrix's nonzeros, rows in order."""
+    keys = sorted(mat.todok())
+    rowptr = np.zeros(mat.rows + 1, dtype=int)
+    for i, _ in keys:
+        rowptr[i + 1] += 1
+    return np.cumsum(rowptr), np.array([j for _, j in keys], dtype=int)
+
+
+def csr_values(mat) -> list:
+    """The nonzeros of a sympy matrix in the order of :func:`csr_pattern`."""
+    dok = mat.todok()
+    return [dok[k] for k in sorted(dok)]
+
+
+def _boolean(shape, pattern) -> sp.csr_matrix:
+    rowptr, cols = pattern
+    return sp.csr_matrix((np.ones(len(cols)), cols, rowptr), shape=shape)
+
+
+def structure(eq) -> Structure:
+    n, m = eq.M.rows, eq.G.rows
+    M, G, A = csr_pattern(eq.M), csr_pattern(eq.G), csr_pattern(eq.A)
+    Mb = _boolean((n, n), M) + sp.identity(n, format="csr")
+    count, label = connected_components(Mb, directed=False)
+    blocks = [np.flatnonzero(label == b) for b in range(count)]
+    # rows i, j of W couple where they touch a common block of M
+    touch = _boolean((m, n), G) @ sp.csr_matrix(
+        (np.ones(n), label, np.arange(n + 1)), shape=(n, count))
+    W = ((touch @ touch.T) != 0).astype(float).tocsc()
+    order = _fill_reducing(W) if m else np.zeros(0, dtype=int)
+    Wp = W[order][:, order]
+    upper = sp.triu(Wp, format="csc")
+    upper.sort_indices()
+    biggest = max((len(b) for b in blocks), default=0)
+    density = (upper.nnz / (m * (m + 1) / 2)) if m else 1.0
+    sparse = (n >= SPARSE_MIN_SPEEDS and biggest <= SPARSE_MAX_BLOCK
+              and density <= SPARSE_MAX_DENSITY)
+    return Structure(n, m, M, G, A, blocks, order, (upper.indptr, upper.indices), sparse)
+
+
+def _fill_reducing(W: sp.csc_matrix) -> np.ndarray:
+    """A minimum-degree ordering of the symmetric pattern W (SuperLU's MMD on W + W^T, read
+    off a factorization of a diagonally dominant matrix of that pattern)."""
+    m = W.shape[0]
+    dominant = (W + sp.diags(np.asarray(W.sum(axis=1)).ravel() + 1.0)).tocsc()
+    lu = splu(dominant, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+              options={"SymmetricMode": True})
+    order = np.asarray(lu.perm_c)
+    # perm_c maps a column to its new position: the ordering is its inverse
+    inverse = np.empty(m, dtype=int)
+    inverse[order] = np.arange(m)
+    return inverse
+
+
+def factor_size(W_upper: tuple, m: int) -> int:
+    """Nonzeros of L (below the diagonal) of the up-looking LDL^T of a pattern (its etree)."""
+    colptr, rows = W_upper
+    parent, flag, count = [-1] * m, [-1] * m, 0
+    for k in range(m):
+        flag[k] = k
+        for i in rows[colptr[k]:colptr[k + 1]]:
+            while i < k and flag[i] != k:
+                if parent[i] == -1:
+                    parent[i] = k
+                count += 1
+                flag[i] = k
+                i = parent[i]
+    return count
