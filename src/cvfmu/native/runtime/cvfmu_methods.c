@@ -54,7 +54,10 @@ static cvfmu_status factor(cvfmu_sim *s, const double *G_dense, int rows)
 {
     if (!s->sparse)
         return cvfmu_metric_of(s, s->M, G_dense, rows);
-    if (cvfmu_sparse_factor(&s->sparse_metric, rows) == CVFMU_OK)
+    /* the position projection (rows = nh < m, or no speeds' rows) drops no more than it must:
+     * Newton leaves the dropped rows' Phi as it is */
+    int cluster = G_dense != NULL;
+    if (cvfmu_sparse_factor(&s->sparse_metric, rows, cluster) == CVFMU_OK)
         return CVFMU_OK;
     cvfmu_set_error(s, "mass matrix M is not positive definite");
     return CVFMU_ERROR;

@@ -180,41 +180,20 @@ static double row_dot(const cvfmu_sparse_metric *sm, int i, int j)
     return acc;
 }
 
-cvfmu_status cvfmu_sparse_factor(cvfmu_sparse_metric *sm, int rows)
+/* L D L^T of W with the rows whose pivot is <= tol * (W's largest diagonal) left out */
+static void factor_W(cvfmu_sparse_metric *sm, int rows, double tol)
 {
     const cvfmu_model *md = sm->md;
-    int m = sm->m, nb = md->n_blocks;
-    /* M = R^T R per block */
-    memset(sm->Rb, 0, sizeof(double) * (size_t)sm->Rb_off[nb]);
-    for (int p = 0; p < sm->nnz_M; ++p)
-        sm->Rb[sm->M_slot[p]] = sm->Mx[p];
-    for (int b = 0; b < nb; ++b)
-        if (cvfmu_chol_upper(block_size(md, b), sm->Rb + sm->Rb_off[b]) != 0)
-            return CVFMU_ERROR;
-    sm->rows = rows;
-    sm->lost_rank = 0;
-    if (rows == 0)
-        return CVFMU_OK;
-    /* the rows of B = R^-T G^T */
-    memset(sm->Bx, 0, sizeof(double) * (size_t)sm->Bp[rows]);
-    for (int p = 0; p < md->G_rowptr[rows]; ++p)
-        sm->Bx[sm->G_slot[p]] = sm->Gx[p];
-    for (int j = 0; j < rows; ++j) {
-        double *x = sm->Bx + sm->Bp[j];
-        for (int k = sm->Bseg_p[j]; k < sm->Bseg_p[j + 1]; ++k) {
-            int b = sm->Bseg[k], size = block_size(md, b);
-            cvfmu_trsv_upper_t(size, sm->Rb + sm->Rb_off[b], x);
-            x += size;
-        }
-    }
-    /* W = B B^T on its pattern, rows past `rows` left out */
     const int *order = md->W_order;
-    for (int k = 0; k < m; ++k)
-        for (int p = md->W_colptr[k]; p < md->W_colptr[k + 1]; ++p) {
-            int i = md->W_rows[p];
-            sm->Wx[p] = order[i] < rows && order[k] < rows ? row_dot(sm, order[i], order[k])
-                                                            : 0.0;
-        }
+    int m = sm->m;
+    sm->lost_rank = 0;
+    /* the largest diagonal of W: the scale of the rank decision */
+    double scale = 0.0;
+    for (int k = 0; k < m; ++k) {
+        double w = sm->Wx[md->W_colptr[k + 1] - 1];
+        if (w > scale)
+            scale = w;
+    }
     /* L D L^T, up-looking: row k of L from a sparse triangular solve along the tree */
     for (int k = 0; k < m; ++k) {
         int top = m;
@@ -251,12 +230,52 @@ cvfmu_status cvfmu_sparse_factor(cvfmu_sparse_metric *sm, int rows)
             sm->Lnz[i]++;
         }
         /* a pivot lost to rounding relative to its row: the row depends on those before */
-        int drop = order[k] >= rows || !(d > CVFMU_RANK_CUTOFF * CVFMU_RANK_CUTOFF * diag);
+        int drop = order[k] >= rows || !(d > tol * scale);
         sm->dropped[k] = (char)drop;
         sm->D[k] = drop ? 1.0 : d;
         if (drop && order[k] < rows)
             sm->lost_rank++;
     }
+}
+
+cvfmu_status cvfmu_sparse_factor(cvfmu_sparse_metric *sm, int rows, int cluster)
+{
+    const cvfmu_model *md = sm->md;
+    int m = sm->m, nb = md->n_blocks;
+    /* M = R^T R per block */
+    memset(sm->Rb, 0, sizeof(double) * (size_t)sm->Rb_off[nb]);
+    for (int p = 0; p < sm->nnz_M; ++p)
+        sm->Rb[sm->M_slot[p]] = sm->Mx[p];
+    for (int b = 0; b < nb; ++b)
+        if (cvfmu_chol_upper(block_size(md, b), sm->Rb + sm->Rb_off[b]) != 0)
+            return CVFMU_ERROR;
+    sm->rows = rows;
+    sm->lost_rank = 0;
+    if (rows == 0)
+        return CVFMU_OK;
+    /* the rows of B = R^-T G^T */
+    memset(sm->Bx, 0, sizeof(double) * (size_t)sm->Bp[rows]);
+    for (int p = 0; p < md->G_rowptr[rows]; ++p)
+        sm->Bx[sm->G_slot[p]] = sm->Gx[p];
+    for (int j = 0; j < rows; ++j) {
+        double *x = sm->Bx + sm->Bp[j];
+        for (int k = sm->Bseg_p[j]; k < sm->Bseg_p[j + 1]; ++k) {
+            int b = sm->Bseg[k], size = block_size(md, b);
+            cvfmu_trsv_upper_t(size, sm->Rb + sm->Rb_off[b], x);
+            x += size;
+        }
+    }
+    /* W = B B^T on its pattern, rows past `rows` left out */
+    const int *order = md->W_order;
+    for (int k = 0; k < m; ++k)
+        for (int p = md->W_colptr[k]; p < md->W_colptr[k + 1]; ++p) {
+            int i = md->W_rows[p];
+            sm->Wx[p] = order[i] < rows && order[k] < rows ? row_dot(sm, order[i], order[k])
+                                                            : 0.0;
+        }
+    factor_W(sm, rows, CVFMU_RANK_CUTOFF * CVFMU_RANK_CUTOFF);
+    if (sm->lost_rank > 0 && cluster)  /* rows nearly dependent: all of them out at once */
+        factor_W(sm, rows, CVFMU_SPARSE_CLUSTER);
     return CVFMU_OK;
 }
 

@@ -7,8 +7,9 @@
  * factorization whose symbolic part (the elimination tree and the pattern of L) is done once,
  * here at allocation, and whose numeric part is repeated per configuration.
  *
- * Rank: a pivot d_k <= CVFMU_RANK_CUTOFF^2 W_kk (the row of B is within an angle of about
- * CVFMU_RANK_CUTOFF of the span of the rows kept before it) marks row k as dependent: it is
+ * Rank: a pivot d_k <= CVFMU_RANK_CUTOFF^2 max_j W_jj (the dense path's rule, an eigenvalue
+ * of W below CVFMU_RANK_CUTOFF^2 of the largest, read off the pivots, which bound the
+ * eigenvalues from above) marks row k as dependent: it is
  * left out (its column of L is zero, its multiplier zero), which is the factorization of W
  * without that row. The correction M^-1 G_S^T W_SS^-1 r_S over the kept rows S is then the
  * minimum-norm correction in the mass metric that meets the kept rows exactly; where r lies
@@ -47,10 +48,15 @@ typedef struct cvfmu_sparse_metric {
 cvfmu_status cvfmu_sparse_alloc(cvfmu_sparse_metric *sm, const cvfmu_model *md);
 void cvfmu_sparse_free(cvfmu_sparse_metric *sm);
 
+/* where some pivot is lost, the pivots below this share of W's largest diagonal are left out
+ * too (with `cluster`): the directions a singular position takes away leave together, in
+ * one jump of the accelerations, not one by one (each a jump an integrator must resolve) */
+#define CVFMU_SPARSE_CLUSTER 1e-6
+
 /* factor the metric of the nonzeros in sm->Mx and sm->Gx, for the first `rows` rows of G
  * (the holonomic ones, for the position projection). CVFMU_ERROR where M is not positive
  * definite. */
-cvfmu_status cvfmu_sparse_factor(cvfmu_sparse_metric *sm, int rows);
+cvfmu_status cvfmu_sparse_factor(cvfmu_sparse_metric *sm, int rows, int cluster);
 /* out = M^-1 f */
 void cvfmu_sparse_solve(cvfmu_sparse_metric *sm, const double *f, double *out);
 /* out = M^-1 G_S^T W_SS^-1 r_S (rows values in r, n in out) */
