@@ -272,7 +272,10 @@ static cvfmu_status project_coordinates_sparse(cvfmu_sim *s, double t, double *q
     }
     md->residual_values(t, q, s->w, s->p, s->Phi);
     double worst = cvfmu_max_abs(s->Phi, nh);
-    if (worst <= 100 * POSITION_TOL)
+    /* Newton stalls at the rounding of Phi, which grows with the coordinates (a chain of
+     * tens of metres) and, at a singular position, with the rows left out */
+    double size = cvfmu_max_abs(q, nq);
+    if (worst <= 100 * POSITION_TOL * (size > 1.0 ? size : 1.0))
         return CVFMU_OK;
     cvfmu_set_error(s, "position projection did not converge: max|Phi| = %.3e after %d Newton "
                     "steps", worst, MAX_NEWTON);
