@@ -156,6 +156,23 @@ def _int_array(name, values) -> str:
     return f"static const int {name}[] = {{\n    " + ",\n    ".join(rows) + "\n};"
 
 
+def _pattern_table(name: str, pattern) -> list[str]:
+    """The arrays and the cvfmu_pattern of one sparse metric's structure."""
+    arrays = {"M_rowptr": pattern.M[0], "M_cols": pattern.M[1], "G_rowptr": pattern.G[0],
+              "G_cols": pattern.G[1],
+              "block_ptr": np.cumsum([0] + [len(b) for b in pattern.blocks]),
+              "block_coords": np.concatenate(pattern.blocks) if pattern.blocks else [],
+              "W_order": pattern.order, "W_colptr": pattern.W[0], "W_rows": pattern.W[1]}
+    lines = [_int_array(f"{name}_{k}", v) for k, v in arrays.items()]
+    field = {k: f"{name}_{k}" for k in arrays}
+    lines.append(
+        f"static const cvfmu_pattern {name}_pattern = {{{pattern.n}, {pattern.m}, "
+        f"{field['M_rowptr']}, {field['M_cols']}, {field['G_rowptr']}, {field['G_cols']}, "
+        f"{len(pattern.blocks)}, {field['block_ptr']}, {field['block_coords']}, "
+        f"{field['W_order']}, {field['W_colptr']}, {field['W_rows']}}};")
+    return lines
+
+
 def generate_c(model: Model, eq: Equations | None = None) -> str:
     """The C source of ``model`` from its derivation ``eq`` (default: the cached one):
     its functions and its ``cvfmu_model`` table."""
@@ -171,7 +188,8 @@ def generate_c(model: Model, eq: Equations | None = None) -> str:
                  emit.function("gamma", [("gamma", eq.gamma)]),
                  emit.function("holonomic", [("Phi", eq.Phi), ("Phi_q", eq.Phi_q)]),
                  emit.function("outputs", [("y", outputs)])]
-    shape = structure(eq)
+    layout = model.layout()
+    shape = structure(eq, layout["dependent_speeds"])
     if shape.sparse:
         functions += [
             emit.function("mass_values", [("Mx", csr_values(eq.M))],
@@ -182,7 +200,6 @@ def generate_c(model: Model, eq: Equations | None = None) -> str:
                           signature=VALUE_SIGNATURES["speed_map_values"]),
             emit.function("residual_values", [("Phi", list(eq.Phi))],
                           signature=VALUE_SIGNATURES["residual_values"])]
-    layout = model.layout()
     dep_u = layout["dependent_speeds"] or [-1]
     dep_q = layout["dependent_coordinates"] or [-1]
     counts = dict(nq=len(model.q), n=len(model.u), m=eq.G.rows, nh=eq.Phi.rows,
@@ -191,17 +208,13 @@ def generate_c(model: Model, eq: Equations | None = None) -> str:
     table = [f"static const int dependent_speeds[] = {{{', '.join(map(str, dep_u))}}};",
              f"static const int dependent_coordinates[] = {{{', '.join(map(str, dep_q))}}};"]
     if shape.sparse:
-        arrays = {"M_rowptr": shape.M[0], "M_cols": shape.M[1], "G_rowptr": shape.G[0],
-                  "G_cols": shape.G[1], "A_rowptr": shape.A[0], "A_cols": shape.A[1],
-                  "block_ptr": np.cumsum([0] + [len(b) for b in shape.blocks]),
-                  "block_coords": np.concatenate(shape.blocks),
-                  "W_order": shape.order, "W_colptr": shape.W[0], "W_rows": shape.W[1]}
-        table += [_int_array(k, v) for k, v in arrays.items()]
-        sparse_fields = (["    1,  /* sparse */"]
-                         + ["    " + ", ".join(list(arrays)[:6]) + ","]
-                         + [f"    {len(shape.blocks)}, block_ptr, block_coords,",
-                            "    W_order, W_colptr, W_rows,",
-                            "    " + ", ".join(f"model_{f}" for f in VALUE_SIGNATURES)])
+        for name, pattern in (("metric", shape.metric), ("violation", shape.violation)):
+            table += _pattern_table(name, pattern)
+        table += [_int_array("violation_G", shape.violation_G),
+                  _int_array("A_rowptr", shape.A[0]), _int_array("A_cols", shape.A[1])]
+        sparse_fields = ["    1,  /* sparse */",
+                         "    &metric_pattern, &violation_pattern, violation_G, A_rowptr, A_cols,",
+                         "    " + ", ".join(f"model_{f}" for f in VALUE_SIGNATURES)]
     else:
         sparse_fields = ["    0  /* sparse: the dense path */"]
     table += ["", "const cvfmu_model CVFMU_MODEL = {", f"    \"{model.name}\","]

@@ -30,23 +30,33 @@ SPARSE_MAX_DENSITY = 0.25
 
 
 @dataclasses.dataclass
-class Structure:
+class MetricPattern:
+    """What a sparse mass metric of M (n x n) and G (m x n) reads, known from the patterns."""
+
     n: int
     m: int
-    M: tuple          # (rowptr, cols) of M, n x n
-    G: tuple          # (rowptr, cols) of G, m x n
-    A: tuple          # (rowptr, cols) of A, nq x n
-    blocks: list      # per block the coordinates (speeds) it holds, ascending
+    M: tuple          # (rowptr, cols) of M
+    G: tuple          # (rowptr, cols) of G
+    blocks: list      # per block of M the coordinates (speeds) it holds, ascending
     order: np.ndarray  # W's fill-reducing ordering: position k holds constraint row order[k]
     W: tuple          # (colptr, rows) of W's upper triangle in that ordering, diagonal last
-    sparse: bool      # the runtimes take the sparse path
 
     @property
-    def block_of(self) -> np.ndarray:
-        out = np.empty(self.n, dtype=int)
-        for b, members in enumerate(self.blocks):
-            out[members] = b
-        return out
+    def biggest_block(self) -> int:
+        return max((len(b) for b in self.blocks), default=0)
+
+    @property
+    def density(self) -> float:
+        return len(self.W[1]) / (self.m * (self.m + 1) / 2) if self.m else 1.0
+
+
+@dataclasses.dataclass
+class Structure:
+    metric: MetricPattern     # of M and G
+    violation: MetricPattern  # of the identity and G_D (the violation V = G_D^-1 (G u - g))
+    violation_G: np.ndarray   # per nonzero of G_D (CSR) the index of its value among G's
+    A: tuple                  # (rowptr, cols) of A, nq x n
+    sparse: bool              # the runtimes take the sparse path
 
 
 def csr_pattern(mat) -> tuple[np.ndarray, np.ndarray]:
@@ -69,9 +79,7 @@ def _boolean(shape, pattern) -> sp.csr_matrix:
     return sp.csr_matrix((np.ones(len(cols)), cols, rowptr), shape=shape)
 
 
-def structure(eq) -> Structure:
-    n, m = eq.M.rows, eq.G.rows
-    M, G, A = csr_pattern(eq.M), csr_pattern(eq.G), csr_pattern(eq.A)
+def metric_pattern(n: int, m: int, M: tuple, G: tuple) -> MetricPattern:
     Mb = _boolean((n, n), M) + sp.identity(n, format="csr")
     count, label = connected_components(Mb, directed=False)
     blocks = [np.flatnonzero(label == b) for b in range(count)]
@@ -80,14 +88,28 @@ def structure(eq) -> Structure:
         (np.ones(n), label, np.arange(n + 1)), shape=(n, count))
     W = ((touch @ touch.T) != 0).astype(float).tocsc()
     order = _fill_reducing(W) if m else np.zeros(0, dtype=int)
-    Wp = W[order][:, order]
-    upper = sp.triu(Wp, format="csc")
+    upper = sp.triu(W[order][:, order], format="csc")
     upper.sort_indices()
-    biggest = max((len(b) for b in blocks), default=0)
-    density = (upper.nnz / (m * (m + 1) / 2)) if m else 1.0
-    sparse = (n >= SPARSE_MIN_SPEEDS and biggest <= SPARSE_MAX_BLOCK
-              and density <= SPARSE_MAX_DENSITY)
-    return Structure(n, m, M, G, A, blocks, order, (upper.indptr, upper.indices), sparse)
+    return MetricPattern(n, m, M, G, blocks, order, (upper.indptr, upper.indices))
+
+
+def structure(eq, dependent_speeds) -> Structure:
+    """The structure of a derivation; ``dependent_speeds`` the columns of G_D."""
+    n, m = eq.M.rows, eq.G.rows
+    metric = metric_pattern(n, m, csr_pattern(eq.M), csr_pattern(eq.G))
+    column = {c: k for k, c in enumerate(dependent_speeds)}
+    rowptr, cols = metric.G
+    picked = [p for p in range(len(cols)) if cols[p] in column]
+    d_rowptr = np.concatenate([[0], np.cumsum([sum(cols[p] in column
+                                                  for p in range(rowptr[i], rowptr[i + 1]))
+                                              for i in range(m)])]).astype(int)
+    d_cols = np.array([column[cols[p]] for p in picked], dtype=int)
+    eye = (np.arange(m + 1), np.arange(m))
+    violation = metric_pattern(m, m, eye, (d_rowptr, d_cols))
+    sparse = (n >= SPARSE_MIN_SPEEDS and metric.biggest_block <= SPARSE_MAX_BLOCK
+              and metric.density <= SPARSE_MAX_DENSITY
+              and violation.density <= SPARSE_MAX_DENSITY)
+    return Structure(metric, violation, np.array(picked, dtype=int), csr_pattern(eq.A), sparse)
 
 
 def _fill_reducing(W: sp.csc_matrix) -> np.ndarray:

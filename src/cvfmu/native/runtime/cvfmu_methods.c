@@ -49,14 +49,13 @@ static void G_times(cvfmu_sim *s, const double *x, double *out)
         cvfmu_matvec(s->m, s->n, s->G, x, out);
 }
 
-/* the metric of the evaluated M and the first `rows` rows of G (dense: of G_dense) */
-static cvfmu_status factor(cvfmu_sim *s, const double *G_dense, int rows)
+/* the metric of the evaluated M and the first `rows` rows of G (dense: of G_dense); on the
+ * sparse path the accelerations (`cluster`) leave all nearly dependent rows out together,
+ * the impositions no more rows than they must (a row left out keeps its residual) */
+static cvfmu_status factor(cvfmu_sim *s, const double *G_dense, int rows, int cluster)
 {
     if (!s->sparse)
         return cvfmu_metric_of(s, s->M, G_dense, rows);
-    /* the position projection (rows = nh < m, or no speeds' rows) drops no more than it must:
-     * Newton leaves the dropped rows' Phi as it is */
-    int cluster = G_dense != NULL;
     if (cvfmu_sparse_factor(&s->sparse_metric, rows, cluster) == CVFMU_OK)
         return CVFMU_OK;
     cvfmu_set_error(s, "mass matrix M is not positive definite");
@@ -99,7 +98,7 @@ cvfmu_status cvfmu_method_rhs(cvfmu_sim *s, double t, const double *y, double *o
         md->gamma(t, q, u, s->w, s->p, s->gamma);
     }
     const double *target = s->method->acceleration_target(s, u, y);
-    if (factor(s, s->G, m) != CVFMU_OK)
+    if (factor(s, s->G, m, 1) != CVFMU_OK)
         return CVFMU_ERROR;
     /* constrained accelerations (constrained_accelerations) with one refinement pass */
     solve(s, s->f, s->accel_free);
@@ -257,18 +256,21 @@ static cvfmu_status project_coordinates_sparse(cvfmu_sim *s, double t, double *q
     cvfmu_sparse_metric *sm = &s->sparse_metric;
     int nq = s->nq, nh = s->nh;
     md->mass_values(t, q, s->w, s->p, sm->Mx);
-    md->speed_map_values(t, q, s->w, s->p, sm->Ax);
+    md->speed_map_values(t, q, s->w, s->p, s->A_values);
     for (int it = 0; it < MAX_NEWTON; ++it) {
         md->residual_values(t, q, s->w, s->p, s->Phi);
         if (cvfmu_max_abs(s->Phi, nh) <= POSITION_TOL)
             return CVFMU_OK;
         md->constraint_values(t, q, s->w, s->p, sm->Gx, s->g);
-        if (factor(s, NULL, nh) != CVFMU_OK)
+        if (factor(s, NULL, nh, 0) != CVFMU_OK)
             return CVFMU_ERROR;
         cvfmu_sparse_correction(sm, s->Phi, s->position_correction);
-        cvfmu_sparse_A_times(sm, s->position_correction, s->q_correction);
-        for (int i = 0; i < nq; ++i)
-            q[i] = q[i] - s->q_correction[i];
+        for (int i = 0; i < nq; ++i) {  /* q -= A dx */
+            double acc = 0.0;
+            for (int p = md->A_rowptr[i]; p < md->A_rowptr[i + 1]; ++p)
+                acc = fma(s->A_values[p], s->position_correction[md->A_cols[p]], acc);
+            q[i] = q[i] - acc;
+        }
     }
     md->residual_values(t, q, s->w, s->p, s->Phi);
     double worst = cvfmu_max_abs(s->Phi, nh);
@@ -297,7 +299,6 @@ static void impose_pass(cvfmu_sim *s, const double *u_from)
 /* Reimpose.post_step: u jumps onto G u = g in the kinetic-energy metric (two passes) */
 static cvfmu_status reimpose_post_step(cvfmu_sim *s, double t, const double *y, double *out)
 {
-    const cvfmu_model *md = s->model;
     int nq = s->nq, n = s->n, m = s->m;
     double *q = s->q_imposed, *u1 = s->u_imposed;
     const double *u = y + nq;
@@ -307,7 +308,7 @@ static cvfmu_status reimpose_post_step(cvfmu_sim *s, double t, const double *y, 
     if (m)
         evaluate_constraints(s, t, q);
     evaluate_mass(s, t, q);
-    if (factor(s, s->G, m) != CVFMU_OK)
+    if (factor(s, s->G, m, 0) != CVFMU_OK)
         return CVFMU_ERROR;
     impose_pass(s, u);
     impose_pass(s, u1);

@@ -11,6 +11,20 @@
 #ifndef CVFMU_MODEL_H
 #define CVFMU_MODEL_H
 
+/* What a sparse mass metric of M (n x n) and G (m x n) reads (symbolic/structure.py): the
+ * patterns in compressed sparse rows, M's blocks (its connected components), W = G M^-1 G^T's
+ * fill-reducing ordering and its upper triangle in that ordering. */
+typedef struct cvfmu_pattern {
+    int n, m;
+    const int *M_rowptr, *M_cols;        /* n + 1; nnz(M) */
+    const int *G_rowptr, *G_cols;        /* m + 1; nnz(G), holonomic rows first */
+    int n_blocks;
+    const int *block_ptr, *block_coords; /* n_blocks + 1; n: the coordinates of each block */
+    const int *W_order;                  /* m: position k of the ordering holds row W_order[k] */
+    const int *W_colptr, *W_rows;        /* m + 1; W's upper triangle in that ordering (CSC,
+                                          * rows ascending, the diagonal last) */
+} cvfmu_pattern;
+
 typedef struct cvfmu_model {
     const char *name;
     int nq;      /* coordinates */
@@ -48,15 +62,10 @@ typedef struct cvfmu_model {
     /* the structure: sparse = 1 where the runtime's sparse path is the faster one (chosen
      * when the model is printed); the rest is NULL/0 otherwise */
     int sparse;
-    const int *M_rowptr, *M_cols;        /* n + 1; nnz(M) */
-    const int *G_rowptr, *G_cols;        /* m + 1; nnz(G), holonomic rows first */
-    const int *A_rowptr, *A_cols;        /* nq + 1; nnz(A) */
-    int n_blocks;                        /* the blocks of M (its connected components) */
-    const int *block_ptr, *block_coords; /* n_blocks + 1; n: the speeds of each block */
-    const int *W_order;                  /* m: W's fill-reducing ordering, position k holds
-                                          * constraint row W_order[k] */
-    const int *W_colptr, *W_rows;        /* m + 1; W's upper triangle in that ordering (CSC,
-                                          * rows ascending, the diagonal last) */
+    const cvfmu_pattern *metric_pattern;     /* of M and G */
+    const cvfmu_pattern *violation_pattern;  /* of the identity and G_D (the V of Eq. 13) */
+    const int *violation_G;                  /* per nonzero of G_D its index among G's */
+    const int *A_rowptr, *A_cols;            /* nq + 1; nnz(A) */
     void (*mass_values)(double t, const double *q, const double *w, const double *p,
                         double *Mx /* nnz(M) */);
     void (*constraint_values)(double t, const double *q, const double *w, const double *p,

@@ -146,8 +146,11 @@ void cvfmu_sim_free(cvfmu_sim *s)
     free(s->newton_piv);
     cvfmu_rk_free(&s->rk);
     cvfmu_metric_free(&s->metric);
-    if (s->sparse)
+    if (s->sparse) {
         cvfmu_sparse_free(&s->sparse_metric);
+        cvfmu_sparse_free(&s->sparse_violation);
+        free(s->A_values);
+    }
     free(s);
 }
 
@@ -212,7 +215,13 @@ cvfmu_sim *cvfmu_sim_new(const cvfmu_model *model, const cvfmu_options *o, char 
     fail |= cvfmu_metric_alloc(&s->metric, s->n, mm) != CVFMU_OK;
     if (model->sparse) {
         s->sparse = 1;
-        fail |= cvfmu_sparse_alloc(&s->sparse_metric, model) != CVFMU_OK;
+        fail |= cvfmu_sparse_alloc(&s->sparse_metric, model->metric_pattern) != CVFMU_OK;
+        fail |= cvfmu_sparse_alloc(&s->sparse_violation, model->violation_pattern) != CVFMU_OK;
+        int nnz_A = model->A_rowptr[model->nq];
+        s->A_values = calloc(nnz_A ? (size_t)nnz_A : 1, sizeof(double));
+        fail |= !s->A_values;
+        for (int i = 0; !fail && i < s->m; ++i)  /* the identity, as the violation's metric */
+            s->sparse_violation.Mx[i] = 1.0;
     }
     if (fail) {
         cvfmu_sim_free(s);

@@ -78,6 +78,8 @@ struct cvfmu_sim {
                               * path (rhs, imposition, projection) uses sparse_metric, its
                               * nonzeros, not M, G and metric */
     cvfmu_sparse_metric sparse_metric;
+    cvfmu_sparse_metric sparse_violation;  /* of the identity and G_D: V = G_D^-1 r */
+    double *A_values;        /* nnz(A): the nonzeros of A (sparse path) */
 
     /* the model's evaluation (the last one: rhs, imposition, start) */
     double *qdot, *M, *f;    /* nq; n x n; n */

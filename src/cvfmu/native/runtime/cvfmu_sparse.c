@@ -14,21 +14,20 @@ static void *zeroed(size_t count, size_t size)
 }
 
 /* the position of speed c inside its block, and that block's size */
-static int block_size(const cvfmu_model *md, int b)
+static int block_size(const cvfmu_pattern *md, int b)
 {
     return md->block_ptr[b + 1] - md->block_ptr[b];
 }
 
-cvfmu_status cvfmu_sparse_alloc(cvfmu_sparse_metric *sm, const cvfmu_model *md)
+cvfmu_status cvfmu_sparse_alloc(cvfmu_sparse_metric *sm, const cvfmu_pattern *md)
 {
     memset(sm, 0, sizeof *sm);
-    sm->md = md;
+    sm->pt = md;
     int n = md->n, m = md->m, nb = md->n_blocks;
     sm->n = n;
     sm->m = m;
     sm->nnz_M = md->M_rowptr[n];
     sm->nnz_G = md->G_rowptr[m];
-    sm->nnz_A = md->A_rowptr[md->nq];
     int *block_of = zeroed((size_t)n, sizeof(int));
     sm->pos_of = zeroed((size_t)n, sizeof(int));
     sm->Rb_off = zeroed((size_t)nb + 1, sizeof(int));
@@ -124,10 +123,9 @@ cvfmu_status cvfmu_sparse_alloc(cvfmu_sparse_metric *sm, const cvfmu_model *md)
     for (int k = 0; k < m; ++k)
         sm->Lp[k + 1] = sm->Lp[k] + sm->Lnz[k];
     sm->nnz_L = sm->Lp[m];
-    double **values[] = {&sm->Mx, &sm->Gx, &sm->Ax, &sm->Rb, &sm->Bx, &sm->Wx, &sm->Lx, &sm->D,
+    double **values[] = {&sm->Mx, &sm->Gx, &sm->Rb, &sm->Bx, &sm->Wx, &sm->Lx, &sm->D,
                          &sm->y, &sm->work_m, &sm->work_n};
-    size_t counts[] = {(size_t)sm->nnz_M, (size_t)sm->nnz_G, (size_t)sm->nnz_A,
-                       (size_t)sm->Rb_off[nb], (size_t)sm->nnz_B,
+    size_t counts[] = {(size_t)sm->nnz_M, (size_t)sm->nnz_G, (size_t)sm->Rb_off[nb], (size_t)sm->nnz_B,
                        (size_t)md->W_colptr[m], (size_t)sm->nnz_L, (size_t)m, (size_t)m,
                        (size_t)m, (size_t)n};
     cvfmu_status status = CVFMU_OK;
@@ -144,7 +142,7 @@ cvfmu_status cvfmu_sparse_alloc(cvfmu_sparse_metric *sm, const cvfmu_model *md)
 
 void cvfmu_sparse_free(cvfmu_sparse_metric *sm)
 {
-    void *all[] = {sm->Mx, sm->Gx, sm->Ax, sm->Rb, sm->Bx, sm->Wx, sm->Lx, sm->D, sm->y,
+    void *all[] = {sm->Mx, sm->Gx, sm->Rb, sm->Bx, sm->Wx, sm->Lx, sm->D, sm->y,
                    sm->work_m, sm->work_n, sm->Rb_off, sm->M_slot, sm->pos_of, sm->Bp,
                    sm->Bseg_p, sm->Bseg, sm->G_slot, sm->parent, sm->Lp, sm->Lnz, sm->Li,
                    sm->flag, sm->stack, sm->dropped};
@@ -156,7 +154,7 @@ void cvfmu_sparse_free(cvfmu_sparse_metric *sm)
 /* b_i . b_j over the blocks both rows touch */
 static double row_dot(const cvfmu_sparse_metric *sm, int i, int j)
 {
-    const cvfmu_model *md = sm->md;
+    const cvfmu_pattern *md = sm->pt;
     int a = sm->Bseg_p[i], a_end = sm->Bseg_p[i + 1], c = sm->Bseg_p[j],
         c_end = sm->Bseg_p[j + 1];
     const double *x = sm->Bx + sm->Bp[i], *y = sm->Bx + sm->Bp[j];
@@ -183,7 +181,7 @@ static double row_dot(const cvfmu_sparse_metric *sm, int i, int j)
 /* L D L^T of W with the rows whose pivot is <= tol * (W's largest diagonal) left out */
 static void factor_W(cvfmu_sparse_metric *sm, int rows, double tol)
 {
-    const cvfmu_model *md = sm->md;
+    const cvfmu_pattern *md = sm->pt;
     const int *order = md->W_order;
     int m = sm->m;
     sm->lost_rank = 0;
@@ -240,7 +238,7 @@ static void factor_W(cvfmu_sparse_metric *sm, int rows, double tol)
 
 cvfmu_status cvfmu_sparse_factor(cvfmu_sparse_metric *sm, int rows, int cluster)
 {
-    const cvfmu_model *md = sm->md;
+    const cvfmu_pattern *md = sm->pt;
     int m = sm->m, nb = md->n_blocks;
     /* M = R^T R per block */
     memset(sm->Rb, 0, sizeof(double) * (size_t)sm->Rb_off[nb]);
@@ -281,7 +279,7 @@ cvfmu_status cvfmu_sparse_factor(cvfmu_sparse_metric *sm, int rows, int cluster)
 
 void cvfmu_sparse_solve(cvfmu_sparse_metric *sm, const double *f, double *out)
 {
-    const cvfmu_model *md = sm->md;
+    const cvfmu_pattern *md = sm->pt;
     double *v = sm->work_n;
     for (int c = 0; c < sm->n; ++c)
         v[sm->pos_of[c]] = f[c];
@@ -294,7 +292,7 @@ void cvfmu_sparse_solve(cvfmu_sparse_metric *sm, const double *f, double *out)
 
 void cvfmu_sparse_correction(cvfmu_sparse_metric *sm, const double *r, double *out)
 {
-    const cvfmu_model *md = sm->md;
+    const cvfmu_pattern *md = sm->pt;
     int m = sm->m, rows = sm->rows;
     const int *order = md->W_order;
     double *x = sm->work_m, *v = sm->work_n;
@@ -335,7 +333,7 @@ void cvfmu_sparse_correction(cvfmu_sparse_metric *sm, const double *r, double *o
 void cvfmu_sparse_G_times(const cvfmu_sparse_metric *sm, int rows, const double *x,
                           double *out)
 {
-    const cvfmu_model *md = sm->md;
+    const cvfmu_pattern *md = sm->pt;
     for (int i = 0; i < rows; ++i) {
         double acc = 0.0;
         for (int p = md->G_rowptr[i]; p < md->G_rowptr[i + 1]; ++p)
@@ -344,20 +342,9 @@ void cvfmu_sparse_G_times(const cvfmu_sparse_metric *sm, int rows, const double 
     }
 }
 
-void cvfmu_sparse_A_times(const cvfmu_sparse_metric *sm, const double *x, double *out)
-{
-    const cvfmu_model *md = sm->md;
-    for (int i = 0; i < md->nq; ++i) {
-        double acc = 0.0;
-        for (int p = md->A_rowptr[i]; p < md->A_rowptr[i + 1]; ++p)
-            acc = fma(sm->Ax[p], x[md->A_cols[p]], acc);
-        out[i] = acc;
-    }
-}
-
 double cvfmu_sparse_M_form(const cvfmu_sparse_metric *sm, const double *x, const double *y)
 {
-    const cvfmu_model *md = sm->md;
+    const cvfmu_pattern *md = sm->pt;
     double e = 0.0;
     for (int i = 0; i < sm->n; ++i) {
         double acc = 0.0;

@@ -3,7 +3,7 @@
  *
  * M = R^T R block by block (M's blocks: one per body in redundant coordinates), the rows of
  * B = R^-T G^T with the pattern of G widened to whole blocks, W = B^T B = G M^-1 G^T in the
- * fill-reducing ordering the model table carries, and W = L D L^T by an up-looking sparse
+ * fill-reducing ordering the pattern carries, and W = L D L^T by an up-looking sparse
  * factorization whose symbolic part (the elimination tree and the pattern of L) is done once,
  * here at allocation, and whose numeric part is repeated per configuration.
  *
@@ -23,9 +23,9 @@
 #include "cvfmu_sim.h"
 
 typedef struct cvfmu_sparse_metric {
-    const cvfmu_model *md;
-    int n, m, nnz_M, nnz_G, nnz_A, nnz_B, nnz_L;
-    double *Mx, *Gx, *Ax;    /* the model's nonzeros (CSR order of the table's patterns) */
+    const cvfmu_pattern *pt;
+    int n, m, nnz_M, nnz_G, nnz_B, nnz_L;
+    double *Mx, *Gx;         /* the nonzeros of M and G (in the CSR order of the pattern) */
     /* M's blocks, factored in place: R of block b at Rb + Rb_off[b] (dense, size^2) */
     int *Rb_off, *M_slot;    /* n_blocks + 1; nnz(M): where each nonzero of M goes in Rb */
     double *Rb;
@@ -45,7 +45,7 @@ typedef struct cvfmu_sparse_metric {
     int lost_rank;           /* rows the last factorization left out */
 } cvfmu_sparse_metric;
 
-cvfmu_status cvfmu_sparse_alloc(cvfmu_sparse_metric *sm, const cvfmu_model *md);
+cvfmu_status cvfmu_sparse_alloc(cvfmu_sparse_metric *sm, const cvfmu_pattern *pattern);
 void cvfmu_sparse_free(cvfmu_sparse_metric *sm);
 
 /* where some pivot is lost, the pivots below this share of W's largest diagonal are left out
@@ -64,8 +64,6 @@ void cvfmu_sparse_correction(cvfmu_sparse_metric *sm, const double *r, double *o
 /* out = G x over the first `rows` rows */
 void cvfmu_sparse_G_times(const cvfmu_sparse_metric *sm, int rows, const double *x,
                           double *out);
-/* out = A x (nq values) */
-void cvfmu_sparse_A_times(const cvfmu_sparse_metric *sm, const double *x, double *out);
 /* x^T M y */
 double cvfmu_sparse_M_form(const cvfmu_sparse_metric *sm, const double *x, const double *y);
 
