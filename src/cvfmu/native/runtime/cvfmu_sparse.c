@@ -13,8 +13,54 @@ static void *zeroed(size_t count, size_t size)
     return calloc(count ? count : 1, size);
 }
 
-/* the position of speed c inside its block, and that block's size */
-static int block_size(const cvfmu_pattern *md, int b)
+/* R^T x = b and R x = b in place for one small block (R upper triangular, size x size):
+ * inline, since most blocks of a body have one to six coordinates */
+static inline void trsv_t(int size, const double *r, double *x)
+{
+    for (int i = 0; i < size; ++i) {
+        double acc = x[i];
+        for (int k = 0; k < i; ++k)
+            acc -= r[k * size + i] * x[k];
+        x[i] = acc / r[i * size + i];
+    }
+}
+
+static inline void trsv(int size, const double *r, double *x)
+{
+    for (int i = size - 1; i >= 0; --i) {
+        double acc = x[i];
+        for (int k = i + 1; k < size; ++k)
+            acc -= r[i * size + k] * x[k];
+        x[i] = acc / r[i * size + i];
+    }
+}
+
+/* A = R^T R in place for one small block (upper triangle read); 0 where A is not positive
+ * definite */
+static inline int chol(int size, double *a)
+{
+    for (int j = 0; j < size; ++j) {
+        double d = a[j * size + j];
+        for (int k = 0; k < j; ++k)
+            d -= a[k * size + j] * a[k * size + j];
+        if (!(d > 0.0))
+            return 0;
+        d = sqrt(d);
+        a[j * size + j] = d;
+        for (int i = j + 1; i < size; ++i) {
+            double acc = a[j * size + i];
+            for (int k = 0; k < j; ++k)
+                acc -= a[k * size + j] * a[k * size + i];
+            a[j * size + i] = acc / d;
+        }
+        for (int i = 0; i < j; ++i)
+            a[j * size + i] = 0.0;
+    }
+    return 1;
+}
+
+/* the size of block b */
+static inline int block_size(const cvfmu_pattern *md, int b)
 {
     return md->block_ptr[b + 1] - md->block_ptr[b];
 }
@@ -132,6 +178,42 @@ cvfmu_status cvfmu_sparse_alloc(cvfmu_sparse_metric *sm, const cvfmu_pattern *md
     for (size_t i = 0; i < sizeof values / sizeof values[0]; ++i)
         if (!(*values[i] = zeroed(counts[i], sizeof(double))))
             status = CVFMU_ERROR;
+    /* the terms of each entry of W: (offset in row i, offset in row j, length) of every block
+     * both rows touch, so that assembling W is a list of short dot products */
+    int nnz_W = md->W_colptr[m], terms = 0;
+    sm->Wterm_p = zeroed((size_t)nnz_W + 1, sizeof(int));
+    for (int pass = 0; pass < 2 && sm->Wterm_p; ++pass) {
+        terms = 0;
+        for (int k = 0; k < m; ++k)
+            for (int p = md->W_colptr[k]; p < md->W_colptr[k + 1]; ++p) {
+                int i = md->W_order[md->W_rows[p]], j = md->W_order[k];
+                int a = sm->Bseg_p[i], c = sm->Bseg_p[j], x = sm->Bp[i], y = sm->Bp[j];
+                while (a < sm->Bseg_p[i + 1] && c < sm->Bseg_p[j + 1]) {
+                    int ba = sm->Bseg[a], bc = sm->Bseg[c];
+                    if (ba == bc) {
+                        if (pass)
+                            sm->Wterm[terms] = (cvfmu_wterm){x, y, block_size(md, ba)};
+                        ++terms;
+                    }
+                    if (ba <= bc) {
+                        x += block_size(md, ba);
+                        ++a;
+                    }
+                    if (bc <= ba) {
+                        y += block_size(md, bc);
+                        ++c;
+                    }
+                }
+                if (pass)
+                    sm->Wterm_p[p + 1] = terms;
+            }
+        if (!pass && !(sm->Wterm = calloc(terms ? (size_t)terms : 1, sizeof(cvfmu_wterm))))
+            status = CVFMU_ERROR;
+        if (!pass && status != CVFMU_OK)
+            break;
+    }
+    if (!sm->Wterm_p)
+        status = CVFMU_ERROR;
     sm->Li = zeroed((size_t)sm->nnz_L, sizeof(int));
     sm->stack = zeroed((size_t)m, sizeof(int));
     sm->dropped = zeroed((size_t)m, sizeof(char));
@@ -145,37 +227,10 @@ void cvfmu_sparse_free(cvfmu_sparse_metric *sm)
     void *all[] = {sm->Mx, sm->Gx, sm->Rb, sm->Bx, sm->Wx, sm->Lx, sm->D, sm->y,
                    sm->work_m, sm->work_n, sm->Rb_off, sm->M_slot, sm->pos_of, sm->Bp,
                    sm->Bseg_p, sm->Bseg, sm->G_slot, sm->parent, sm->Lp, sm->Lnz, sm->Li,
-                   sm->flag, sm->stack, sm->dropped};
+                   sm->flag, sm->stack, sm->dropped, sm->Wterm_p, sm->Wterm};
     for (size_t i = 0; i < sizeof all / sizeof all[0]; ++i)
         free(all[i]);
     memset(sm, 0, sizeof *sm);
-}
-
-/* b_i . b_j over the blocks both rows touch */
-static double row_dot(const cvfmu_sparse_metric *sm, int i, int j)
-{
-    const cvfmu_pattern *md = sm->pt;
-    int a = sm->Bseg_p[i], a_end = sm->Bseg_p[i + 1], c = sm->Bseg_p[j],
-        c_end = sm->Bseg_p[j + 1];
-    const double *x = sm->Bx + sm->Bp[i], *y = sm->Bx + sm->Bp[j];
-    double acc = 0.0;
-    while (a < a_end && c < c_end) {
-        int ba = sm->Bseg[a], bc = sm->Bseg[c];
-        if (ba == bc) {
-            int size = block_size(md, ba);
-            for (int k = 0; k < size; ++k)
-                acc = fma(x[k], y[k], acc);
-        }
-        if (ba <= bc) {
-            x += block_size(md, ba);
-            ++a;
-        }
-        if (bc <= ba) {
-            y += block_size(md, bc);
-            ++c;
-        }
-    }
-    return acc;
 }
 
 /* L D L^T of W with the rows whose pivot is <= tol * (W's largest diagonal) left out */
@@ -220,9 +275,9 @@ static void factor_W(cvfmu_sparse_metric *sm, int rows, double tol)
             sm->y[i] = 0.0;
             int end = sm->Lp[i] + sm->Lnz[i];
             for (int p = sm->Lp[i]; p < end; ++p)
-                sm->y[sm->Li[p]] = fma(-sm->Lx[p], yi, sm->y[sm->Li[p]]);
+                sm->y[sm->Li[p]] -= sm->Lx[p] * yi;
             double l = sm->dropped[i] ? 0.0 : yi / sm->D[i];
-            d = fma(-l, yi, d);
+            d -= l * yi;
             sm->Li[end] = k;
             sm->Lx[end] = l;
             sm->Lnz[i]++;
@@ -245,7 +300,7 @@ cvfmu_status cvfmu_sparse_factor(cvfmu_sparse_metric *sm, int rows, int cluster)
     for (int p = 0; p < sm->nnz_M; ++p)
         sm->Rb[sm->M_slot[p]] = sm->Mx[p];
     for (int b = 0; b < nb; ++b)
-        if (cvfmu_chol_upper(block_size(md, b), sm->Rb + sm->Rb_off[b]) != 0)
+        if (!chol(block_size(md, b), sm->Rb + sm->Rb_off[b]))
             return CVFMU_ERROR;
     sm->rows = rows;
     sm->lost_rank = 0;
@@ -259,7 +314,7 @@ cvfmu_status cvfmu_sparse_factor(cvfmu_sparse_metric *sm, int rows, int cluster)
         double *x = sm->Bx + sm->Bp[j];
         for (int k = sm->Bseg_p[j]; k < sm->Bseg_p[j + 1]; ++k) {
             int b = sm->Bseg[k], size = block_size(md, b);
-            cvfmu_trsv_upper_t(size, sm->Rb + sm->Rb_off[b], x);
+            trsv_t(size, sm->Rb + sm->Rb_off[b], x);
             x += size;
         }
     }
@@ -268,8 +323,14 @@ cvfmu_status cvfmu_sparse_factor(cvfmu_sparse_metric *sm, int rows, int cluster)
     for (int k = 0; k < m; ++k)
         for (int p = md->W_colptr[k]; p < md->W_colptr[k + 1]; ++p) {
             int i = md->W_rows[p];
-            sm->Wx[p] = order[i] < rows && order[k] < rows ? row_dot(sm, order[i], order[k])
-                                                            : 0.0;
+            double acc = 0.0;
+            if (order[i] < rows && order[k] < rows)
+                for (int e = sm->Wterm_p[p]; e < sm->Wterm_p[p + 1]; ++e) {
+                    const double *x = sm->Bx + sm->Wterm[e].i, *y = sm->Bx + sm->Wterm[e].j;
+                    for (int l = 0; l < sm->Wterm[e].len; ++l)
+                        acc += x[l] * y[l];
+                }
+            sm->Wx[p] = acc;
         }
     factor_W(sm, rows, CVFMU_RANK_CUTOFF * CVFMU_RANK_CUTOFF);
     if (sm->lost_rank > 0 && cluster)  /* rows nearly dependent: all of them out at once */
@@ -283,9 +344,11 @@ void cvfmu_sparse_solve(cvfmu_sparse_metric *sm, const double *f, double *out)
     double *v = sm->work_n;
     for (int c = 0; c < sm->n; ++c)
         v[sm->pos_of[c]] = f[c];
-    for (int b = 0; b < md->n_blocks; ++b)
-        cvfmu_chol_solve(block_size(md, b), sm->Rb + sm->Rb_off[b], 1,
-                         v + md->block_ptr[b]);
+    for (int b = 0; b < md->n_blocks; ++b) {
+        int size = block_size(md, b);
+        trsv_t(size, sm->Rb + sm->Rb_off[b], v + md->block_ptr[b]);
+        trsv(size, sm->Rb + sm->Rb_off[b], v + md->block_ptr[b]);
+    }
     for (int c = 0; c < sm->n; ++c)
         out[c] = v[sm->pos_of[c]];
 }
@@ -302,13 +365,13 @@ void cvfmu_sparse_correction(cvfmu_sparse_metric *sm, const double *r, double *o
             x[k] = order[k] < rows ? r[order[k]] : 0.0;
         for (int j = 0; j < m; ++j)  /* L z = x */
             for (int p = sm->Lp[j]; p < sm->Lp[j + 1]; ++p)
-                x[sm->Li[p]] = fma(-sm->Lx[p], x[j], x[sm->Li[p]]);
+                x[sm->Li[p]] -= sm->Lx[p] * x[j];
         for (int j = 0; j < m; ++j)
             x[j] = sm->dropped[j] ? 0.0 : x[j] / sm->D[j];
         for (int j = m - 1; j >= 0; --j) {  /* L^T lambda = z; dropped columns of L are 0 */
             double acc = x[j];
             for (int p = sm->Lp[j]; p < sm->Lp[j + 1]; ++p)
-                acc = fma(-sm->Lx[p], x[sm->Li[p]], acc);
+                acc -= sm->Lx[p] * x[sm->Li[p]];
             x[j] = sm->dropped[j] ? 0.0 : acc;
         }
         for (int k = 0; k < m; ++k) {  /* v = B^T lambda, in block order */
@@ -319,12 +382,12 @@ void cvfmu_sparse_correction(cvfmu_sparse_metric *sm, const double *r, double *o
             for (int s = sm->Bseg_p[j]; s < sm->Bseg_p[j + 1]; ++s) {
                 int blk = sm->Bseg[s], size = block_size(md, blk), base = md->block_ptr[blk];
                 for (int i = 0; i < size; ++i)
-                    v[base + i] = fma(b[i], x[k], v[base + i]);
+                    v[base + i] += b[i] * x[k];
                 b += size;
             }
         }
         for (int b = 0; b < md->n_blocks; ++b)  /* R dx = v */
-            cvfmu_trsv_upper(block_size(md, b), sm->Rb + sm->Rb_off[b], v + md->block_ptr[b]);
+            trsv(block_size(md, b), sm->Rb + sm->Rb_off[b], v + md->block_ptr[b]);
     }
     for (int c = 0; c < sm->n; ++c)
         out[c] = v[sm->pos_of[c]];
@@ -337,7 +400,7 @@ void cvfmu_sparse_G_times(const cvfmu_sparse_metric *sm, int rows, const double 
     for (int i = 0; i < rows; ++i) {
         double acc = 0.0;
         for (int p = md->G_rowptr[i]; p < md->G_rowptr[i + 1]; ++p)
-            acc = fma(sm->Gx[p], x[md->G_cols[p]], acc);
+            acc += sm->Gx[p] * x[md->G_cols[p]];
         out[i] = acc;
     }
 }

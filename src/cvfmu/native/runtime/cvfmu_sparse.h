@@ -22,6 +22,11 @@
 #include "cvfmu_model.h"
 #include "cvfmu_sim.h"
 
+/* one term of an entry of W: the dot product of len values of B at offsets i and j */
+typedef struct cvfmu_wterm {
+    int i, j, len;
+} cvfmu_wterm;
+
 typedef struct cvfmu_sparse_metric {
     const cvfmu_pattern *pt;
     int n, m, nnz_M, nnz_G, nnz_B, nnz_L;
@@ -37,6 +42,8 @@ typedef struct cvfmu_sparse_metric {
     double *Bx;
     /* W (the table's upper-triangle pattern, in its ordering) and its factor */
     double *Wx;
+    int *Wterm_p;            /* nnz(W) + 1: the terms of each entry */
+    cvfmu_wterm *Wterm;
     int *parent, *Lp, *Lnz, *Li, *flag, *stack;
     double *Lx, *D, *y;
     char *dropped;
