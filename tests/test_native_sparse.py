@@ -1,0 +1,159 @@
+"""Large mechanisms at the cost of their structure: the sparse derivation, the structure the
+runtimes read, and the native FMU's sparse path, on IFToMM A02 (the N four-bar).
+
+The oracles: sympy's own dense Jacobians (the derivation), the pattern of A02 counted by hand
+(the structure), the one-DOF hand reduction of tests/reference_nfourbar.py and the energy
+(the FMUs); the sparse native FMU against the Python FMU of the same model (which takes the
+dense path) to a stated tolerance.
+"""
+import importlib.util
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sm
+from fmpy import simulate_fmu
+
+import reference_nfourbar
+from cvfmu.symbolic.structure import SPARSE_MIN_SPEEDS, factor_size, structure
+
+MAKER = Path(__file__).resolve().parent.parent / "models" / "benchmarks" / "nfourbar.py"
+#: the sizes built as native FMUs: two on the dense path (the hard cases' sizes) and one past
+#: SPARSE_MIN_SPEEDS (4 N + 1 = 37 speeds) on the sparse path
+SIZES = (2, 5, 9)
+RUN = {"integrator": "DOP853", "rtol": 1e-10, "atol": 1e-12, "method": "reimpose",
+       "project_positions": True}
+
+
+def nfourbar(N):
+    spec = importlib.util.spec_from_file_location("nfourbar_maker", MAKER)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.nfourbar(N)
+
+
+def test_sparse_derivation_equals_the_dense_jacobians():
+    """G = Phi_q A and Phi_q as sympy's dense jacobian gives them, entry by entry."""
+    model = nfourbar(2)
+    eq = model.derive()
+    table = model.layout_symbols()
+    plain = {k: v for k, v in table.items() if not isinstance(k, sm.Symbol)}
+    constants = {k: v for k, v in table.items() if isinstance(k, sm.Symbol)}
+    q = sm.Matrix([plain[s] for s in model.q])
+    Phi = model.holonomic.xreplace(plain).xreplace(constants)
+    dense = Phi.jacobian(q)
+    assert isinstance(eq.Phi_q, sm.SparseMatrix) and isinstance(eq.G, sm.SparseMatrix)
+    assert eq.Phi_q.shape == dense.shape
+    for i in range(dense.rows):
+        for j in range(dense.cols):
+            assert eq.Phi_q[i, j] == dense[i, j]
+            assert eq.G[i, j] == dense[i, j]  # q' = u: A is the identity
+
+
+def test_nfourbar_structure_counted_by_hand():
+    """M is diagonal (4 N + 1 blocks of one speed); each constraint row touches a crank angle
+    and two coordinates of its coupler (3 N... 12 N nonzeros in all); W couples the 4 rows of
+    a coupler among themselves (10 entries of its upper triangle) and the 2 x 2 rows of two
+    couplers at the crank they share: 10 N + 4 (N - 1). The sparse path starts at
+    SPARSE_MIN_SPEEDS speeds (N = 9 on it: its FMU's test); the ordering fills no more than
+    the chain's natural order."""
+    N = 3
+    model = nfourbar(N)
+    eq = model.derive()
+    shape = structure(eq, model.layout()["dependent_speeds"])
+    metric = shape.metric
+    assert len(metric.blocks) == 4 * N + 1
+    assert len(metric.G[1]) == 12 * N
+    assert len(metric.W[1]) == 10 * N + 4 * (N - 1)
+    assert not shape.sparse
+    natural = structure_in_order(metric, np.arange(metric.m))
+    assert factor_size(metric.W, metric.m) <= natural
+
+
+def structure_in_order(metric, order):
+    import scipy.sparse as sp
+
+    colptr, rows = metric.W
+    m = metric.m
+    upper = sp.csc_matrix((np.ones(len(rows)), rows, colptr), shape=(m, m))
+    full = upper + upper.T
+    back = np.empty(m, dtype=int)
+    back[metric.order] = np.arange(m)
+    original = full[back][:, back]
+    again = sp.triu(original[order][:, order], format="csc")
+    again.sort_indices()
+    return factor_size((again.indptr, again.indices), m)
+
+
+@pytest.fixture(scope="session")
+def nfourbar_fmus(tmp_path_factory, native_toolchain):
+    """NFourBar native FMUs of SIZES (and the Python FMU of the largest), built by the
+    command line from a model file each, once per test process, with one fresh cache."""
+    folder = tmp_path_factory.mktemp("nfourbar_sparse")
+    env = {**__import__("os").environ, "CVFMU_CACHE": str(folder / "cache")}
+    built = {}
+    for N in SIZES:
+        model_file = folder / f"nfourbar_{N}.py"
+        model_file.write_text(
+            "import importlib.util\n"
+            f"spec = importlib.util.spec_from_file_location('nfourbar_maker', {str(MAKER)!r})\n"
+            "maker = importlib.util.module_from_spec(spec)\n"
+            "spec.loader.exec_module(maker)\n"
+            f"model = maker.nfourbar({N})\n")
+        dest = folder / f"N{N}"
+        subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", "--native", str(model_file),
+                        "--dest", str(dest)], check=True, env=env, capture_output=True)
+        built[N] = dest / "NFourBar.fmu"
+    subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", str(model_file), "--dest",
+                    str(folder / "python")], check=True, env=env, capture_output=True)
+    built["python"] = folder / "python" / "NFourBar.fmu"
+    return built
+
+
+@pytest.mark.parametrize("N", SIZES)
+def test_native_nfourbar_follows_the_reduction(nfourbar_fmus, N):
+    """3 s through four flat positions: B0 on the parallelogram branch of the hand reduction
+    within 1e-8 m, the energy within 1e-8 J; the largest size on the sparse path (its model
+    table says so in the FMU's sources)."""
+    fmu = str(nfourbar_fmus[N])
+    r = simulate_fmu(fmu, stop_time=3.0, output_interval=0.01, start_values=RUN,
+                     output=["xB0", "yB0", "vxB0", "vyB0", "energy"])
+    x, y, vx, vy = reference_nfourbar.b0_history(r["time"], N)
+    assert np.max(np.hypot(r["xB0"] - x, r["yB0"] - y)) < 1e-8
+    assert np.max(np.hypot(r["vxB0"] - vx, r["vyB0"] - vy)) < 1e-7
+    assert np.max(np.abs(r["energy"] - r["energy"][0])) < 1e-8
+    with zipfile.ZipFile(fmu) as archive:
+        source = archive.read("sources/model.c").decode()
+    assert ("1,  /* sparse */" in source) == (4 * N + 1 >= SPARSE_MIN_SPEEDS)
+
+
+def test_sparse_native_agrees_with_the_python_fmu(nfourbar_fmus):
+    """The native FMU's sparse path and the Python FMU's dense one, 1 s through the first
+    flat position: B0 and every speed's trace agree to 1e-9 (the two take different
+    factorizations and rank decisions, so not to rounding)."""
+    N = SIZES[-1]
+    names = ["xB0", "yB0", "vxB0", "vyB0", "energy"]
+    native = simulate_fmu(str(nfourbar_fmus[N]), stop_time=1.0, output_interval=0.05,
+                          start_values=RUN, output=names)
+    python = simulate_fmu(str(nfourbar_fmus["python"]), stop_time=1.0, output_interval=0.05,
+                          start_values=RUN, output=names)
+    for name in names:
+        assert np.max(np.abs(native[name] - python[name])) < 1e-9, name
+
+
+def test_sparse_native_consistent_start_and_violation(nfourbar_fmus):
+    """The sparse path completes the dependent speeds from u of the first crank alone (the
+    others started at 0) and tracks V = G_D^-1 (G u - g) without a dense solve: the start
+    is the benchmark's (B0 at 1 m/s along +x) and V stays at rounding."""
+    N = SIZES[-1]
+    start = {**RUN, **{f"w{i}_0": 0.0 for i in range(1, N + 1)},
+             **{f"vx{j}_0": 0.0 for j in range(N)}}
+    r = simulate_fmu(str(nfourbar_fmus[N]), stop_time=0.5, output_interval=0.05,
+                     start_values=start, output=["vxB0", "max_abs_V", "max_residual"])
+    x, y, vx, vy = reference_nfourbar.b0_history(r["time"], N)
+    assert np.max(np.abs(r["vxB0"] - vx)) < 1e-8
+    assert r["max_abs_V"][-1] < 1e-10
+    assert r["max_residual"][-1] < 1e-10
