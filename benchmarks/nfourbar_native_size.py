@@ -5,7 +5,8 @@
 
 For each N: the native FMU built from models/benchmarks/nfourbar.py's `nfourbar(N)` with an
 empty derivation cache (a fresh $CVFMU_CACHE per N: derivation, C printing and compilation,
-timed as wall time), then T seconds of the benchmark's motion through fmpy (DOP853, rtol 1e-10,
+timed as wall time and
+as CPU time of this process and the compiler's), then T seconds of the benchmark's motion through fmpy (DOP853, rtol 1e-10,
 atol 1e-12, position projection; the first flat position is at t ~ 0.7 s) in a worker
 process: its CPU time, accepted steps and rhs calls, so CPU per accepted step and per rhs. A
 run is stopped at --limit seconds of CPU (the steps so far are what is measured). The fitted
@@ -18,6 +19,7 @@ import argparse
 import importlib.util
 import multiprocessing
 import os
+import resource
 import tempfile
 import time
 from pathlib import Path
@@ -35,13 +37,20 @@ def maker():
     return module.nfourbar
 
 
-def build(N: int, dest: Path) -> tuple[Path, float]:
+def _cpu() -> float:
+    own, children = (resource.getrusage(w) for w in (resource.RUSAGE_SELF,
+                                                      resource.RUSAGE_CHILDREN))
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
+def build(N: int, dest: Path) -> tuple[Path, float, float]:
+    """(the FMU, wall s, CPU s of this process and the compiler's)"""
     from cvfmu.native.build import build_native_fmu
 
     os.environ["CVFMU_CACHE"] = str(dest / "cache")
-    started = time.perf_counter()
+    started, cpu = time.perf_counter(), _cpu()
     fmu = build_native_fmu(maker()(N), dest)
-    return fmu, time.perf_counter() - started
+    return fmu, time.perf_counter() - started, _cpu() - cpu
 
 
 def _run(fmu: str, t_end: float, limit: float, queue) -> None:
@@ -87,24 +96,24 @@ def main():
     ap.add_argument("--limit", type=float, default=120.0, help="CPU seconds per run")
     args = ap.parse_args()
     rows = []
-    print(f"{'N':>4} {'n':>5} {'build s':>8} {'t reached':>9} {'steps':>6} {'rhs':>7} "
+    print(f"{'N':>4} {'n':>5} {'build s':>8} {'b. CPU s':>8} {'t reached':>9} {'steps':>6} {'rhs':>7} "
           f"{'CPU s':>8} {'CPU/step us':>12} {'CPU/rhs us':>11} {'|dE| J':>9}", flush=True)
     with tempfile.TemporaryDirectory(prefix="nfourbar_native_") as tmp:
         for N in args.sizes:
             dest = Path(tmp) / f"N{N}"
-            fmu, built = build(N, dest)
+            fmu, built, built_cpu = build(N, dest)
             r = run(fmu, args.t_end, args.limit)
-            r.update(N=N, build=built, per_step=r["cpu"] / max(r["steps"], 1),
+            r.update(N=N, build=built, build_cpu=built_cpu, per_step=r["cpu"] / max(r["steps"], 1),
                      per_rhs=r["cpu"] / max(r["rhs"], 1))
             rows.append(r)
-            print(f"{N:>4} {4 * N + 1:>5} {built:8.1f} {r['t']:9.3f} {r['steps']:6d} "
+            print(f"{N:>4} {4 * N + 1:>5} {built:8.1f} {built_cpu:8.1f} {r['t']:9.3f} {r['steps']:6d} "
                   f"{r['rhs']:7d} {r['cpu']:8.3f} {r['per_step'] * 1e6:12.0f} "
                   f"{r['per_rhs'] * 1e6:11.1f} {r['energy_drift']:9.1e}", flush=True)
     big = [r for r in rows if r["N"] >= 10]
     if len(big) > 1:
         print(f"fitted exponents over N >= 10: CPU per accepted step ~ "
               f"N^{exponent(big, 'per_step'):.2f}, per rhs ~ N^{exponent(big, 'per_rhs'):.2f}, "
-              f"build ~ N^{exponent(big, 'build'):.2f}")
+              f"build CPU ~ N^{exponent(big, 'build_cpu'):.2f}")
 
 
 if __name__ == "__main__":

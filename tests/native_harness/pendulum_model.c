@@ -2,6 +2,8 @@
  * cvfmu_model.h, each expression in the order the generated Python module evaluates it
  * (p = m, g, L): M = m I, f = (0, -m g), Phi = x^2 + y^2 - L^2, G = Phi_q (q' = u),
  * gamma = -2 (vx^2 + vy^2). Dependent coordinate x, dependent speed vx. */
+#include <stddef.h>
+
 #include "cvfmu_model.h"
 
 static const int dependent_speeds[1] = {0};
@@ -70,6 +72,7 @@ static void outputs(double t, const double *q, const double *u, const double *w,
 
 static const cvfmu_model pendulum = {
     "Pendulum", 2, 2, 1, 1, 0, 3, 0, 1, dependent_speeds, dependent_coordinates,
-    qdot, speed_map, mass_matrix, forces, constraints, gamma_, holonomic, outputs};
+    qdot, speed_map, mass_matrix, forces, constraints, gamma_, holonomic, outputs,
+    0, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL};  /* dense: no structure */
 
 const cvfmu_model *pendulum_model(void) { return &pendulum; }
