@@ -1,4 +1,4 @@
-"""The command line: cvfmu build | run | validate | study | host-env | report."""
+"""The command line: cvfmu build | run | validate | study | tune | host-env | report."""
 from __future__ import annotations
 
 import argparse
@@ -15,8 +15,6 @@ def _build(args) -> int:
     if args.native:
         from .native.build import build_native_fmu
 
-        if args.fmi != 2:
-            raise CvfmuError("native FMUs are FMI 2.0 co-simulation FMUs: leave out --fmi 3")
         if not args.models:
             raise CvfmuError("cvfmu build --native needs model files (models/fourbar.py is the "
                              "four-bar's symbolic re-derivation, models/tricycle.py the "
@@ -24,10 +22,15 @@ def _build(args) -> int:
         if args.name and len(args.models) != 1:
             raise CvfmuError("--name renames one model: give one model file with it")
         dest = Path(args.dest or "fmus/native")
+        platforms = tuple(p.strip() for p in args.platforms.split(",") if p.strip())
         for model in args.models:
-            fmu = build_native_fmu(Path(model), dest, name=args.name, verbose=args.verbose)
+            fmu = build_native_fmu(Path(model), dest, name=args.name, verbose=args.verbose,
+                                   fmi_version=args.fmi, platforms=platforms)
             print(f"built {fmu}")
         return 0
+    if args.platforms != "linux64":
+        raise CvfmuError("--platforms chooses the binaries of native FMUs: add --native (a "
+                         "Python FMU runs wherever its host's Python does)")
     if args.models:  # model files: one FMU each, from its generated code
         dest = Path(args.dest or ".")
         for model in args.models:
@@ -150,8 +153,9 @@ def _run(args) -> int:
             if v["expect_failure"] is not None:
                 state += (" (as the scene expects)" if v["as_expected"] else
                           f" (the scene expects a failure naming {v['expect_failure']!r})")
-            if bad:
-                state += "; check failed: " + "; ".join(bad)
+            if bad:  # a run that went to its end but missed a check is no "ok"
+                state = ("ran to the end" if v["status"] == "ok" else state) + \
+                    "; check failed: " + "; ".join(bad)
             line = f"{examined.scenario.name}/{v['variant']}: {state} (CPU {v['cpu_time']:.2f} s)"
             print(line, file=sys.stdout if v["as_expected"] and not bad else sys.stderr)
     if failures:
@@ -168,7 +172,7 @@ def _study(args) -> int:
         for path in args.scenarios:
             row = json.loads(open(path).read())
             again = study.run_point(row, f"{args.results}/study/references")
-            print(json.dumps({m: again.get(m) for m in study.METRICS + ("status",)}))
+            print(json.dumps(study.table_rows([again])[0]))  # study.csv's columns
         return 0
     failures = 0
     for path in args.scenarios:
@@ -187,6 +191,29 @@ def _study(args) -> int:
             print(f"{path}: point {v.get('method')}/{v.get('integrator')}/rtol {v.get('rtol')} "
                   f"failed: {str(r.get('message'))[:200]}", file=sys.stderr)
         failures += len(failed)
+    return 1 if failures else 0
+
+
+def _tune(args) -> int:
+    from .scenes import tune
+
+    failures = 0
+    for path in args.scenarios:
+        try:
+            summary = tune.run_tune(path, args.results, args.fmus, targets=args.target,
+                                    cost_kind=args.cost, repeats=args.repeats,
+                                    workers=args.workers, scheduler=args.scheduler)
+        except ScenarioError as exc:
+            for line in exc.problems:
+                print(line, file=sys.stderr)
+            return 2
+        lines = tune.describe(summary)
+        pick = summary.get("pick")
+        proved = pick is not None and pick["proof"]["meets"] and (
+            isinstance(pick["looser"], str) or bool(pick["looser"]["misses"]))
+        print("\n".join(lines), file=sys.stdout if proved else sys.stderr)
+        print(f"-> {args.results}/tune/{summary['scene']}/")
+        failures += not proved
     return 1 if failures else 0
 
 
@@ -221,8 +248,11 @@ def make_parser() -> argparse.ArgumentParser:
                    help="FMI version: 2 (pythonfmu) or 3 (pythonfmu3); default 2")
     p.add_argument("--native", action="store_true",
                    help="build native FMUs of the model files: their equations as C and the "
-                        "C runtime, no Python inside (FMI 2.0; needs a C compiler and cmake; "
-                        "default --dest fmus/native)")
+                        "C runtime, no Python inside (FMI 2.0, or 3.0 with --fmi 3; needs a "
+                        "C compiler and cmake; default --dest fmus/native)")
+    p.add_argument("--platforms", default="linux64", help="with --native: the binaries the "
+                   "FMU carries, comma-separated: linux64 (the host's compiler), win64 "
+                   "(cross-compiled with MinGW-w64); default linux64")
     p.add_argument("--name", default=None, help="with --native and one model file: the "
                    "FMU's model name instead of the model's (models/fourbar.py --name FourBar "
                    "stands in for the built-in FourBar, whose variables it has)")
@@ -266,6 +296,25 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--regenerate", action="store_true", help="run row files again")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_study)
+    p = sub.add_parser("tune", help="the cheapest method, integrator and tolerance that meet "
+                                    "a scene's targets, proved in a fresh process")
+    p.add_argument("scenarios", nargs="+", help="TOML scenario files (targets in a [tune] "
+                                                "table, or --target)")
+    p.add_argument("--target", action="append", default=None, metavar="NAME<=VALUE",
+                   help="a bound on a measure of study.csv (err_KE<=1e-8, max_abs_V<=1e-10, "
+                        "mescd>=8); repeat for several; replaces the [tune] table's targets")
+    p.add_argument("--cost", choices=("cpu", "rhs"), default="cpu",
+                   help="what a setting costs: cpu (median CPU time of --repeats runs) or "
+                        "rhs (right-hand-side evaluations, noise-free); default cpu")
+    p.add_argument("--repeats", type=int, default=3, help="with --cost cpu: runs per "
+                   "candidate pick whose median is its cost (default 3)")
+    p.add_argument("--fmus", default="fmus", help="folder of built FMUs (default fmus; "
+                   "fmus/native for the native ones)")
+    p.add_argument("--results", default="results", help="output folder: the tuning goes to "
+                   "RESULTS/tune/<scene>/ (default results)")
+    p.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
+    p.add_argument("--scheduler", default=None, help="a Dask scheduler address to run on")
+    p.set_defaults(func=_tune)
     p = sub.add_parser("host-env", help="print the environment a C/C++ host needs to load "
                                         "cvfmu's FMUs (eval \"$(cvfmu host-env)\")")
     p.set_defaults(func=_host_env)

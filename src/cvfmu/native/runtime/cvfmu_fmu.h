@@ -27,6 +27,10 @@ typedef struct cvfmu_variable {
     int type;       /* enum cvfmu_type */
     int positive;   /* a parameter that must be > 0 */
     double minimum, maximum;   /* inclusive bounds (-HUGE_VAL, HUGE_VAL: none) */
+    /* a refused value's words, as every cvfmu FMU says them (cvfmu.engine.requirements):
+     * "<role> `<name>` must be <requirement>, got <value>" */
+    const char *role;          /* "parameter" or "input" ("" for an output) */
+    const char *requirement;   /* e.g. "positive [m]", "one of none, reimpose" (NULL: none) */
 } cvfmu_variable;
 
 typedef struct cvfmu_fmu {
@@ -43,6 +47,15 @@ typedef struct cvfmu_fmu {
     const char *const *speed_names;        /* n */
 } cvfmu_fmu;
 
-extern const cvfmu_fmu CVFMU_FMU;
+/* Data the files of one FMU share and never export: hidden, so that the sources link into a
+ * shared library as they are (cc -shared sources/*.c -lm: no -fPIC needed where the compiler
+ * makes position-independent executables by default). */
+#if defined(__GNUC__) && !defined(_WIN32) && !defined(__CYGWIN__)
+#define CVFMU_INTERNAL __attribute__((visibility("hidden")))
+#else
+#define CVFMU_INTERNAL
+#endif
+
+extern CVFMU_INTERNAL const cvfmu_fmu CVFMU_FMU;
 
 #endif
