@@ -157,3 +157,23 @@ def test_sparse_native_consistent_start_and_violation(nfourbar_fmus):
     assert np.max(np.abs(r["vxB0"] - vx)) < 1e-8
     assert r["max_abs_V"][-1] < 1e-10
     assert r["max_residual"][-1] < 1e-10
+
+
+def test_sparse_native_says_the_ranks_a_flat_position_takes(nfourbar_fmus):
+    """Without position projection the run meets the first flat position and says once that
+    the constraints lost N of their 4 N ranks there, as the dense path does (A02 loses N
+    ranks at once), not the one row the imposition had to leave out."""
+    from fmu_host import Host
+
+    N = SIZES[-1]
+    host = Host(str(nfourbar_fmus[N]), start_values={k: v for k, v in RUN.items()
+                                                      if k != "project_positions"})
+    for _ in range(20):
+        try:
+            host.step(0.1)
+        except Exception:  # noqa: BLE001 - a refused step ends this run, which is allowed
+            break
+    warnings = [m for _, m in host.log if "ranks" in m]
+    host.close()
+    assert len(warnings) == 1
+    assert f"lost {N} of their {4 * N} ranks" in warnings[0]

@@ -314,6 +314,11 @@ static cvfmu_status reimpose_post_step(cvfmu_sim *s, double t, const double *y, 
     impose_pass(s, u1);
     if (s->watch_rank) {
         int first = s->rank_lost_before < 0, lost = lost_rank(s);
+        if (s->sparse && lost > 0) {  /* the directions lost are those the accelerations
+                                        * leave out: the rows nearly dependent, together */
+            cvfmu_sparse_factor(&s->sparse_metric, m, 1);
+            lost = lost_rank(s);
+        }
         if (lost > (first ? 0 : s->rank_lost_before))
             rank_note(s, t, lost, m, first);
         if (first)
