@@ -32,7 +32,7 @@ def build(model_c: Path, out_dir: Path) -> Path:
     """The shared library of the runtime and one model file."""
     lib = out_dir / f"lib{model_c.stem}.so"
     # every room of the runtime but the FMI binding (which needs the FMI headers)
-    sources = [*sorted(p for p in RUNTIME.glob("*.c") if not p.name.startswith("cvfmu_fmi2")),
+    sources = [*sorted(p for p in RUNTIME.glob("*.c") if not p.name.startswith("cvfmu_fmi")),
                model_c]
     subprocess.run([gcc(), *CFLAGS, f"-I{RUNTIME}", "-o", str(lib), *map(str, sources), "-lm"],
                    check=True, capture_output=True, text=True)
