@@ -14,7 +14,7 @@ source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
 myst_enable_extensions = ["colon_fence", "deflist"]  # no math extension: equations are
                                                    # plain text, readable offline
 myst_heading_anchors = 3     # [text](page.md#a-heading) links between pages
-exclude_patterns = ["_build"]
+exclude_patterns = ["_build", "img"]  # img/: figures and how they were made, not pages
 
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"

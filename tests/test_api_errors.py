@@ -148,7 +148,7 @@ def test_every_option_of_every_subcommand_is_described():
 
     parser = cli.make_parser()
     commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    assert set(commands.choices) == {"build", "run", "validate", "study", "host-env", "report"}
+    assert set(commands.choices) == {"build", "run", "validate", "study", "tune", "host-env", "report"}
     for name, sub in commands.choices.items():
         for action in sub._actions:
             if not isinstance(action, argparse._HelpAction):

@@ -66,7 +66,7 @@ def test_a_small_max_steps_refuses_a_sane_run():
 
 @pytest.mark.parametrize("value", [0.0, -1.0, float("inf")])
 def test_a_bound_that_is_not_a_positive_number_is_refused(value):
-    with pytest.raises(cvfmu.ParameterError, match="`max_steps` must be a positive finite"):
+    with pytest.raises(cvfmu.ParameterError, match="option `max_steps` must be positive, got"):
         cvfmu.Options(max_steps=value)
 
 
