@@ -1,4 +1,7 @@
-"""Shared fixtures: runs that several tests read are made once per session."""
+"""Shared fixtures: runs that several tests read are made once per session, and the FMUs
+they run are built once per test run, whatever the number of pytest-xdist workers."""
+import contextlib
+import fcntl
 import os
 import shutil
 import subprocess
@@ -42,13 +45,42 @@ def fourbar_reimpose_1000():
     return run("fourbar", 1000.0, method="reimpose", integrator="kutta_merson", rtol=1e-8)
 
 
+def _run_folder(tmp_path_factory) -> Path:
+    """The test run's own temporary folder, which every xdist worker of the run shares (a
+    worker's base folder is ``<run>/popen-gw<k>``)."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+@contextlib.contextmanager
+def _locked(path: Path):
+    with open(path, "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        yield
+
+
+def built_once(tmp_path_factory, name: str, build) -> Path:
+    """The folder ``name``, filled by ``build(folder)`` once per test run: the first worker
+    to ask builds it under a lock, the others wait for it and read what it built (the FMUs are
+    only read by the tests)."""
+    root = _run_folder(tmp_path_factory)
+    folder = root / f"built-{name}"
+    with _locked(root / f"built-{name}.lock"):
+        if not (folder / ".complete").exists():
+            shutil.rmtree(folder, ignore_errors=True)
+            folder.mkdir()
+            build(folder)
+            (folder / ".complete").touch()
+    return folder
+
+
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory):
     """The built-in FMUs built into a fresh folder, by name (FourBar, Tricycle...)."""
     from cvfmu.fmi.build import build_all
 
-    built = build_all(tmp_path_factory.mktemp("fmus"))
-    return {p.stem: p for p in built}
+    folder = built_once(tmp_path_factory, "fmus", build_all)
+    return {p.stem: p for p in folder.glob("*.fmu")}
 
 
 @pytest.fixture(scope="session")
@@ -56,7 +88,8 @@ def fmus3(tmp_path_factory):
     """The built-in FMUs as FMI 3.0 builds, by name."""
     from cvfmu.fmi.build import build_all
 
-    return {p.stem: p for p in build_all(tmp_path_factory.mktemp("fmi3"), fmi_version=3)}
+    folder = built_once(tmp_path_factory, "fmi3", lambda dest: build_all(dest, fmi_version=3))
+    return {p.stem: p for p in folder.glob("*.fmu")}
 
 
 _MODELS = Path(__file__).resolve().parent.parent / "models"
@@ -74,9 +107,10 @@ WINDOWS_TOO = ("FourBar",)
 
 @pytest.fixture(scope="session")
 def derivation_cache(tmp_path_factory):
-    """A fresh derivation cache (CVFMU_CACHE) for the session's FMU builds: the Python and the
-    native FMU of one model file derive it once (the cache is keyed by the model's content)."""
-    return tmp_path_factory.mktemp("derivation_cache")
+    """A fresh derivation cache (CVFMU_CACHE) for the test run's FMU builds: the Python and the
+    native FMU of one model file derive it once (the cache is keyed by the model's content, and
+    its files are written atomically, so workers may share it)."""
+    return built_once(tmp_path_factory, "derivation_cache", lambda folder: None)
 
 
 @pytest.fixture(scope="session")
@@ -105,13 +139,15 @@ def native_fmu(tmp_path_factory, native_toolchain, derivation_cache):
         platforms = "linux64,win64" if windows and name in WINDOWS_TOO else "linux64"
         key = (name, fmi)
         if key not in built:
-            dest = tmp_path_factory.mktemp(f"native{fmi}")
             path, rename = {**NATIVE_MODELS, **MORE_NATIVE_MODELS}[name]
-            subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", "--native", str(path),
-                            "--fmi", str(fmi), "--platforms", platforms, "--dest", str(dest)]
-                           + (["--name", rename] if rename else []),
-                           check=True, env=env, capture_output=True)
-            built[key] = dest / f"{name}.fmu"
+
+            def make(dest):
+                subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", "--native",
+                                str(path), "--fmi", str(fmi), "--platforms", platforms,
+                                "--dest", str(dest)] + (["--name", rename] if rename else []),
+                               check=True, env=env, capture_output=True)
+            built[key] = built_once(tmp_path_factory, f"native{fmi}-{name}", make) / \
+                f"{name}.fmu"
         return built[key]
 
     return build
@@ -127,7 +163,6 @@ def native_fourbar(native_fmu):
 def model_fmus(tmp_path_factory, derivation_cache):
     """The model files built by the command line into a fresh folder, with the session's
     derivation cache."""
-    dest = tmp_path_factory.mktemp("model_fmus")
     models = Path(__file__).resolve().parent.parent / "models"
     # the benchmarks whose derivation takes seconds, not minutes (NFourBar's N = 40 is a scene
     # of `make bench`; its tests build a small N)
@@ -135,8 +170,9 @@ def model_fmus(tmp_path_factory, derivation_cache):
     files = sorted(str(p) for p in [*models.glob("*.py"),
                                     *(models / "benchmarks" / f"{b}.py" for b in quick)])
     env = {**os.environ, "CVFMU_CACHE": str(derivation_cache)}
-    subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", *files, "--dest", str(dest)],
-                   check=True, env=env)
+    dest = built_once(tmp_path_factory, "model_fmus", lambda folder: subprocess.run(
+        [sys.executable, "-m", "cvfmu.cli", "build", *files, "--dest", str(folder)],
+        check=True, env=env))
     return {p.stem: p for p in dest.glob("*.fmu")}
 
 

@@ -142,7 +142,7 @@ class Beam(Mechanism):
         super().__init__(params)
         p = self.params
         if p.D >= p.L:
-            raise ParameterError(f"`D` of BeamParameters must be less than L = {p.L} m, "
+            raise ParameterError(f"parameter `D` must be less than L = {p.L} m, "
                                  f"got {p.D!r}")
         self.v = v = int(p.n_modes)
         self.modes = CantileverModes(v, p.L)
