@@ -58,3 +58,33 @@ class Host:
     def close(self):
         self.fmu.terminate()
         self.fmu.freeInstance()
+
+
+#: a script that runs an FMU through fmpy.simulate_fmu with its defaults (no debug logging)
+#: for 1 s; argv: the FMU, the start values as a Python literal ("torque" becomes a step to that
+#: value at 0.5 s). It prints how the run ended: "returned <rows> <last time> <n_refused>" or
+#: "raised <status> <message>"
+DEFAULT_RUN = """
+import sys, numpy as np, fmpy
+start = eval(sys.argv[2])
+signal = None
+if "torque" in start:
+    signal = np.array([(0.0, 0.0), (0.5, start.pop("torque")), (1.0, 0.0)],
+                      dtype=[("time", float), ("torque", float)])
+try:
+    r = fmpy.simulate_fmu(sys.argv[1], stop_time=1.0, start_values=start, input=signal)
+    print("returned", len(r), r["time"][-1], r["n_refused"][-1])
+except fmpy.fmi1.FMICallException as exc:
+    print("raised", exc.status, exc)
+"""
+
+
+def run_with_fmpy_defaults(fmu, start: dict):
+    """:data:`DEFAULT_RUN` of ``fmu`` in a fresh process: the finished process (its stdout,
+    stderr and return code), so that a crash of the host shows."""
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-c", DEFAULT_RUN, str(fmu),
+                           repr(start).replace("nan", "float('nan')")],
+                          capture_output=True, text=True, timeout=300)

@@ -5,20 +5,9 @@ import subprocess
 import sys
 
 import pytest
+from fmu_host import run_with_fmpy_defaults
 
 pytestmark = pytest.mark.integration
-
-RUN = """
-import sys, numpy as np, fmpy
-start = eval(sys.argv[2])
-signal = None
-if "torque" in start:
-    signal = np.array([(0.0, 0.0), (0.5, start.pop("torque")), (1.0, 0.0)],
-                      dtype=[("time", float), ("torque", float)])
-r = fmpy.simulate_fmu(sys.argv[1], stop_time=1.0, start_values=start, input=signal)
-print("rows", len(r))
-"""
-
 
 @pytest.mark.parametrize("start, expected", [
     ({"lA": -1.0}, "parameter `lA` must be positive [m], got -1"),
@@ -28,10 +17,9 @@ print("rows", len(r))
     ({"torque": float("nan")}, "input `torque` must be finite, got nan"),
 ])
 def test_bad_values_are_printed_by_a_default_fmpy_host(fmus, start, expected):
-    done = subprocess.run([sys.executable, "-c", RUN, str(fmus["FourBar"]),
-                           repr(start).replace("nan", "float('nan')")],
-                          capture_output=True, text=True, timeout=300)
+    done = run_with_fmpy_defaults(fmus["FourBar"], start)
     assert done.returncode == 0, done.stderr[-2000:]  # no crash
+    assert done.stdout.startswith("returned"), done.stdout  # nor an exception in the host
     assert expected in done.stderr
     assert done.stderr.startswith("FourBar: error: ")
 

@@ -3,26 +3,10 @@ words, through fmpy with its defaults (no debug logging): the words a user reads
 on the runtime. What the host then does differs, and is fixed here: the native FMU returns
 fmi2Error from the setter and fmpy raises; pythonfmu lets a Python FMU return no Error, so its
 FMU prints the message, refuses the step (Discard) and fmpy returns the rows up to it."""
-import subprocess
-import sys
-
 import pytest
+from fmu_host import run_with_fmpy_defaults
 
-STOP = 1.0
-
-RUN = """
-import sys, numpy as np, fmpy
-start = eval(sys.argv[2])
-signal = None
-if "torque" in start:
-    signal = np.array([(0.0, 0.0), (0.5, start.pop("torque")), (1.0, 0.0)],
-                      dtype=[("time", float), ("torque", float)])
-try:
-    r = fmpy.simulate_fmu(sys.argv[1], stop_time=%r, start_values=start, input=signal)
-    print("returned", len(r), r["time"][-1], r["n_refused"][-1])
-except fmpy.fmi1.FMICallException as exc:
-    print("raised", exc.status, exc)
-""" % STOP
+STOP = 1.0  # the stop time of fmu_host.DEFAULT_RUN
 
 #: what each FMU says: the value's declaration in words (hand-written here, not read back
 #: from the FMUs); the method lists are each FMU's own choices, in the same order
@@ -38,9 +22,7 @@ CASES = [
 
 
 def _run(fmu, start):
-    done = subprocess.run([sys.executable, "-c", RUN, str(fmu),
-                           repr(start).replace("nan", "float('nan')")],
-                          capture_output=True, text=True, timeout=300)
+    done = run_with_fmpy_defaults(fmu, start)
     assert done.returncode == 0, done.stderr[-2000:]  # the host never crashes
     return done.stdout.strip().splitlines()[-1], done.stdout + done.stderr
 

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import json
 import datetime
 import os
 import shutil
@@ -203,11 +202,6 @@ def _c_bound(value, open_end: str) -> str:
     return open_end if value is None else repr(float(value))
 
 
-def _c_string(text: str) -> str:
-    """``text`` as a C string literal (json's escapes are C's for printable text)."""
-    return json.dumps(text, ensure_ascii=True)
-
-
 def fmu_table(model, table: interface.Interface, guid: str) -> str:
     """The C table of the FMU's variables, in value-reference order."""
     layout = model.layout()
@@ -247,6 +241,7 @@ def fmu_table(model, table: interface.Interface, guid: str) -> str:
 
 
 def _c_string(text) -> str:
+    """``text`` as a C string literal."""
     return '"' + str(text).replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 

@@ -193,7 +193,10 @@ def run(s: Scenario, results: Path | str = "results", progress: bool = True,
         return summary
     units = plots.variable_units(s.fmu)
     violations = annotation.read(s.fmu)["violations"]
-    shown = plots.labelled(runs, _settings(s, summary["variants"]))  # legend names
+    import fmpy
+
+    variables = fmpy.read_model_description(str(s.fmu)).modelVariables  # read once here
+    shown = plots.labelled(runs, _settings(variables, summary["variants"]))  # legend names
     if any(name in r.dtype.names for r in runs.values() for name in violations):
         plots.violation_plot(shown, violations, out / "violation.png", s.name, units)
     if s.invariants:
@@ -214,7 +217,8 @@ def run(s: Scenario, results: Path | str = "results", progress: bool = True,
     # an invariant held at a fixed value (the four-bar's f1 = 0.6) is a constraint, not motion
     held = {n for n, target in s.invariants.items() if target != "initial"}
     coordinates = plots.motion_variables(runs, units, violations,
-                                         exclude=set(_fmu_inputs(s)) | held)
+                                         exclude={v.name for v in variables
+                                                  if v.causality == "input"} | held)
     plots.motion_plot(shown, coordinates, _applied_inputs(s, runs), out / "motion.png",
                       s.name, units)
     return summary
@@ -224,22 +228,12 @@ def run(s: Scenario, results: Path | str = "results", progress: bool = True,
 LEGEND_SETTINGS = ("method", "integrator", "rtol")
 
 
-def _settings(s: Scenario, entries: list[dict]) -> dict[str, dict]:
+def _settings(variables, entries: list[dict]) -> dict[str, dict]:
     """variant -> the method, integrator and rtol it ran with: its own values, else the
-    FMU's start values."""
-    import fmpy
-
-    defaults = {v.name: v.start for v in fmpy.read_model_description(str(s.fmu)).modelVariables
-                if v.name in LEGEND_SETTINGS}
+    FMU's start values (``variables``: its model description's)."""
+    defaults = {v.name: v.start for v in variables if v.name in LEGEND_SETTINGS}
     return {e["variant"]: {k: (e.get("parameters") or {}).get(k, defaults.get(k))
                            for k in LEGEND_SETTINGS if k in defaults} for e in entries}
-
-
-def _fmu_inputs(s: Scenario) -> list[str]:
-    import fmpy
-
-    return [v.name for v in fmpy.read_model_description(str(s.fmu)).modelVariables
-            if v.causality == "input"]
 
 
 def _applied_inputs(s: Scenario, runs: dict) -> dict[str, tuple[np.ndarray, np.ndarray]]:
