@@ -391,6 +391,21 @@ def fmpy_c_code() -> Path:
     return Path(fmpy.__file__).parent / "c-code"
 
 
+@contextlib.contextmanager
+def parallel_cmake_build():
+    """``cmake --build`` on every core (CMAKE_BUILD_PARALLEL_LEVEL, which fmpy's build reads
+    from the environment): the runtime's sources and a large model's compile side by side.
+    A level the user set is kept."""
+    if "CMAKE_BUILD_PARALLEL_LEVEL" in os.environ:
+        yield
+        return
+    os.environ["CMAKE_BUILD_PARALLEL_LEVEL"] = str(os.cpu_count() or 1)
+    try:
+        yield
+    finally:
+        os.environ.pop("CMAKE_BUILD_PARALLEL_LEVEL", None)
+
+
 def compile_binary(unzipped: Path, model, platform: Platform, fmi_version: int, tmp: Path,
                    verbose: bool, model_file) -> None:
     """The platform's binary of the FMU unzipped at ``unzipped``, into its binaries folder."""
@@ -401,11 +416,12 @@ def compile_binary(unzipped: Path, model, platform: Platform, fmi_version: int, 
         try:
             if platform.compiler is None:
                 (tmp / "cmake").mkdir(exist_ok=True)
-                build_platform_binary(unzipped, build_dir=tmp / "cmake", cmake_options={
-                    # libm last on the link line; the runtime's own symbols stay inside
-                    "CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm",
-                    "CMAKE_C_FLAGS:STRING": native_c_flags(),
-                    "CMAKE_C_STANDARD:STRING": "99"})
+                with parallel_cmake_build():
+                    build_platform_binary(unzipped, build_dir=tmp / "cmake", cmake_options={
+                        # libm last on the link line; the runtime's own symbols stay inside
+                        "CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm",
+                        "CMAKE_C_FLAGS:STRING": native_c_flags(),
+                        "CMAKE_C_STANDARD:STRING": "99"})
             else:
                 folder = unzipped / "binaries" / platform.folders[fmi_version]
                 folder.mkdir(parents=True, exist_ok=True)

@@ -230,7 +230,16 @@ def generate_c(model: Model, eq: Equations | None = None) -> str:
               f" * fine (t in a scleronomic model) */\n"
               f"#if defined(__GNUC__)\n#pragma GCC diagnostic ignored \"-Wunused-parameter\"\n"
               f"#pragma GCC diagnostic ignored \"-Wunused-variable\"\n#endif\n")
+    if shape.sparse:
+        header += QUICK_COMPILE
     return header + "\n\n".join(functions) + "\n\n" + "\n".join(table) + "\n"
+
+
+#: a large model's straight-line code compiled at -O1 (GCC): its functions are a few per cent
+#: of a step on the sparse path, and -O1 compiles them in about 60 % of -O3's time with the
+#: same IEEE results (no fast-math at any level, contraction off)
+QUICK_COMPILE = ('#if defined(__GNUC__) && !defined(__clang__)\n'
+                 '#pragma GCC optimize("O1")\n#endif\n')
 
 
 STRUCTURE_FILE = Path(__file__).parent.parent / "symbolic" / "structure.py"
