@@ -21,7 +21,8 @@ fmus: $(STAMP)
 	  $(BIN)/cvfmu build --native --fmi 3 models/fourbar.py --name FourBar --dest fmus/native/fmi3 && \
 	  $(BIN)/cvfmu build --native models/tricycle.py models/slider_crank.py \
 	    models/rolling_disk.py models/benchmarks/pendulum.py models/benchmarks/andrews.py \
-	    models/benchmarks/caraxis.py models/benchmarks/bricard.py --dest fmus/native; \
+	    models/benchmarks/caraxis.py models/benchmarks/bricard.py models/benchmarks/nfourbar.py \
+	    --dest fmus/native; \
 	else echo "no C compiler or cmake here: the native FMUs (fmus/native/) are not built"; fi
 
 demo: fmus
@@ -34,8 +35,10 @@ demo: fmus
 study: fmus
 	$(BIN)/cvfmu study scenarios/study/*.toml --results results
 
-# the N four-bar at N = 40 (scenarios/benchmarks/nfourbar.toml) takes hours: run it on its own
-BENCH_SCENES := $(filter-out scenarios/benchmarks/nfourbar.toml,$(wildcard scenarios/benchmarks/*.toml))
+# the N four-bar at N = 40 (scenarios/benchmarks/nfourbar.toml) runs the native FMU (seconds; the
+# Python FMU's steps cost seconds each): without a C compiler and cmake `make fmus` does not build
+# it and the scene is left out (`=`, not `:=`: looked at once `fmus` has been made)
+BENCH_SCENES = $(filter-out $(if $(wildcard fmus/native/NFourBar.fmu),,scenarios/benchmarks/nfourbar.toml),$(wildcard scenarios/benchmarks/*.toml))
 
 bench: fmus
 	$(BIN)/cvfmu run $(BENCH_SCENES) --results results

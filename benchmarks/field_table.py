@@ -126,8 +126,10 @@ def table(results: Path) -> list[dict]:
             continue
         summary = json.loads(summary_path.read_text())
         for v in summary["variants"]:
+            expected = v["status"] != "ok" and v.get("as_expected")  # the scene's expect_failure
             entry = {"benchmark": scene, "variant": v["variant"],
-                     "method": method_of(v["parameters"]), "status": v["status"]}
+                     "method": method_of(v["parameters"]),
+                     "status": v["status"] + (" (as expected)" if expected else "")}
             csv_path = results / scene / f"{v['variant']}.csv"
             if v["status"] == "ok" and csv_path.exists():
                 r = read_csv(csv_path)
@@ -160,8 +162,10 @@ def main(argv=None) -> int:
     lines += ["| " + " | ".join(str(e.get(c, "")) for c in columns) + " |" for e in entries]
     (out / "field.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
-    # a scene not run (the N four-bar's hours-long N = 40) is listed; a failed variant fails
-    return 0 if all(e["status"] in ("ok", "not run") for e in entries) else 1
+    # a scene not run (the N four-bar where no native FMU was built) is listed; a failed variant
+    # fails, unless its scene expects that failure
+    return 0 if all(e["status"] in ("ok", "not run", "failed (as expected)")
+                    for e in entries) else 1
 
 
 if __name__ == "__main__":
