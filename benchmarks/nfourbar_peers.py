@@ -25,7 +25,9 @@ benchmark only (`.venv/bin/pip install mujoco pin`); one that is missing is said
    coupler's far end and the next crank's tip (the z row is trivially satisfied in a planar
    motion: Pinocchio's proximal solver takes the redundant row, and the N rows lost at each
    flat position, without a mask); accelerations from pin.constraintDynamics (ProximalSettings
-   accuracy 1e-12, mu 1e-8, at most 100 iterations), the drift held by the constraints'
+   accuracy 1e-12, mu 1e-8, at most 100 iterations: a few calls near the flat positions use
+   all 100, and 1000 changes no digit of the errors; mu 1e-6 or more loses the branch or the
+   accuracy at the flat positions), the drift held by the constraints'
    Baumgarte corrector (Kp = 100 1/s2, Kd = 20 1/s: critically damped at 10 rad/s, above the
    motion's fastest rate of about 7 rad/s). Fixed-step schemes written here in Python: RK4 at
    5 ms (the headline), and a sweep of RK4 and semi-implicit (symplectic) Euler, v += h a(q, v)
