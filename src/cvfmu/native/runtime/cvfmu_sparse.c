@@ -17,6 +17,10 @@ static void *zeroed(size_t count, size_t size)
  * inline, since most blocks of a body have one to six coordinates */
 static inline void trsv_t(int size, const double *r, double *x)
 {
+    if (size == 1) {  /* a body's coordinate with its own diagonal mass: most blocks */
+        x[0] = x[0] / r[0];
+        return;
+    }
     for (int i = 0; i < size; ++i) {
         double acc = x[i];
         for (int k = 0; k < i; ++k)
@@ -27,6 +31,10 @@ static inline void trsv_t(int size, const double *r, double *x)
 
 static inline void trsv(int size, const double *r, double *x)
 {
+    if (size == 1) {
+        x[0] = x[0] / r[0];
+        return;
+    }
     for (int i = size - 1; i >= 0; --i) {
         double acc = x[i];
         for (int k = i + 1; k < size; ++k)
@@ -217,8 +225,64 @@ cvfmu_status cvfmu_sparse_alloc(cvfmu_sparse_metric *sm, const cvfmu_pattern *md
     sm->Li = zeroed((size_t)sm->nnz_L, sizeof(int));
     sm->stack = zeroed((size_t)m, sizeof(int));
     sm->dropped = zeroed((size_t)m, sizeof(char));
-    if (!sm->Li || !sm->stack || !sm->dropped)
-        status = CVFMU_ERROR;
+    sm->reach_p = zeroed((size_t)m + 1, sizeof(int));
+    sm->reach = zeroed((size_t)sm->nnz_L, sizeof(int));
+    sm->slot = zeroed((size_t)sm->nnz_L, sizeof(int));
+    sm->Bcol = zeroed((size_t)sm->nnz_B, sizeof(int));
+    if (status != CVFMU_OK || !sm->Li || !sm->stack || !sm->dropped || !sm->reach_p
+        || !sm->reach || !sm->slot || !sm->Bcol)
+        return CVFMU_ERROR;
+    int pairs = 0;
+    for (int e = 0; e < sm->Wterm_p[nnz_W]; ++e)
+        pairs += sm->Wterm[e].len;
+    sm->Wpair_p = zeroed((size_t)nnz_W + 1, sizeof(int));
+    sm->Wpair = zeroed(2 * (size_t)pairs, sizeof(int));
+    if (!sm->Wpair_p || !sm->Wpair)
+        return CVFMU_ERROR;
+    pairs = 0;
+    for (int p = 0; p < nnz_W; ++p) {
+        for (int e = sm->Wterm_p[p]; e < sm->Wterm_p[p + 1]; ++e)
+            for (int l = 0; l < sm->Wterm[e].len; ++l) {
+                sm->Wpair[2 * pairs] = sm->Wterm[e].i + l;
+                sm->Wpair[2 * pairs++ + 1] = sm->Wterm[e].j + l;
+            }
+        sm->Wpair_p[p + 1] = pairs;
+    }
+    for (int j = 0; j < m; ++j) {
+        int e = sm->Bp[j];
+        for (int k = sm->Bseg_p[j]; k < sm->Bseg_p[j + 1]; ++k)
+            for (int c = md->block_ptr[sm->Bseg[k]]; c < md->block_ptr[sm->Bseg[k] + 1]; ++c)
+                sm->Bcol[e++] = c;
+    }
+    /* the reach of each row of L along the elimination tree, in the order of a depth-first
+     * walk from W's entries (the numeric factorization then only follows the list) */
+    int count = 0;
+    for (int i = 0; i < m; ++i) {
+        sm->flag[i] = -1;
+        sm->Lnz[i] = 0;
+    }
+    for (int k = 0; k < m; ++k) {
+        int top = m;
+        sm->flag[k] = k;
+        for (int p = md->W_colptr[k]; p < md->W_colptr[k + 1]; ++p) {
+            int i = md->W_rows[p], len = 0;
+            if (i == k)
+                continue;
+            for (; sm->flag[i] != k; i = sm->parent[i]) {
+                sm->stack[len++] = i;
+                sm->flag[i] = k;
+            }
+            while (len > 0)
+                sm->stack[--top] = sm->stack[--len];
+        }
+        for (; top < m; ++top) {
+            int i = sm->stack[top], end = sm->Lp[i] + sm->Lnz[i]++;
+            sm->reach[count] = i;
+            sm->slot[count++] = end;
+            sm->Li[end] = k;
+        }
+        sm->reach_p[k + 1] = count;
+    }
     return status;
 }
 
@@ -227,7 +291,8 @@ void cvfmu_sparse_free(cvfmu_sparse_metric *sm)
     void *all[] = {sm->Mx, sm->Gx, sm->Rb, sm->Bx, sm->Wx, sm->Lx, sm->D, sm->y,
                    sm->work_m, sm->work_n, sm->Rb_off, sm->M_slot, sm->pos_of, sm->Bp,
                    sm->Bseg_p, sm->Bseg, sm->G_slot, sm->parent, sm->Lp, sm->Lnz, sm->Li,
-                   sm->flag, sm->stack, sm->dropped, sm->Wterm_p, sm->Wterm};
+                   sm->flag, sm->stack, sm->dropped, sm->Wterm_p, sm->Wterm, sm->reach_p,
+                   sm->reach, sm->slot, sm->Bcol, sm->Wpair_p, sm->Wpair};
     for (size_t i = 0; i < sizeof all / sizeof all[0]; ++i)
         free(all[i]);
     memset(sm, 0, sizeof *sm);
@@ -247,40 +312,29 @@ static void factor_W(cvfmu_sparse_metric *sm, int rows, double tol)
         if (w > scale)
             scale = w;
     }
-    /* L D L^T, up-looking: row k of L from a sparse triangular solve along the tree */
+    /* L D L^T, up-looking: row k of L from a sparse triangular solve over its reach */
+    const int *colptr = md->W_colptr, *wrows = md->W_rows, *reach = sm->reach;
+    const int *slot = sm->slot, *Lp = sm->Lp, *Li = sm->Li;
+    const double *Wx = sm->Wx;
+    double *y = sm->y, *Lx = sm->Lx, *D = sm->D;
     for (int k = 0; k < m; ++k) {
-        int top = m;
-        sm->flag[k] = k;
-        sm->Lnz[k] = 0;
         double diag = 0.0;
-        for (int p = md->W_colptr[k]; p < md->W_colptr[k + 1]; ++p) {
-            int i = md->W_rows[p];
-            if (i == k) {
-                diag = sm->Wx[p];
-                continue;
-            }
-            sm->y[i] = sm->Wx[p];
-            int len = 0;
-            for (; sm->flag[i] != k; i = sm->parent[i]) {
-                sm->stack[len++] = i;
-                sm->flag[i] = k;
-            }
-            while (len > 0)
-                sm->stack[--top] = sm->stack[--len];
+        for (int p = colptr[k]; p < colptr[k + 1]; ++p) {
+            if (wrows[p] == k)
+                diag = Wx[p];
+            else
+                y[wrows[p]] = Wx[p];
         }
         double d = diag;
-        for (; top < m; ++top) {
-            int i = sm->stack[top];
-            double yi = sm->y[i];
-            sm->y[i] = 0.0;
-            int end = sm->Lp[i] + sm->Lnz[i];
-            for (int p = sm->Lp[i]; p < end; ++p)
-                sm->y[sm->Li[p]] -= sm->Lx[p] * yi;
-            double l = sm->dropped[i] ? 0.0 : yi / sm->D[i];
+        for (int t = sm->reach_p[k]; t < sm->reach_p[k + 1]; ++t) {
+            int i = reach[t], end = slot[t];
+            double yi = y[i];
+            y[i] = 0.0;
+            for (int p = Lp[i]; p < end; ++p)
+                y[Li[p]] -= Lx[p] * yi;
+            double l = sm->dropped[i] ? 0.0 : yi / D[i];
             d -= l * yi;
-            sm->Li[end] = k;
-            sm->Lx[end] = l;
-            sm->Lnz[i]++;
+            Lx[end] = l;
         }
         /* a pivot lost to rounding relative to its row: the row depends on those before */
         int drop = order[k] >= rows || !(d > tol * scale);
@@ -319,17 +373,15 @@ cvfmu_status cvfmu_sparse_factor(cvfmu_sparse_metric *sm, int rows, int cluster)
         }
     }
     /* W = B B^T on its pattern, rows past `rows` left out */
-    const int *order = md->W_order;
+    const int *order = md->W_order, *Wpair_p = sm->Wpair_p, *Wpair = sm->Wpair;
+    const double *Bx = sm->Bx;
     for (int k = 0; k < m; ++k)
         for (int p = md->W_colptr[k]; p < md->W_colptr[k + 1]; ++p) {
             int i = md->W_rows[p];
             double acc = 0.0;
             if (order[i] < rows && order[k] < rows)
-                for (int e = sm->Wterm_p[p]; e < sm->Wterm_p[p + 1]; ++e) {
-                    const double *x = sm->Bx + sm->Wterm[e].i, *y = sm->Bx + sm->Wterm[e].j;
-                    for (int l = 0; l < sm->Wterm[e].len; ++l)
-                        acc += x[l] * y[l];
-                }
+                for (int e = Wpair_p[p]; e < Wpair_p[p + 1]; ++e)
+                    acc += Bx[Wpair[2 * e]] * Bx[Wpair[2 * e + 1]];
             sm->Wx[p] = acc;
         }
     factor_W(sm, rows, CVFMU_RANK_CUTOFF * CVFMU_RANK_CUTOFF);
@@ -363,28 +415,30 @@ void cvfmu_sparse_correction(cvfmu_sparse_metric *sm, const double *r, double *o
     if (rows > 0) {
         for (int k = 0; k < m; ++k)
             x[k] = order[k] < rows ? r[order[k]] : 0.0;
-        for (int j = 0; j < m; ++j)  /* L z = x */
-            for (int p = sm->Lp[j]; p < sm->Lp[j + 1]; ++p)
-                x[sm->Li[p]] -= sm->Lx[p] * x[j];
+        /* the arrays as locals, each x[j] read once: the stores into x and v cannot move
+         * what they hold, which the compiler cannot know */
+        const int *Lp = sm->Lp, *Li = sm->Li, *Bp = sm->Bp, *Bcol = sm->Bcol;
+        const double *Lx = sm->Lx, *D = sm->D, *Bx = sm->Bx;
+        for (int j = 0; j < m; ++j) {  /* L z = x */
+            double xj = x[j];
+            for (int p = Lp[j]; p < Lp[j + 1]; ++p)
+                x[Li[p]] -= Lx[p] * xj;
+        }
         for (int j = 0; j < m; ++j)
-            x[j] = sm->dropped[j] ? 0.0 : x[j] / sm->D[j];
+            x[j] = sm->dropped[j] ? 0.0 : x[j] / D[j];
         for (int j = m - 1; j >= 0; --j) {  /* L^T lambda = z; dropped columns of L are 0 */
             double acc = x[j];
-            for (int p = sm->Lp[j]; p < sm->Lp[j + 1]; ++p)
-                acc -= sm->Lx[p] * x[sm->Li[p]];
+            for (int p = Lp[j]; p < Lp[j + 1]; ++p)
+                acc -= Lx[p] * x[Li[p]];
             x[j] = sm->dropped[j] ? 0.0 : acc;
         }
         for (int k = 0; k < m; ++k) {  /* v = B^T lambda, in block order */
             int j = order[k];
-            if (j >= rows || x[k] == 0.0)
+            double xk = x[k];
+            if (j >= rows || xk == 0.0)
                 continue;
-            const double *b = sm->Bx + sm->Bp[j];
-            for (int s = sm->Bseg_p[j]; s < sm->Bseg_p[j + 1]; ++s) {
-                int blk = sm->Bseg[s], size = block_size(md, blk), base = md->block_ptr[blk];
-                for (int i = 0; i < size; ++i)
-                    v[base + i] += b[i] * x[k];
-                b += size;
-            }
+            for (int e = Bp[j]; e < Bp[j + 1]; ++e)
+                v[Bcol[e]] += Bx[e] * xk;
         }
         for (int b = 0; b < md->n_blocks; ++b)  /* R dx = v */
             trsv(block_size(md, b), sm->Rb + sm->Rb_off[b], v + md->block_ptr[b]);

@@ -44,7 +44,13 @@ typedef struct cvfmu_sparse_metric {
     double *Wx;
     int *Wterm_p;            /* nnz(W) + 1: the terms of each entry */
     cvfmu_wterm *Wterm;
+    int *Wpair_p, *Wpair;    /* the same terms value by value: entry p of W is the sum of
+                              * Bx[Wpair[2e]] Bx[Wpair[2e + 1]], e from Wpair_p[p] on */
     int *parent, *Lp, *Lnz, *Li, *flag, *stack;
+    /* the symbolic factorization, done once: row k of L holds the columns reach[reach_p[k]..]
+     * in the order the up-looking solve visits them, each at Lx[slot[..]] */
+    int *reach_p, *reach, *slot;
+    int *Bcol;               /* nnz(B): the block-order position of each value of B */
     double *Lx, *D, *y;
     char *dropped;
     double *work_m, *work_n;
