@@ -13,6 +13,10 @@ the G form needs no C, so it survives the four-bar's toggle positions, and the
 pseudo-inverse (a rank-revealing least-squares solve) keeps it defined where G itself
 loses rank.
 
+A large model's M and G come as :class:`~.sparse_metric.SparseMatrix` (their nonzeros over
+the structure found at build time); :func:`mass_metric` then takes the sparse metric of
+:mod:`.sparse_metric`, the native runtime's algorithm, and the methods below read the same.
+
 A method object owns the layout of the integrated state y = [q, speeds, extra] and gives
 the integrator its right-hand side ``rhs(t, y, w)`` and its ``post_step(t, y, w)`` hook, w
 the input values held over the step.
@@ -29,6 +33,7 @@ from ..errors import ParameterError, StepFailure
 from .model import Mechanism, registered
 from .options import Option
 from .rank import RANK_CUTOFF, WELL_CONDITIONED
+from .sparse_metric import SparseMassMetric, SparseMatrix
 
 
 class MassMetric:
@@ -71,6 +76,26 @@ class MassMetric:
         self.lost_rank = self.G.shape[0] - int(rank)
         return np.linalg.solve(L.T, z)
 
+    def lost_directions(self) -> int:
+        """The constraint directions the last correction left free (what a rank note
+        counts)."""
+        return self.lost_rank
+
+
+def mass_metric(M, G, rows: int | None = None, cluster: bool = False):
+    """The metric of M and G: :class:`MassMetric` of dense ones, or the sparse path's
+    :class:`~.sparse_metric.SparseMassMetric` of a large model's, over G's first ``rows``
+    rows, with ``cluster`` (the accelerations) leaving nearly dependent rows out together.
+    The dense path reads neither: its G is the rows wanted, its pseudo-inverse decides."""
+    if isinstance(M, SparseMatrix):
+        return SparseMassMetric(M, G, rows, cluster)
+    return MassMetric(M, G)
+
+
+def as_dense(X):
+    """A matrix as a numpy array (a sparse path's matrix made whole, for what needs one)."""
+    return X.toarray() if isinstance(X, SparseMatrix) else X
+
 
 def constrained_accelerations(M: np.ndarray, f: np.ndarray, G: np.ndarray,
                               gamma: np.ndarray) -> np.ndarray:
@@ -81,7 +106,7 @@ def constrained_accelerations(M: np.ndarray, f: np.ndarray, G: np.ndarray,
     iterative refinement on that residual brings it down to eps |u'|, so that the
     violation of the second approach stays constant, as Eq. (12) says it must.
     """
-    metric = MassMetric(M, G)
+    metric = mass_metric(M, G, cluster=True)
     a0 = metric.solve(f)
     udot = a0 + metric.correction(gamma - G @ a0)
     return udot + metric.correction(gamma - G @ udot)
@@ -94,7 +119,7 @@ def impose(M: np.ndarray, G: np.ndarray, g: np.ndarray, u: np.ndarray,
     A second, refining pass takes the residual of the first to the rounding level of
     G u itself.
     """
-    metric = MassMetric(M, G) if metric is None else metric
+    metric = mass_metric(M, G) if metric is None else metric
     u = u - metric.correction(G @ u - g)
     return u - metric.correction(G @ u - g)
 
@@ -269,15 +294,16 @@ class Reimpose(Method):
             q = self.project_coordinates(t, q, w)
         G, g = mech.constraints(t, q, w)
         M = mech.mass_matrix(t, q, w)
-        metric = MassMetric(M, G)
+        metric = mass_metric(M, G)
         u_new = impose(M, G, g, u, metric)
         if self.watch_rank:
             first = self.rank_lost_before is None
-            if metric.lost_rank > (0 if first else self.rank_lost_before):
-                self.notes.append(self._rank_note(t, metric.lost_rank, G.shape[0], first))
+            lost = metric.lost_directions()
+            if lost > (0 if first else self.rank_lost_before):
+                self.notes.append(self._rank_note(t, lost, G.shape[0], first))
             if first:  # rows redundant from the start: said, and watched beyond them
-                self.rank_lost_before = metric.lost_rank
-            elif metric.lost_rank > self.rank_lost_before:
+                self.rank_lost_before = lost
+            elif lost > self.rank_lost_before:
                 self.watch_rank = False  # a singular position: said once a run
         # KE(u) - KE(u+) as 1/2 (u - u+)^T M (u + u+): no cancellation of two large terms
         self.energy_change = 0.5 * (u - u_new) @ M @ (u + u_new)
@@ -290,16 +316,23 @@ class Reimpose(Method):
         mech = self.mech
         M = mech.mass_matrix(t, q, w)  # metric frozen at the step's end
         A = mech.speed_map(t, q, w)
+        sparse = isinstance(M, SparseMatrix)
         for _ in range(self.max_newton):
             Phi, Phi_q = mech.holonomic(t, q, w)
             if np.max(np.abs(Phi)) <= self.position_tol:
                 return q
-            if A is None:
+            if sparse:  # G_h = Phi_q A: the first rows of G (the derivation's), at this q
+                dx = mass_metric(M, mech.constraints(t, q, w)[0], rows=len(Phi)).correction(Phi)
+                q = q - (dx if A is None else A @ dx)
+            elif A is None:
                 q = q - MassMetric(M, Phi_q).correction(Phi)
             else:
                 q = q - A @ MassMetric(M, Phi_q @ A).correction(Phi)
         Phi, _ = mech.holonomic(t, q, w)
-        if np.max(np.abs(Phi)) <= 100 * self.position_tol:
+        # Newton stalls at the rounding of Phi, which on the sparse path (a chain of tens of
+        # metres) grows with the coordinates, as the native runtime allows
+        size = max(1.0, float(np.max(np.abs(q)))) if sparse else 1.0
+        if np.max(np.abs(Phi)) <= 100 * self.position_tol * size:
             return q
         raise StepFailure(f"position projection did not converge: max|Phi| = "
                           f"{np.max(np.abs(Phi)):.3e} after {self.max_newton} Newton steps")
@@ -335,6 +368,7 @@ class Eliminate(Method):
     def _dependent_solve(self, t, q, w, rhs):
         """G_D^-1 rhs, or a StepFailure where G_D is singular (C does not exist)."""
         G, g = self.mech.constraints(t, q, w)
+        G = as_dense(G)  # the first approach has no sparse path
         G_D = G[:, self.dep]
         ratio = abs(np.linalg.det(G_D)) / np.prod(np.linalg.norm(G_D, axis=0))
         if not ratio > self.singular_ratio:
@@ -364,7 +398,7 @@ class Eliminate(Method):
         T[self.dep] = -X[:, :p]
         shift = np.zeros(self.n)
         shift[self.dep] = X[:, p]
-        M = mech.mass_matrix(t, q, w)
+        M = as_dense(mech.mass_matrix(t, q, w))
         uidot = np.linalg.solve(T.T @ M @ T, T.T @ (mech.forces(t, q, u, w) - M @ shift))
         return np.concatenate([mech.qdot(t, q, u, w), uidot,
                                self.quadrature_rates(t, q, u, w)])

@@ -109,18 +109,22 @@ STRUCTURE = {structure}
 
 def structure_data(shape, eq: Equations) -> dict:
     """The structure a sparse runtime reads, as plain lists (printed in the module)."""
-    def pattern(p):
-        return [list(map(int, p[0])), list(map(int, p[1]))]
-
-    def metric(mp):
-        return {"n": mp.n, "m": mp.m, "M": pattern(mp.M), "G": pattern(mp.G),
-                "blocks": [list(map(int, b)) for b in mp.blocks],
-                "order": list(map(int, mp.order)), "W": pattern(mp.W)}
-
-    return {"metric": metric(shape.metric), "violation": metric(shape.violation),
-            "violation_G": list(map(int, shape.violation_G)), "A": pattern(shape.A),
-            "Phi_q": pattern(csr_pattern(eq.Phi_q)), "shape_A": list(eq.A.shape),
+    return {"metric": metric_data(shape.metric), "violation": metric_data(shape.violation),
+            "violation_G": list(map(int, shape.violation_G)), "A": _pattern_data(shape.A),
+            "Phi_q": _pattern_data(csr_pattern(eq.Phi_q)), "shape_A": list(eq.A.shape),
             "shape_Phi_q": list(eq.Phi_q.shape)}
+
+
+def metric_data(mp) -> dict:
+    """One :class:`.structure.MetricPattern` as plain lists (what
+    :class:`cvfmu.engine.sparse_metric.MetricStructure` reads)."""
+    return {"n": mp.n, "m": mp.m, "M": _pattern_data(mp.M), "G": _pattern_data(mp.G),
+            "blocks": [list(map(int, b)) for b in mp.blocks],
+            "order": list(map(int, mp.order)), "W": _pattern_data(mp.W)}
+
+
+def _pattern_data(p) -> list:
+    return [list(map(int, p[0])), list(map(int, p[1]))]
 
 
 def _input_effects(eq: Equations, n_inputs: int) -> list:

@@ -4,6 +4,10 @@
 (numpy and math only) with its layout as data (``LAYOUT``). This module turns such a module
 into a :class:`~cvfmu.engine.model.Mechanism` class; it never imports sympy, so an FMU that
 carries a generated module runs wherever numpy and scipy do.
+
+A module of a large model (one with ``STRUCTURE``: the sparse path) becomes a
+:class:`SparseGeneratedMechanism`, which hands the engine M, G, A and Phi_q as
+:class:`~cvfmu.engine.sparse_metric.SparseMatrix` over that structure.
 """
 from __future__ import annotations
 
@@ -17,8 +21,10 @@ import numpy as np
 from scipy.optimize import root
 
 from ..engine import requirements
-from ..errors import ParameterError
+from ..engine.methods import as_dense
 from ..engine.model import Mechanism, Signal, parameter, switch
+from ..engine.sparse_metric import SparseMatrix, SparseStructure
+from ..errors import ParameterError
 
 #: the functions of a generated module, each with a ``<name>_constants(p)``
 FUNCTIONS = ("qdot", "speed_map", "mass_matrix", "forces", "constraints", "gamma",
@@ -70,8 +76,11 @@ def _make_class(module) -> type:
                             s.get("number"), s.get("minimum"), s.get("maximum"))
                      for s in layout[key])
 
-    return type(layout["name"], (GeneratedMechanism,), {
-        "__doc__": layout["description"], "name": layout["name"], "Parameters": params,
+    sparse = getattr(module, "STRUCTURE", None)
+    extra = {} if sparse is None else {"structure": SparseStructure(sparse)}
+    return type(layout["name"], (GeneratedMechanism if sparse is None
+                                 else SparseGeneratedMechanism,), {
+        **extra, "__doc__": layout["description"], "name": layout["name"], "Parameters": params,
         "code": module, "layout": layout, "inputs": signals("inputs"),
         "coordinates": signals("coordinates"), "speeds": signals("speeds"),
         "violations": signals("violations"), "extra_outputs": signals("outputs"),
@@ -160,7 +169,7 @@ class GeneratedMechanism(Mechanism):
             def jacobian(x):
                 trial = q.copy()
                 trial[dep_q] = x
-                return self.holonomic(0.0, trial, w)[1][:, dep_q]
+                return as_dense(self.holonomic(0.0, trial, w)[1])[:, dep_q]
 
             sol = root(closure, q[dep_q], jac=jacobian, tol=1e-14)
             residual = float(np.max(np.abs(closure(sol.x))))
@@ -172,19 +181,27 @@ class GeneratedMechanism(Mechanism):
                     f"{', '.join(names)} with {fixed} (largest |Phi| = {residual:.3g} after "
                     f"Newton's method); change the start values or the parameters")
             q[dep_q] = sol.x
-        dep_u = list(self.dependent)
-        if dep_u:
-            G, g = self.constraints(0.0, q, w)
-            ind = [i for i in range(len(u)) if i not in dep_u]
-            G_D = G[:, dep_u]
-            if not np.linalg.matrix_rank(G_D) == len(dep_u):
-                raise ParameterError(
-                    f"the constraints cannot be solved for the dependent speeds "
-                    f"{', '.join(self.speeds[i].name for i in dep_u)} at the start (their "
-                    f"columns of G are singular there); start elsewhere or choose other "
-                    f"dependent speeds")
-            u[dep_u] = np.linalg.solve(G_D, g - G[:, ind] @ u[ind])
+        if self.dependent:
+            u = self._dependent_speeds(q, u, w)
         return q, u
+
+    def _dependent_speeds(self, q, u, w):
+        """u with u_D = G_D^-1 (g - G_I u_I)."""
+        dep_u = list(self.dependent)
+        G, g = self.constraints(0.0, q, w)
+        ind = [i for i in range(len(u)) if i not in dep_u]
+        G_D = G[:, dep_u]
+        if not np.linalg.matrix_rank(G_D) == len(dep_u):
+            raise self._singular_dependent()
+        u[dep_u] = np.linalg.solve(G_D, g - G[:, ind] @ u[ind])
+        return u
+
+    def _singular_dependent(self) -> ParameterError:
+        return ParameterError(
+            f"the constraints cannot be solved for the dependent speeds "
+            f"{', '.join(self.speeds[i].name for i in self.dependent)} at the start (their "
+            f"columns of G are singular there); start elsewhere or choose other "
+            f"dependent speeds")
 
     def check_start(self, q, w) -> None:
         """Raise ParameterError if M is not positive definite at q (a singular model)."""
@@ -192,9 +209,75 @@ class GeneratedMechanism(Mechanism):
         if not np.all(np.isfinite(M)) or not np.allclose(M, M.T, rtol=1e-10, atol=1e-14 *
                                                          max(1.0, float(np.abs(M).max()))):
             raise ParameterError("the mass matrix at the start is not finite and symmetric")
-        eig = np.linalg.eigvalsh(M)
+        self._check_eigenvalues(np.linalg.eigvalsh(M))
+
+    @staticmethod
+    def _check_eigenvalues(eig) -> None:
         if not eig.min() > 1e-12 * max(eig.max(), math.ulp(1.0)):
             raise ParameterError(f"the mass matrix is singular at the start "
                                  f"(eigenvalues {', '.join(f'{e:.3g}' for e in eig)}); every "
                                  f"speed needs inertia (a massless body or a speed that moves "
                                  f"nothing?)")
+
+
+class SparseGeneratedMechanism(GeneratedMechanism):
+    """A generated mechanism on the sparse path: its module returns M, G, A and Phi_q as
+    nonzeros, handed on as SparseMatrix over :attr:`structure`; the violation measure, the
+    start's dependent speeds and the start's check of M read that structure too."""
+
+    structure: SparseStructure = None
+
+    def _M(self, values):
+        return SparseMatrix(values, self.structure.metric.M, self.structure.metric)
+
+    def _G(self, values):
+        return SparseMatrix(values, self.structure.metric.G, self.structure.metric)
+
+    def mass_matrix(self, t, q, w):
+        return self._M(super().mass_matrix(t, q, w))
+
+    def constraints(self, t, q, w):
+        G, g = super().constraints(t, q, w)
+        return self._G(G), g
+
+    def speed_map(self, t, q, w):
+        return SparseMatrix(super().speed_map(t, q, w), self.structure.A)
+
+    def holonomic(self, t, q, w):
+        if not self.n_holonomic:
+            return None
+        Phi, Phi_q = super().holonomic(t, q, w)
+        return Phi, SparseMatrix(Phi_q, self.structure.Phi_q)
+
+    def dynamics(self, t, q, u, w):
+        qd, M, f, G, gamma = super().dynamics(t, q, u, w)
+        return qd, self._M(M), f, self._G(G), gamma
+
+    def violation_and_residual(self, t, q, u, w):
+        """V = G_D^-1 (G u - g) through the sparse metric of (identity, G_D): G_D^-1 r, or
+        its minimum-norm value over the rows kept where G_D loses rank (native's rule)."""
+        G, g = self.constraints(t, q, w)
+        residual = G @ u - g
+        return self.structure.dependent_solve(G, residual)[0], residual
+
+    def _dependent_speeds(self, q, u, w):
+        """u_D = G_D^-1 (g - G_I u_I) = u_D + G_D^-1 (g - G u), where G_D keeps its rank (no
+        pivot of G_D G_D^T below RANK_CUTOFF^2 of the largest)."""
+        G, g = self.constraints(0.0, q, w)
+        step, lost = self.structure.dependent_solve(G, g - G @ u)
+        if lost:
+            raise self._singular_dependent()
+        u = u.copy()
+        u[list(self.dependent)] += step
+        return u
+
+    def check_start(self, q, w) -> None:
+        """As the dense check, with M's eigenvalues found block by block."""
+        M = self.mass_matrix(0.0, q, w)
+        csr = M.tocsr()
+        atol = 1e-14 * max(1.0, float(np.abs(M.values).max(initial=0.0)))
+        # np.allclose(M, M.T, rtol=1e-10, atol) of the dense check, on the nonzeros
+        if not np.all(np.isfinite(M.values)) or \
+                (abs(csr - csr.T) - 1e-10 * abs(csr.T)).max() > atol:
+            raise ParameterError("the mass matrix at the start is not finite and symmetric")
+        self._check_eigenvalues(self.structure.block_eigenvalues(M))
