@@ -4,7 +4,7 @@ runtimes read, and the native FMU's sparse path, on IFToMM A02 (the N four-bar).
 The oracles: sympy's own dense Jacobians (the derivation), the pattern of A02 counted by hand
 (the structure), the one-DOF hand reduction of tests/reference_nfourbar.py and the energy
 (the FMUs); the sparse native FMU against the Python FMU of the same model (which takes the
-dense path) to a stated tolerance.
+sparse path too, engine/sparse_metric.py: the same algorithm) to a stated tolerance.
 """
 import importlib.util
 import subprocess
@@ -130,28 +130,52 @@ def test_native_nfourbar_follows_the_reduction(nfourbar_fmus, N):
     assert ("1,  /* sparse */" in source) == (4 * N + 1 >= SPARSE_MIN_SPEEDS)
 
 
+def test_python_fmu_on_the_sparse_path_follows_the_reduction(nfourbar_fmus):
+    """The Python FMU of the largest size takes the sparse path (its generated module carries
+    the structure) and meets the hand reduction as the native one does: 3 s through four flat
+    positions, B0 within 1e-8 m, the energy within 1e-8 J."""
+    fmu = str(nfourbar_fmus["python"])
+    with zipfile.ZipFile(fmu) as archive:
+        modules = [archive.read(name).decode() for name in archive.namelist()
+                   if name.startswith("resources/NFourBar_") and name.endswith(".py")]
+    assert any("\nSTRUCTURE = {" in text for text in modules)
+    r = simulate_fmu(fmu, stop_time=3.0, output_interval=0.01, start_values=RUN,
+                     output=["xB0", "yB0", "vxB0", "vyB0", "energy"])
+    x, y, vx, vy = reference_nfourbar.b0_history(r["time"], SIZES[-1])
+    assert np.max(np.hypot(r["xB0"] - x, r["yB0"] - y)) < 1e-8
+    assert np.max(np.hypot(r["vxB0"] - vx, r["vyB0"] - vy)) < 1e-7
+    assert np.max(np.abs(r["energy"] - r["energy"][0])) < 1e-8
+
+
 def test_sparse_native_agrees_with_the_python_fmu(nfourbar_fmus):
-    """The native FMU's sparse path and the Python FMU's dense one, 1 s through the first
-    flat position: B0 and every speed's trace agree to 1e-9 (the two take different
-    factorizations and rank decisions, so not to rounding)."""
+    """The native FMU's sparse path and the Python FMU's, 1 s through the first flat position:
+    both take the same algorithm (the same ordering, pivots and rank decisions), so what is
+    left is rounding (SuperLU's supernodal sums against native's up-looking ones, libm against
+    Python's math) carried by the error-controlled steps. Measured: B0 1.3e-12 m, its speed
+    8e-12 m/s, the energy 3e-10 J (1e-12 of its ~140 J); asserted with a margin of about ten:
+    B0 within 1e-11 m, its speed within 1e-10 m/s, the energy within 1e-9 J (was 1e-9 for
+    all while the Python FMU took the dense path)."""
     N = SIZES[-1]
     names = ["xB0", "yB0", "vxB0", "vyB0", "energy"]
     native = simulate_fmu(str(nfourbar_fmus[N]), stop_time=1.0, output_interval=0.05,
                           start_values=RUN, output=names)
     python = simulate_fmu(str(nfourbar_fmus["python"]), stop_time=1.0, output_interval=0.05,
                           start_values=RUN, output=names)
+    tolerance = {"xB0": 1e-11, "yB0": 1e-11, "vxB0": 1e-10, "vyB0": 1e-10, "energy": 1e-9}
     for name in names:
-        assert np.max(np.abs(native[name] - python[name])) < 1e-9, name
+        assert np.max(np.abs(native[name] - python[name])) < tolerance[name], name
 
 
-def test_sparse_native_consistent_start_and_violation(nfourbar_fmus):
+@pytest.mark.parametrize("runtime", ["native", "python"])
+def test_sparse_native_consistent_start_and_violation(nfourbar_fmus, runtime):
     """The sparse path completes the dependent speeds from u of the first crank alone (the
     others started at 0) and tracks V = G_D^-1 (G u - g) without a dense solve: the start
-    is the benchmark's (B0 at 1 m/s along +x) and V stays at rounding."""
+    is the benchmark's (B0 at 1 m/s along +x) and V stays at rounding; the native and the
+    Python runtime's sparse paths alike."""
     N = SIZES[-1]
     start = {**RUN, **{f"w{i}_0": 0.0 for i in range(1, N + 1)},
              **{f"vx{j}_0": 0.0 for j in range(N)}}
-    r = simulate_fmu(str(nfourbar_fmus[N]), stop_time=0.5, output_interval=0.05,
+    r = simulate_fmu(str(nfourbar_fmus[N if runtime == "native" else "python"]), stop_time=0.5, output_interval=0.05,
                      start_values=start, output=["vxB0", "max_abs_V", "max_residual"])
     x, y, vx, vy = reference_nfourbar.b0_history(r["time"], N)
     assert np.max(np.abs(r["vxB0"] - vx)) < 1e-8
@@ -159,15 +183,17 @@ def test_sparse_native_consistent_start_and_violation(nfourbar_fmus):
     assert r["max_residual"][-1] < 1e-10
 
 
-def test_sparse_native_says_the_ranks_a_flat_position_takes(nfourbar_fmus):
+@pytest.mark.parametrize("runtime", ["native", "python"])
+def test_sparse_native_says_the_ranks_a_flat_position_takes(nfourbar_fmus, runtime):
     """Without position projection the run meets the first flat position and says once that
     the constraints lost N of their 4 N ranks there, as the dense path does (A02 loses N
-    ranks at once), not the one row the imposition had to leave out."""
+    ranks at once), not the one row the imposition had to leave out; the native and the
+    Python runtime's sparse paths alike."""
     from fmu_host import Host
 
     N = SIZES[-1]
-    host = Host(str(nfourbar_fmus[N]), start_values={k: v for k, v in RUN.items()
-                                                      if k != "project_positions"})
+    host = Host(str(nfourbar_fmus[N if runtime == "native" else "python"]),
+                start_values={k: v for k, v in RUN.items() if k != "project_positions"})
     for _ in range(20):
         try:
             host.step(0.1)
