@@ -68,6 +68,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.integrate._ivp.ivp import METHODS as SCIPY_METHODS
 
+from cvfmu.engine.methods import as_dense
 from cvfmu.fmi.build import build_model_fmu
 from cvfmu.symbolic import compile_model, load_model_file
 
@@ -278,6 +279,7 @@ def run_peer(mech, problem: Problem, method: str, baumgarte: bool, rtol: float) 
             raise GaveUp(f"gave up after {RUN_LIMIT:.0f} s CPU at t = {t:.6g} s")
         q, u = y[:nq], y[nq:]
         qdot, M, f, G, gamma = mech.dynamics(t, q, u, w)
+        M, G = as_dense(M), as_dense(G)  # a large model's sparse path: the KKT matrix is dense
         if baumgarte:
             _, g = mech.constraints(t, q, w)
             gamma = gamma - 2.0 * a * (G @ u - g)
