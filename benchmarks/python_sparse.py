@@ -9,6 +9,11 @@ with position projection) and the 2 s run of the benchmark (DOP853, rtol 1e-10, 
 reimpose with project_positions) through the engine's Simulation. Process times of this
 process, the best of a few repeats; a shared machine is noisy. The thread count of the BLAS
 is whatever the environment sets (OPENBLAS_NUM_THREADS and the like).
+
+Measured on the shared 2-core machine (issue 21; default environment unless said), CPU per rhs:
+fourbar 35 us before and after; A02 N = 9 / 20 / 40: dense 420-2550 / 1030-5550 /
+27700-42000 us (OpenBLAS's threads; with OPENBLAS_NUM_THREADS=1: 128 / 327 / 1293 us), sparse
+345-441 / 395-657 / 527-611 us. 2 s of N = 40: 858 s CPU dense, 9.8 s sparse.
 """
 from __future__ import annotations
 
