@@ -10,10 +10,12 @@ benchmark only (`.venv/bin/pip install mujoco pin`); one that is missing is said
 
 1. cvfmu: the native FMU of models/benchmarks/nfourbar.py's nfourbar(N), built with an empty
    derivation cache (its build time printed), through fmpy.simulate_fmu: DOP853, rtol 1e-10,
-   atol 1e-12, method reimpose with project_positions, 0.01 s output grid; CPU of the run
-   (instantiation included), accepted steps, rhs calls; the error of the tip B0 against the
-   one-DOF reduction (tests/reference_nfourbar.py) over the grid, the energy drift.
-   With --python also the Python FMU of the same model over the same run.
+   atol 1e-12, method reimpose with project_positions, on two communication grids: 0.01 s
+   (the peers' sampling: DOP853's steps, about 0.05 s long between flat positions, are cut at
+   every communication point) and 0.05 s (the scene's, scenarios/benchmarks/nfourbar.toml);
+   CPU of the run (instantiation included), accepted steps, rhs calls; the error of the tip B0
+   against the one-DOF reduction (tests/reference_nfourbar.py) over the grid and at the end,
+   the energy drift. With --python also the Python FMU of the same model on the 0.05 s grid.
 2. MuJoCo (RK4, 1 ms, the loops closed by stiff `connect` equalities: solref timeconst 2 ms,
    MuJoCo's safe floor of two time steps, solimp at its ceiling 0.9999): the same mechanism in
    joint coordinates (each coupler a child of the crank at its left end, its right end
@@ -57,6 +59,8 @@ from reference_nfourbar import b0_history  # noqa: E402
 
 MAKER = ROOT / "models" / "benchmarks" / "nfourbar.py"
 GRID = 0.01
+#: cvfmu's communication steps: the peers' sampling, and the N = 40 scene's step
+COMM_STEPS = (0.01, 0.05)
 TARGET = 1e-3  # m: the B0 error the cheapest Pinocchio setting must reach
 PIN_HEADLINE = ("rk4", 5e-3)
 PIN_SWEEP = [("rk4", 1e-2), ("rk4", 2e-2), ("rk4", 2.5e-2), ("euler", 1e-3), ("euler", 2e-3),
@@ -70,26 +74,27 @@ def maker():
     return module.nfourbar
 
 
-def _fmu_run(fmu: str, t_end: float, N: int, queue) -> None:
+def _fmu_run(fmu: str, t_end: float, N: int, grid: float, queue) -> None:
     import fmpy
 
     started = time.process_time()
-    r = fmpy.simulate_fmu(fmu, stop_time=t_end, output_interval=GRID,
+    r = fmpy.simulate_fmu(fmu, stop_time=t_end, output_interval=grid,
                           start_values={"integrator": "DOP853", "rtol": 1e-10, "atol": 1e-12,
                                         "method": "reimpose", "project_positions": True},
                           output=["xB0", "yB0", "energy", "n_steps", "n_rhs"])
     cpu = time.process_time() - started
     x, y, _, _ = b0_history(r["time"], N)
+    error = np.hypot(r["xB0"] - x, r["yB0"] - y)
     queue.put({"cpu": cpu, "t": float(r["time"][-1]), "steps": int(r["n_steps"][-1]),
-               "rhs": int(r["n_rhs"][-1]),
-               "b0_error": float(np.max(np.hypot(r["xB0"] - x, r["yB0"] - y))),
+               "rhs": int(r["n_rhs"][-1]), "b0_error": float(np.max(error)),
+               "b0_final": float(error[-1]),
                "energy_drift": float(np.max(np.abs(r["energy"] - r["energy"][0])))})
 
 
-def fmu_run(fmu: Path, t_end: float, N: int) -> dict:
+def fmu_run(fmu: Path, t_end: float, N: int, grid: float) -> dict:
     ctx = multiprocessing.get_context("spawn")
     queue = ctx.Queue()
-    worker = ctx.Process(target=_fmu_run, args=(str(fmu), t_end, N, queue))
+    worker = ctx.Process(target=_fmu_run, args=(str(fmu), t_end, N, grid, queue))
     worker.start()
     out = queue.get()
     worker.join()
@@ -270,18 +275,24 @@ def main():
     with tempfile.TemporaryDirectory(prefix="nfourbar_peers_") as tmp:
         if not args.skip_cvfmu:
             fmu, built = build(N, Path(tmp) / "native", native=True)
-            native = fmu_run(fmu, t_end, N)
-            print(f"cvfmu native FMU, N = {N}: build {built:.1f} s (empty cache); {t_end:g} s of "
-                  f"motion: CPU {native['cpu']:.3f} s, {native['steps']} steps, {native['rhs']} "
-                  f"rhs, max B0 error {native['b0_error']:.2e} m, energy drift "
-                  f"{native['energy_drift']:.2e} J", flush=True)
-            rows.append(("cvfmu native", "DOP853, rtol 1e-10, reimpose + positions", native))
+            print(f"cvfmu native FMU, N = {N}: build {built:.1f} s (empty cache)", flush=True)
+            for grid in COMM_STEPS:
+                native = fmu_run(fmu, t_end, N, grid)
+                print(f"cvfmu native, {grid:g} s communication step, {t_end:g} s of motion: "
+                      f"CPU {native['cpu']:.3f} s, {native['steps']} steps, {native['rhs']} "
+                      f"rhs, B0 error max {native['b0_error']:.2e} m, at the end "
+                      f"{native['b0_final']:.2e} m, energy drift {native['energy_drift']:.2e} J",
+                      flush=True)
+                rows.append(("cvfmu native", f"DOP853, rtol 1e-10, reimpose + positions, "
+                                             f"{grid:g} s communication step", native))
         if args.python:
             fmu, built = build(N, Path(tmp) / "python", native=False)
-            py = fmu_run(fmu, t_end, N)
+            py = fmu_run(fmu, t_end, N, COMM_STEPS[-1])
             print(f"cvfmu Python FMU: build {built:.1f} s; CPU {py['cpu']:.3f} s, "
-                  f"{py['steps']} steps, max B0 error {py['b0_error']:.2e} m", flush=True)
-            rows.append(("cvfmu Python", "the same", py))
+                  f"{py['steps']} steps, B0 error max {py['b0_error']:.2e} m, at the end "
+                  f"{py['b0_final']:.2e} m, energy drift {py['energy_drift']:.2e} J", flush=True)
+            rows.append(("cvfmu Python", f"the same, {COMM_STEPS[-1]:g} s communication step",
+                         py))
     mujoco = None if args.skip_mujoco else _peer("mujoco")
     if mujoco is not None:
         mj = mujoco_run(mujoco, N, t_end)
@@ -305,14 +316,15 @@ def main():
                          f"cheapest at B0 error <= {TARGET:g} m: {cheapest['setting']}", cheapest))
         else:
             print(f"no Pinocchio setting tried reached a B0 error of {TARGET:g} m")
-    cvfmu_cpu = rows[0][2]["cpu"] if rows and rows[0][0] == "cvfmu native" else None
-    print(f"\nIFToMM A02, N = {N}, {t_end:g} s (max B0 error over the 0.01 s grid):")
-    print("| solver | setting | CPU s | steps | max B0 error m | cvfmu native / this |")
-    print("|---|---|---|---|---|---|")
+    natives = [r["cpu"] for solver, _, r in rows if solver == "cvfmu native"]
+    print(f"\nIFToMM A02, N = {N}, {t_end:g} s (max B0 error over each run's grid):")
+    head = " | ".join(f"cvfmu native {g:g} s / this" for g in COMM_STEPS[:len(natives)])
+    print(f"| solver | setting | CPU s | steps | max B0 error m | {head} |")
+    print("|---|---|---|---|---|" + "---|" * len(natives))
     for solver, setting, r in rows:
-        ratio = f"{cvfmu_cpu / r['cpu']:.3f}" if cvfmu_cpu is not None else "-"
+        ratios = " | ".join(f"{cpu / r['cpu']:.3f}" for cpu in natives)
         print(f"| {solver} | {setting} | {r['cpu']:.3f} | {r['steps']} | {r['b0_error']:.2e} "
-              f"| {ratio} |")
+              f"| {ratios} |")
 
 
 if __name__ == "__main__":
