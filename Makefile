@@ -35,9 +35,9 @@ demo: fmus
 study: fmus
 	$(BIN)/cvfmu study scenarios/study/*.toml --results results
 
-# the N four-bar at N = 40 (scenarios/benchmarks/nfourbar.toml) runs the native FMU (seconds; the
-# Python FMU's steps cost seconds each): without a C compiler and cmake `make fmus` does not build
-# it and the scene is left out (`=`, not `:=`: looked at once `fmus` has been made)
+# the N four-bar at N = 40 (scenarios/benchmarks/nfourbar.toml) runs the native FMU (about a
+# second; the Python FMU takes over a minute): without a C compiler and cmake `make fmus` does not
+# build it and the scene is left out (`=`, not `:=`: looked at once `fmus` has been made)
 BENCH_SCENES = $(filter-out $(if $(wildcard fmus/native/NFourBar.fmu),,scenarios/benchmarks/nfourbar.toml),$(wildcard scenarios/benchmarks/*.toml))
 
 bench: fmus
