@@ -154,7 +154,8 @@ class Model:
 
     def violation_names(self) -> list[str]:
         """V_k per constraint row, k the 1-based index of its dependent speed (the paper's)."""
-        return [f"V{self.u.index(s) + 1}" for s in self.dependent_speeds]
+        number = _positions(self.u)
+        return [f"V{number[s] + 1}" for s in self.dependent_speeds]
 
     def _check_declarations(self):
         if not _plain_identifier(self.name):
@@ -170,12 +171,14 @@ class Model:
                                f"{len(self.dependent_coordinates)}")
         for what, chosen, pool in (("dependent_speeds", self.dependent_speeds, self.u),
                                    ("dependent_coordinates", self.dependent_coordinates, self.q)):
+            members = set(pool)
             for s in chosen:
-                if s not in pool:
+                if s not in members:
                     raise self.problem(f"`{what}` names {_name(s)}, which is not one of "
                                        f"{', '.join(_name(p) for p in pool)}")
+        states = set(self.q) | set(self.u)
         for s in self.start:
-            if s not in self.q and s not in self.u:
+            if s not in states:
                 raise self.problem(f"start value for {_name(s)}, which is neither a "
                                    f"coordinate nor a speed")
         for e in self.effects:
@@ -192,12 +195,13 @@ class Model:
         self._check_names()
 
     def _check_names(self):
+        number = _positions(self.u)
         names = (self.coordinate_names + self.speed_names + [p.name for p in self.parameters]
                  + [i.name for i in self.inputs] + [o.name for o in self.outputs]
                  + [e.name for e in self.effects])
         derived = (self.violation_names() + [f"{s}_0" for s in self.coordinate_names
                                              + self.speed_names]
-                   + [f"{g}{self.u.index(s) + 1}" for s in self.dependent_speeds
+                   + [f"{g}{number[s] + 1}" for s in self.dependent_speeds
                       for g in ("alpha", "beta")])
         seen, reserved = set(), reserved_names()
         for name in names:
@@ -394,18 +398,19 @@ class Model:
                     "description": self.descriptions.get(s, f"{kind} {name}"),
                     "start": float(self.start.get(s, 0.0))}
 
+        speed, coordinate = _positions(self.u), _positions(self.q)
         return {
             "name": self.name, "description": self.description,
             "coordinates": [signal(s, "coordinate") for s in self.q],
             "speeds": [signal(s, "speed") for s in self.u],
-            "violations": [{"name": v, "number": self.u.index(s) + 1,
+            "violations": [{"name": v, "number": speed[s] + 1,
                             "unit": self.units.get(s, ""),
                             "description": f"violation measure of constraint {k + 1} "
                                            f"(dependent speed {_name(s)})"}
                            for k, (v, s) in enumerate(zip(self.violation_names(),
                                                           self.dependent_speeds))],
-            "dependent_speeds": [self.u.index(s) for s in self.dependent_speeds],
-            "dependent_coordinates": [self.q.index(s) for s in self.dependent_coordinates],
+            "dependent_speeds": [speed[s] for s in self.dependent_speeds],
+            "dependent_coordinates": [coordinate[s] for s in self.dependent_coordinates],
             "n_holonomic": len(self.holonomic),
             "consistent_start": self.consistent_start,
             "parameters": [{"name": p.name, "default": float(p.default), "unit": p.unit,
@@ -471,6 +476,12 @@ def _jacobian(rows: sm.Matrix, symbols) -> sm.SparseMatrix:
             if d != 0:
                 entries[i, index[s]] = d
     return sm.SparseMatrix(len(rows), len(symbols), entries)
+
+
+def _positions(symbols) -> dict:
+    """Each symbol's index (a dictionary: list.index compares sympy objects one by one, which
+    costs seconds over the hundreds of coordinates of a large model)."""
+    return {s: i for i, s in enumerate(symbols)}
 
 
 def _diff(expr, s):
