@@ -186,23 +186,25 @@ cvfmu_status cvfmu_sparse_alloc(cvfmu_sparse_metric *sm, const cvfmu_pattern *md
     for (size_t i = 0; i < sizeof values / sizeof values[0]; ++i)
         if (!(*values[i] = zeroed(counts[i], sizeof(double))))
             status = CVFMU_ERROR;
-    /* the terms of each entry of W: (offset in row i, offset in row j, length) of every block
-     * both rows touch, so that assembling W is a list of short dot products */
-    int nnz_W = md->W_colptr[m], terms = 0;
-    sm->Wterm_p = zeroed((size_t)nnz_W + 1, sizeof(int));
-    for (int pass = 0; pass < 2 && sm->Wterm_p; ++pass) {
-        terms = 0;
+    /* the terms of each entry of W, value by value: the pairs of positions in B of the
+     * blocks both rows touch, so that assembling W is one sum of products per entry
+     * (counted in the first pass, written in the second) */
+    int nnz_W = md->W_colptr[m], pairs = 0;
+    sm->Wpair_p = zeroed((size_t)nnz_W + 1, sizeof(int));
+    for (int pass = 0; pass < 2 && sm->Wpair_p; ++pass) {
+        pairs = 0;
         for (int k = 0; k < m; ++k)
             for (int p = md->W_colptr[k]; p < md->W_colptr[k + 1]; ++p) {
                 int i = md->W_order[md->W_rows[p]], j = md->W_order[k];
                 int a = sm->Bseg_p[i], c = sm->Bseg_p[j], x = sm->Bp[i], y = sm->Bp[j];
                 while (a < sm->Bseg_p[i + 1] && c < sm->Bseg_p[j + 1]) {
                     int ba = sm->Bseg[a], bc = sm->Bseg[c];
-                    if (ba == bc) {
-                        if (pass)
-                            sm->Wterm[terms] = (cvfmu_wterm){x, y, block_size(md, ba)};
-                        ++terms;
-                    }
+                    if (ba == bc)
+                        for (int l = 0; l < block_size(md, ba); ++l, ++pairs)
+                            if (pass) {
+                                sm->Wpair[2 * pairs] = x + l;
+                                sm->Wpair[2 * pairs + 1] = y + l;
+                            }
                     if (ba <= bc) {
                         x += block_size(md, ba);
                         ++a;
@@ -213,14 +215,14 @@ cvfmu_status cvfmu_sparse_alloc(cvfmu_sparse_metric *sm, const cvfmu_pattern *md
                     }
                 }
                 if (pass)
-                    sm->Wterm_p[p + 1] = terms;
+                    sm->Wpair_p[p + 1] = pairs;
             }
-        if (!pass && !(sm->Wterm = calloc(terms ? (size_t)terms : 1, sizeof(cvfmu_wterm))))
+        if (!pass && !(sm->Wpair = zeroed(2 * (size_t)pairs, sizeof(int))))
             status = CVFMU_ERROR;
         if (!pass && status != CVFMU_OK)
             break;
     }
-    if (!sm->Wterm_p)
+    if (!sm->Wpair_p)
         status = CVFMU_ERROR;
     sm->Li = zeroed((size_t)sm->nnz_L, sizeof(int));
     sm->stack = zeroed((size_t)m, sizeof(int));
@@ -232,22 +234,6 @@ cvfmu_status cvfmu_sparse_alloc(cvfmu_sparse_metric *sm, const cvfmu_pattern *md
     if (status != CVFMU_OK || !sm->Li || !sm->stack || !sm->dropped || !sm->reach_p
         || !sm->reach || !sm->slot || !sm->Bcol)
         return CVFMU_ERROR;
-    int pairs = 0;
-    for (int e = 0; e < sm->Wterm_p[nnz_W]; ++e)
-        pairs += sm->Wterm[e].len;
-    sm->Wpair_p = zeroed((size_t)nnz_W + 1, sizeof(int));
-    sm->Wpair = zeroed(2 * (size_t)pairs, sizeof(int));
-    if (!sm->Wpair_p || !sm->Wpair)
-        return CVFMU_ERROR;
-    pairs = 0;
-    for (int p = 0; p < nnz_W; ++p) {
-        for (int e = sm->Wterm_p[p]; e < sm->Wterm_p[p + 1]; ++e)
-            for (int l = 0; l < sm->Wterm[e].len; ++l) {
-                sm->Wpair[2 * pairs] = sm->Wterm[e].i + l;
-                sm->Wpair[2 * pairs++ + 1] = sm->Wterm[e].j + l;
-            }
-        sm->Wpair_p[p + 1] = pairs;
-    }
     for (int j = 0; j < m; ++j) {
         int e = sm->Bp[j];
         for (int k = sm->Bseg_p[j]; k < sm->Bseg_p[j + 1]; ++k)
@@ -283,6 +269,12 @@ cvfmu_status cvfmu_sparse_alloc(cvfmu_sparse_metric *sm, const cvfmu_pattern *md
         }
         sm->reach_p[k + 1] = count;
     }
+    /* the tree, the column counts and the walk's work arrays served the set-up only: the
+     * factorization reads the reach */
+    void *scratch[] = {sm->parent, sm->Lnz, sm->flag, sm->stack};
+    for (size_t i = 0; i < sizeof scratch / sizeof scratch[0]; ++i)
+        free(scratch[i]);
+    sm->parent = sm->Lnz = sm->flag = sm->stack = NULL;
     return status;
 }
 
@@ -291,8 +283,8 @@ void cvfmu_sparse_free(cvfmu_sparse_metric *sm)
     void *all[] = {sm->Mx, sm->Gx, sm->Rb, sm->Bx, sm->Wx, sm->Lx, sm->D, sm->y,
                    sm->work_m, sm->work_n, sm->Rb_off, sm->M_slot, sm->pos_of, sm->Bp,
                    sm->Bseg_p, sm->Bseg, sm->G_slot, sm->parent, sm->Lp, sm->Lnz, sm->Li,
-                   sm->flag, sm->stack, sm->dropped, sm->Wterm_p, sm->Wterm, sm->reach_p,
-                   sm->reach, sm->slot, sm->Bcol, sm->Wpair_p, sm->Wpair};
+                   sm->flag, sm->stack, sm->dropped, sm->reach_p, sm->reach, sm->slot,
+                   sm->Bcol, sm->Wpair_p, sm->Wpair};
     for (size_t i = 0; i < sizeof all / sizeof all[0]; ++i)
         free(all[i]);
     memset(sm, 0, sizeof *sm);

@@ -22,11 +22,6 @@
 #include "cvfmu_model.h"
 #include "cvfmu_sim.h"
 
-/* one term of an entry of W: the dot product of len values of B at offsets i and j */
-typedef struct cvfmu_wterm {
-    int i, j, len;
-} cvfmu_wterm;
-
 typedef struct cvfmu_sparse_metric {
     const cvfmu_pattern *pt;
     int n, m, nnz_M, nnz_G, nnz_B, nnz_L;
@@ -42,11 +37,11 @@ typedef struct cvfmu_sparse_metric {
     double *Bx;
     /* W (the table's upper-triangle pattern, in its ordering) and its factor */
     double *Wx;
-    int *Wterm_p;            /* nnz(W) + 1: the terms of each entry */
-    cvfmu_wterm *Wterm;
-    int *Wpair_p, *Wpair;    /* the same terms value by value: entry p of W is the sum of
+    int *Wpair_p, *Wpair;    /* nnz(W) + 1; entry p of W is the sum of
                               * Bx[Wpair[2e]] Bx[Wpair[2e + 1]], e from Wpair_p[p] on */
-    int *parent, *Lp, *Lnz, *Li, *flag, *stack;
+    int *Lp, *Li;            /* L's columns (m + 1; nnz(L)), below the diagonal */
+    int *parent, *Lnz, *flag, *stack;  /* set-up only (elimination tree, column counts, the
+                                        * walk's work arrays): freed when the alloc ends */
     /* the symbolic factorization, done once: row k of L holds the columns reach[reach_p[k]..]
      * in the order the up-looking solve visits them, each at Lx[slot[..]] */
     int *reach_p, *reach, *slot;
