@@ -55,6 +55,15 @@ class Host:
         self.fmu.doStep(currentCommunicationPoint=self.t, communicationStepSize=h)
         self.t += h
 
+    def step_until_refused(self, h, count):
+        """Up to ``count`` steps of ``h``; a refused step ends the run (where that is allowed:
+        the caller asserts on what the log says)."""
+        for _ in range(count):
+            try:
+                self.step(h)
+            except Exception:  # noqa: BLE001 - fmpy raises for the refused step
+                return
+
     def close(self):
         self.fmu.terminate()
         self.fmu.freeInstance()

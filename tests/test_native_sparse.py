@@ -194,11 +194,7 @@ def test_sparse_native_says_the_ranks_a_flat_position_takes(nfourbar_fmus, runti
     N = SIZES[-1]
     host = Host(str(nfourbar_fmus[N if runtime == "native" else "python"]),
                 start_values={k: v for k, v in RUN.items() if k != "project_positions"})
-    for _ in range(20):
-        try:
-            host.step(0.1)
-        except Exception:  # noqa: BLE001 - a refused step ends this run, which is allowed
-            break
+    host.step_until_refused(0.1, 20)
     warnings = [m for _, m in host.log if "ranks" in m]
     host.close()
     assert len(warnings) == 1

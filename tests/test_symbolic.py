@@ -391,11 +391,7 @@ def test_the_n_four_bar_stays_on_its_branch_through_every_flat_position(tmp_path
     from fmu_host import Host
 
     host = Host(path, start_values={**TIGHT, "rtol": 1e-10})
-    for _ in range(200):
-        try:
-            host.step(0.1)
-        except Exception:  # noqa: BLE001 - a refused step ends this run, which is allowed
-            break
+    host.step_until_refused(0.1, 200)
     warnings = [m for _, m in host.log if "lost 2 of their 8 ranks" in m]
     host.close()
     assert len(warnings) == 1

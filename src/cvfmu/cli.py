@@ -163,6 +163,17 @@ def _run(args) -> int:
     return 1 if failures else 0
 
 
+def _add_point_runner_options(p, label: str, folder: str) -> None:
+    """The options of a command that runs many points of a scene (study, tune): where the FMUs
+    are, where the results go, and the processes or the Dask cluster that run them."""
+    p.add_argument("--fmus", default="fmus", help="folder of built FMUs (default fmus; "
+                   "fmus/native for the native ones)")
+    p.add_argument("--results", default="results", help=f"output folder: {label} goes to "
+                   f"RESULTS/{folder}/<scene>/ (default results)")
+    p.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
+    p.add_argument("--scheduler", default=None, help="a Dask scheduler address to run on")
+
+
 def _study(args) -> int:
     import json
 
@@ -320,12 +331,7 @@ def make_parser() -> argparse.ArgumentParser:
                                      "tolerances, in parallel, resumable")
     p.add_argument("scenarios", nargs="+", help="TOML scenario files (with a [study] table), "
                                                 "or row files with --regenerate")
-    p.add_argument("--fmus", default="fmus", help="folder of built FMUs (default fmus; "
-                   "fmus/native for the native ones)")
-    p.add_argument("--results", default="results", help="output folder: the study goes to "
-                   "RESULTS/study/<scene>/ (default results)")
-    p.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
-    p.add_argument("--scheduler", default=None, help="a Dask scheduler address to run on")
+    _add_point_runner_options(p, "the study", "study")
     p.add_argument("--regenerate", action="store_true", help="run row files again")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_study)
@@ -342,12 +348,7 @@ def make_parser() -> argparse.ArgumentParser:
                         "rhs (right-hand-side evaluations, noise-free); default cpu")
     p.add_argument("--repeats", type=int, default=3, help="with --cost cpu: runs per "
                    "candidate pick whose median is its cost (default 3)")
-    p.add_argument("--fmus", default="fmus", help="folder of built FMUs (default fmus; "
-                   "fmus/native for the native ones)")
-    p.add_argument("--results", default="results", help="output folder: the tuning goes to "
-                   "RESULTS/tune/<scene>/ (default results)")
-    p.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
-    p.add_argument("--scheduler", default=None, help="a Dask scheduler address to run on")
+    _add_point_runner_options(p, "the tuning", "tune")
     p.add_argument("--methods", default=None, metavar="A,B", help="the methods searched "
                    "(default: the [tune] table's, else the FMU's choices)")
     p.add_argument("--integrators", default=None, metavar="A,B", help="the integrators "
