@@ -40,10 +40,13 @@ study: fmus
 # build it and the scene is left out (`=`, not `:=`: looked at once `fmus` has been made)
 BENCH_SCENES = $(filter-out $(if $(wildcard fmus/native/NFourBar.fmu),,scenarios/benchmarks/nfourbar.toml),$(wildcard scenarios/benchmarks/*.toml))
 
+# the long originals of tests make test holds on a shorter run (pytest --long -m long), then
+# the benchmark scripts
 bench: fmus
 	$(BIN)/cvfmu run $(BENCH_SCENES) --results results
 	$(BIN)/cvfmu study scenarios/benchmarks/andrews.toml scenarios/benchmarks/caraxis.toml \
 		scenarios/benchmarks/bricard.toml --results results
+	$(BIN)/python -m pytest -q -n auto --long -m long
 	for script in benchmarks/*.py; do $(BIN)/python $$script || exit 1; done
 
 # the tests spread over the cores (each worker builds the FMUs its tests need)

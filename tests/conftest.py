@@ -23,12 +23,24 @@ BUILDING_FIXTURES = {"fmus", "model_fmus", "builds", "fmus3", "cross_check_dir",
                      "native_fourbar"}
 
 
-def pytest_collection_modifyitems(items):
+def pytest_addoption(parser):
+    parser.addoption("--long", action="store_true",
+                     help="also run the tests marked `long` (the long originals of tests that "
+                          "make test runs on a shorter horizon; make bench runs them)")
+
+
+def pytest_collection_modifyitems(config, items):
     """Mark every test that builds or drives FMUs `integration`, so that
-    `pytest -m "not integration"` builds none."""
+    `pytest -m "not integration"` builds none; leave out the tests marked `long` unless
+    ``--long`` is given (each has a shorter twin that make test runs)."""
     for item in items:
         if BUILDING_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.integration)
+    if not config.getoption("--long"):
+        long = [item for item in items if item.get_closest_marker("long")]
+        if long:
+            config.hook.pytest_deselected(items=long)
+            items[:] = [item for item in items if not item.get_closest_marker("long")]
 
 
 def run(mechanism, t_end, **options):
@@ -176,14 +188,16 @@ def model_fmus(tmp_path_factory, derivation_cache):
     return {p.stem: p for p in dest.glob("*.fmu")}
 
 
-def run_scene(folder, name, fmus, results):
-    """Run scenarios/<folder>/<name>.toml through fmpy: (summary by variant, CSV by variant)."""
+def run_scene(folder, name, fmus, results, **changes):
+    """Run scenarios/<folder>/<name>.toml through fmpy: (summary by variant, CSV by variant);
+    ``changes`` replace fields of the loaded scene (a shorter ``stop_time``)."""
+    import dataclasses
     from pathlib import Path
 
     from cvfmu.scenes import runner, scenario
 
     path = Path(__file__).resolve().parent.parent / "scenarios" / folder / f"{name}.toml"
-    s = scenario.load(path, next(iter(fmus.values())).parent)
+    s = dataclasses.replace(scenario.load(path, next(iter(fmus.values())).parent), **changes)
     summary = runner.run(s, results, progress=False)
     csvs = {v.name: np.genfromtxt(Path(results) / s.name / f"{v.name}.csv", delimiter=",",
                                   names=True) for v in s.variants}

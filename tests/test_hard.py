@@ -12,8 +12,8 @@ pytestmark = pytest.mark.integration
 HARD = Path(__file__).resolve().parent.parent / "scenarios" / "hard"
 
 
-def run_scene(name, fmus, tmp_path):
-    return _run_scene("hard", name, fmus, tmp_path)
+def run_scene(name, fmus, tmp_path, **changes):
+    return _run_scene("hard", name, fmus, tmp_path, **changes)
 
 
 def assert_checks_pass(summary):
@@ -23,18 +23,27 @@ def assert_checks_pass(summary):
         assert v["checks"], name  # every variant states its bound
 
 
-def test_toggle_positions_over_10000_s(fmus, tmp_path):
-    summary, results = run_scene("toggle_10000s", fmus, tmp_path)
+# The scene's 10,000 s (about 340 crossings, 2.5 min of one core) is the long original, run by
+# make bench (pytest --long); make test holds the same properties over its first 1000 s
+# (about 34 crossings): the scene's own checks, the crossings, the eliminate energy error
+# against reimpose's, and no step-size collapse (steps at the end within 10.5 times those of
+# the first tenth of the run).
+@pytest.mark.parametrize("stop, crossings_at_least", [
+    pytest.param(10000.0, 300, marks=pytest.mark.long, id="10000s"),
+    pytest.param(1000.0, 30, id="1000s")])
+def test_toggle_positions_over_10000_s(fmus, tmp_path, stop, crossings_at_least):
+    summary, results = run_scene("toggle_10000s", fmus, tmp_path, stop_time=stop)
     assert_checks_pass(summary)
     r = results["reimpose"]
+    assert r["time"][-1] == pytest.approx(stop)
     crossings = np.count_nonzero(np.diff(np.sign(np.sin(r["q2"] - r["q3"]))))
-    assert crossings > 300  # the run really goes through the toggles
+    assert crossings > crossings_at_least  # the run really goes through the toggles
     for v in summary.values():
         assert v["status"] == "ok" and np.all(np.isfinite(list(v["final"].values())))
     ke = {k: abs(res["KE"][-1] / res["KE"][0] - 1) for k, res in results.items()}
     assert ke["eliminate"] > 1e3 * ke["reimpose"]  # bounded, but wrong
     for res in results.values():  # no step-size collapse: steps grow like the time
-        first = res["n_steps"][np.searchsorted(res["time"], 1000.0)]
+        first = res["n_steps"][np.searchsorted(res["time"], stop / 10)]
         assert res["n_steps"][-1] <= 10.5 * first
 
 

@@ -55,11 +55,12 @@ def rss_mb():
             return int(line.split()[1]) / 1024
 
 growth = {}
-for path in sys.argv[1:]:
+cycles = int(sys.argv[1])
+for path in sys.argv[2:]:
     md = fmpy.read_model_description(path)
     folder = fmpy.extract(path)
     before = None
-    for k in range(200):
+    for k in range(cycles):
         unit = FMU2Slave(guid=md.guid, unzipDirectory=folder,
                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"i{k}")
         unit.instantiate()
@@ -130,12 +131,18 @@ def test_two_builds_of_one_fmu_alive_at_once(builds):
     assert other == pytest.approx(1.6, abs=1e-9)
 
 
-def test_200_instantiations_of_each_fmu_keep_the_memory(fmus):
+# 200 cycles of each FMU (a minute of one core) is the long original (make bench); make test
+# counts 60 and holds the same bound per cycle: 20 MB of resident memory over the 190 cycles
+# after the first 10, i.e. 20 * 50 / 190 = 5.3 MB over 50.
+@pytest.mark.parametrize("cycles", [pytest.param(200, marks=pytest.mark.long, id="200"),
+                                    pytest.param(60, id="60")])
+def test_200_instantiations_of_each_fmu_keep_the_memory(fmus, cycles):
     import ast
 
-    growth = ast.literal_eval(_run(CYCLES, *[str(p) for p in fmus.values()]))
+    growth = ast.literal_eval(_run(CYCLES, str(cycles), *[str(p) for p in fmus.values()]))
     assert set(growth) == set(fmus)
-    assert max(growth.values()) < 20.0, growth  # MB of resident memory over 190 cycles
+    counted = cycles - 10  # after the first imports settle
+    assert max(growth.values()) < 20.0 * counted / 190, growth  # MB of resident memory
 
 
 TWO_BUILDS = """<?xml version="1.0" encoding="UTF-8"?>
