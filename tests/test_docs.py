@@ -120,9 +120,13 @@ def documented_names(page: str, heading: str) -> set[str]:
 
 
 def test_the_guide_names_every_key_a_scenario_may_have():
-    from cvfmu.scenes import scenario
+    """The scene's keys and those of its [[variants]], [[checks]] and [[plots]] tables: the
+    guide documents every key of the schema, and the schema has every key documented."""
+    from cvfmu.scenes import schema
 
-    assert documented_names("scenarios.md", "Every key") == set(scenario.TOP_KEYS)
+    assert documented_names("scenarios.md", "Every key") == set(schema.SCENE.names)
+    for heading, table in schema.DOCUMENTED.items():
+        assert documented_names("scenarios.md", heading) == set(table.names), heading
 
 
 def test_the_guide_names_every_study_key_and_column():
@@ -139,10 +143,10 @@ def test_the_guide_names_every_study_key_and_column():
 
 
 def test_the_guide_names_every_tune_key():
-    from cvfmu.scenes import scenario
+    from cvfmu.scenes import schema
 
-    assert documented_names("tuning.md", "The `[tune]` keys") == set(scenario.TUNE_KEYS) \
-        == set(scenario.TUNE_DEFAULTS)
+    assert documented_names("tuning.md", "The `[tune]` keys") == set(schema.TUNE.names) \
+        == set(schema.TUNE.defaults)
 
 
 #: the keywords of Model.__init__ that the two constructors fill in themselves (from `q`, `u`,

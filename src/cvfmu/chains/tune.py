@@ -23,7 +23,8 @@ import numpy as np
 from . import engines
 from . import ssp as chains
 from ..errors import ChainError, EngineError
-from ..scenes import scenario as scenarios
+from ..scenes import targets as targeting
+from ..scenes.schema import TUNE
 from ..scenes import study, tune
 
 MEASURES = ["reference_error", "max_abs_V", "max_residual"]
@@ -63,9 +64,9 @@ def _checked(chain, path, component, targets, compare, space, stop, step):
                           f"declares no method and integrator choices: only a cvfmu "
                           f"mechanism FMU can be tuned"])
     given = {k: v for k, v in (space or {}).items() if v is not None}
-    table = {**scenarios.TUNE_DEFAULTS, **given, "targets": list(targets or [])}
+    table = {**TUNE.defaults, **given, "targets": list(targets or [])}
     checked = {**given, **({"targets": table["targets"]} if table["targets"] else {})}
-    problems += scenarios.space_problems(where, checked,
+    problems += targeting.space_problems(where, checked,
                                          MEASURES, choices, Path(comp.source).name,
                                          of="a chain's run")
     if not table["targets"]:
@@ -89,7 +90,7 @@ def _checked(chain, path, component, targets, compare, space, stop, step):
         raise ChainError(problems)
     table["methods"] = table["methods"] or choices["method"]
     table["integrators"] = table["integrators"] or choices["integrator"]
-    table["targets"] = [scenarios.parse_target(t) for t in table["targets"]]
+    table["targets"] = [targeting.parse_target(t) for t in table["targets"]]
     return chain, table, compare, h, chain.start_time + n * h
 
 

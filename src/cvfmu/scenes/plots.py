@@ -24,7 +24,7 @@ import numpy as np  # noqa: E402
 
 from ..fmi import annotation  # noqa: E402
 from . import scenario as scenarios  # noqa: E402
-from .scenario import COUNTERS, EVENT_OUTPUTS  # noqa: E402
+from .schema import COUNTERS, EVENT_OUTPUTS  # noqa: E402
 
 EPS = np.finfo(float).eps
 DIMENSIONLESS = "-"

@@ -15,8 +15,11 @@ import numpy as np
 
 from ..fmi import annotation
 from ..fmi.fmpy_logging import default_logger_restored
-from .scenario import (COUNTERS, EVENT_OUTPUTS, Scenario, Variant, effect_values, fmu_effects,
-                       input_table, log_read_here, signal_table)
+from .effects import effect_values, fmu_effects
+from .fmu_checks import log_read_here
+from .inputs import input_table, signal_table
+from .scenario import Scenario, Variant
+from .schema import COUNTERS, EVENT_OUTPUTS
 
 
 def simulate(fmu: Path | str, start_values: dict, *, stop_time: float, step: float,

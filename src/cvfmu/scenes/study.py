@@ -50,13 +50,14 @@ import numpy as np
 from . import runner
 from . import scenario as scenarios
 from ..errors import ScenarioError
+from .targets import ACCURACY_MEASURES
 
 DEFAULTS = {"methods": ["none", "baumgarte", "reimpose"],
             "integrators": ["kutta_merson", "DOP853", "Radau"],
             "rtols": [1e-5, 1e-7, 1e-9], "atol_per_rtol": 1e-2, "compare": None,
             "reference": {"integrator": "DOP853", "rtol": 1e-12, "method": "reimpose"},
             "energy_balance": None, "published": None, "step": None}
-METRICS = ("cpu_time", "n_steps", "n_rhs") + scenarios.ACCURACY_MEASURES
+METRICS = ("cpu_time", "n_steps", "n_rhs") + ACCURACY_MEASURES
 
 
 def study_spec(s: scenarios.Scenario, raw: dict) -> dict:

@@ -32,6 +32,8 @@ from scipy.optimize import brentq
 
 from . import scenario as scenarios
 from . import study
+from . import targets as targeting
+from .schema import TUNE
 from ..errors import ScenarioError
 
 COSTS = {"rhs": "right-hand-side evaluations", "cpu": "CPU time [s]"}
@@ -63,16 +65,16 @@ def load(path: Path | str, fmu_dir: Path | str = "fmus", targets: list[str] | No
     s = examined.scenario
     if s is None:
         raise ScenarioError(problems)
-    table = {**scenarios.TUNE_DEFAULTS, **s.tune}
+    table = {**TUNE.defaults, **s.tune}
     given = {k: v for k, v in (space or {}).items() if v is not None}
     if targets:
         given["targets"] = list(targets)
     if given:
         table.update(given)
-        problems += scenarios.tune_problems(s, given)
+        problems += targeting.tune_problems(s, given)
     if not table["targets"]:
         problems.append(f"{s.path}: tune: no targets: give them in the scene's [tune] table "
-                        f"(targets = [\"{scenarios.measure_names(s)[0]} <= 1e-10\"]) or with "
+                        f"(targets = [\"{targeting.measure_names(s)[0]} <= 1e-10\"]) or with "
                         f"--target")
     choices = study._choices(s.fmu, "method"), study._choices(s.fmu, "integrator")
     table["methods"] = table["methods"] or choices[0]
@@ -85,7 +87,7 @@ def load(path: Path | str, fmu_dir: Path | str = "fmus", targets: list[str] | No
         spec = None
     if problems:
         raise ScenarioError(problems)
-    table["targets"] = [scenarios.parse_target(t) for t in table["targets"]]
+    table["targets"] = [targeting.parse_target(t) for t in table["targets"]]
     return s, spec, table
 
 
@@ -126,7 +128,7 @@ def search(make_row, tune, method, integrator, pool: study.Points) -> Search:
 
     def worst(x: float) -> float:
         row = run(x)
-        return margin(row, targets) if row.get("status") == "ok" else scenarios.MARGIN_CAP
+        return margin(row, targets) if row.get("status") == "ok" else targeting.MARGIN_CAP
 
     loose, tight = (-math.log10(r) for r in tune["rtols"])
     if worst(loose) > 0:
