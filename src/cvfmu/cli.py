@@ -2,8 +2,10 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
+from typing import Callable
 
 from .errors import ChainError, CvfmuError, ScenarioError
 
@@ -163,17 +165,6 @@ def _run(args) -> int:
     return 1 if failures else 0
 
 
-def _add_point_runner_options(p, label: str, folder: str) -> None:
-    """The options of a command that runs many points of a scene (study, tune): where the FMUs
-    are, where the results go, and the processes or the Dask cluster that run them."""
-    p.add_argument("--fmus", default="fmus", help="folder of built FMUs (default fmus; "
-                   "fmus/native for the native ones)")
-    p.add_argument("--results", default="results", help=f"output folder: {label} goes to "
-                   f"RESULTS/{folder}/<scene>/ (default results)")
-    p.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
-    p.add_argument("--scheduler", default=None, help="a Dask scheduler address to run on")
-
-
 def _study(args) -> int:
     import json
 
@@ -275,103 +266,134 @@ def _report(args) -> int:
     return 0
 
 
+@dataclasses.dataclass(frozen=True)
+class Argument:
+    """One argument of a command: what ``add_argument`` takes."""
+    flags: tuple[str, ...]
+    options: dict
+
+
+def arg(*flags: str, **options) -> Argument:
+    return Argument(flags, options)
+
+
+@dataclasses.dataclass(frozen=True)
+class Command:
+    """A subcommand: its name, its help line, its arguments (in their order) and the function
+    that runs it (``func(args) -> exit status``)."""
+    name: str
+    help: str
+    func: Callable[[argparse.Namespace], int]
+    arguments: tuple[Argument, ...] = ()
+
+
+FMUS = arg("--fmus", default="fmus", help="folder of built FMUs (default fmus; fmus/native for "
+           "the native ones)")
+QUIET = arg("--quiet", action="store_true", help="no progress bar")
+SCENES_OR_CHAINS = arg("scenarios", nargs="+", help="TOML scenario files, or .ssp chains")
+
+
+def point_runner_options(label: str, folder: str) -> tuple[Argument, ...]:
+    """The options of a command that runs many points of a scene (study, tune): where the FMUs
+    are, where the results go, and the processes or the Dask cluster that run them."""
+    return (FMUS,
+            arg("--results", default="results", help=f"output folder: {label} goes to "
+                f"RESULTS/{folder}/<scene>/ (default results)"),
+            arg("--workers", type=int, default=None, help="processes (default: cores)"),
+            arg("--scheduler", default=None, help="a Dask scheduler address to run on"))
+
+
+COMMANDS = (
+    Command("build", "build the built-in FMUs (FourBar, Tricycle, Beam, SpeedController, "
+            "PathDriver), or FMUs of model files", _build, (
+        arg("models", nargs="*", help="symbolic model files (*.py defining `model`); each "
+            "becomes <ModelName>.fmu in --dest (default: the current folder)"),
+        arg("--dest", default=None, help="where the .fmu files go (default: fmus/ for the "
+            "built-in FMUs, fmus/fmi3/ with --fmi 3)"),
+        arg("--fmi", type=int, default=2, choices=(2, 3),
+            help="FMI version: 2 (pythonfmu) or 3 (pythonfmu3); default 2"),
+        arg("--native", action="store_true", help="build native FMUs of the model files: their "
+            "equations as C and the C runtime, no Python inside (FMI 2.0, or 3.0 with --fmi 3; "
+            "needs a C compiler and cmake; default --dest fmus/native)"),
+        arg("--platforms", default="linux64", help="with --native: the binaries the FMU "
+            "carries, comma-separated: linux64 (the host's compiler), win64 (cross-compiled "
+            "with MinGW-w64); default linux64"),
+        arg("--name", default=None, help="with --native and one model file: the FMU's model "
+            "name instead of the model's (models/fourbar.py --name FourBar stands in for the "
+            "built-in FourBar, whose variables it has)"),
+        arg("--verbose", action="store_true", help="with --native: show the compiler's and "
+            "CMake's log (without it, one line per FMU; a failed build shows the log in full)"),
+        arg("--cross-check", default=None, metavar="DIR",
+            help="also write the FMI cross-check files of every FMU under DIR"),
+        arg("--chains", default="scenarios/chains", help="folder of chain sources "
+            "(*/SystemStructure.ssd) to pack into .ssp archives with the FMUs (default "
+            "scenarios/chains; '' to skip)"))),
+    Command("run", "run scenario files through fmpy", _run, (
+        SCENES_OR_CHAINS, FMUS,
+        arg("--results", default="results", help="output folder (default results)"),
+        QUIET,
+        arg("--engine", default="fmpy", help="for .ssp chains: fmpy, libcosim, ecos, a "
+            "comma-separated list of them, or all (default fmpy)"),
+        arg("--step", type=float, default=None, help="for .ssp chains: the communication step "
+            "[s] (default: the SSD's baseStepSize)"),
+        arg("--stop", type=float, default=None, help="for .ssp chains: the stop time [s] "
+            "(default: the SSD's DefaultExperiment)"))),
+    Command("validate", "check scenario files; exit code = number of problems", _validate,
+            (SCENES_OR_CHAINS, FMUS)),
+    Command("study", "work-precision study of a scene: methods x integrators x tolerances, in "
+            "parallel, resumable", _study, (
+        arg("scenarios", nargs="+", help="TOML scenario files (with a [study] table), or row "
+            "files with --regenerate"),
+        *point_runner_options("the study", "study"),
+        arg("--regenerate", action="store_true", help="run row files again"),
+        QUIET)),
+    Command("tune", "the cheapest method, integrator and tolerance that meet a scene's "
+            "targets, proved in a fresh process", _tune, (
+        arg("scenarios", nargs="+", help="TOML scenario files (targets in a [tune] table, or "
+            "--target), or .ssp chains (with --component and --target)"),
+        arg("--target", action="append", default=None, metavar="NAME<=VALUE",
+            help="a bound on a measure of study.csv (err_KE<=1e-8, max_abs_V<=1e-10, "
+                 "mescd>=8); repeat for several; replaces the [tune] table's targets"),
+        arg("--cost", choices=("cpu", "rhs"), default="cpu", help="what a setting costs: cpu "
+            "(median CPU time of --repeats runs) or rhs (right-hand-side evaluations, "
+            "noise-free); default cpu"),
+        arg("--repeats", type=int, default=3, help="with --cost cpu: runs per candidate pick "
+            "whose median is its cost (default 3)"),
+        *point_runner_options("the tuning", "tune"),
+        arg("--methods", default=None, metavar="A,B", help="the methods searched (default: "
+            "the [tune] table's, else the FMU's choices)"),
+        arg("--integrators", default=None, metavar="A,B", help="the integrators searched "
+            "(default: the [tune] table's, else the FMU's choices)"),
+        arg("--rtols", default=None, metavar="LOOSEST,TIGHTEST", help="the tolerance range "
+            "(default: the [tune] table's, else 1e-4,1e-13)"),
+        arg("--component", default=None, help="for a chain: the component tuned"),
+        arg("--compare", action="append", default=None, metavar="ELEMENT.VARIABLE",
+            help="for a chain: a signal whose reference_error the targets bound (repeat for "
+                 "several; default: every connected output)"),
+        arg("--stop", type=float, default=None, help="for a chain: the stop time (default: "
+            "the .ssp's)"),
+        arg("--step", type=float, default=None, help="for a chain: the communication step "
+            "(default: the .ssp's)"))),
+    Command("host-env", "print the environment a C/C++ host needs to load cvfmu's FMUs "
+            "(eval \"$(cvfmu host-env)\")", _host_env),
+    Command("report", "write results/report.md from the run summaries", _report, (
+        arg("--results", default="results", help="the folder the scenes were run into "
+            "(default results); the report goes to RESULTS/report.md"),)),
+)
+
+
 def make_parser() -> argparse.ArgumentParser:
-    """The command line's parser: every subcommand with every option it takes, each described."""
+    """The command line's parser: every command of :data:`COMMANDS` with its arguments."""
     from .version import __version__
 
     parser = argparse.ArgumentParser(prog="cvfmu", description=__doc__)
     parser.add_argument("--version", action="version", version=f"cvfmu {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("build", help="build the built-in FMUs (FourBar, Tricycle, Beam, "
-                                     "SpeedController, PathDriver), or FMUs of model files")
-    p.add_argument("models", nargs="*", help="symbolic model files (*.py defining `model`); "
-                   "each becomes <ModelName>.fmu in --dest (default: the current folder)")
-    p.add_argument("--dest", default=None, help="where the .fmu files go (default: fmus/ "
-                   "for the built-in FMUs, fmus/fmi3/ with --fmi 3)")
-    p.add_argument("--fmi", type=int, default=2, choices=(2, 3),
-                   help="FMI version: 2 (pythonfmu) or 3 (pythonfmu3); default 2")
-    p.add_argument("--native", action="store_true",
-                   help="build native FMUs of the model files: their equations as C and the "
-                        "C runtime, no Python inside (FMI 2.0, or 3.0 with --fmi 3; needs a "
-                        "C compiler and cmake; default --dest fmus/native)")
-    p.add_argument("--platforms", default="linux64", help="with --native: the binaries the "
-                   "FMU carries, comma-separated: linux64 (the host's compiler), win64 "
-                   "(cross-compiled with MinGW-w64); default linux64")
-    p.add_argument("--name", default=None, help="with --native and one model file: the "
-                   "FMU's model name instead of the model's (models/fourbar.py --name FourBar "
-                   "stands in for the built-in FourBar, whose variables it has)")
-    p.add_argument("--verbose", action="store_true", help="with --native: show the compiler's "
-                   "and CMake's log (without it, one line per FMU; a failed build shows the "
-                   "log in full)")
-    p.add_argument("--cross-check", default=None, metavar="DIR",
-                   help="also write the FMI cross-check files of every FMU under DIR")
-    p.add_argument("--chains", default="scenarios/chains",
-                   help="folder of chain sources (*/SystemStructure.ssd) to pack into .ssp "
-                        "archives with the FMUs (default scenarios/chains; '' to skip)")
-    p.set_defaults(func=_build)
-    for name, func, text in (("run", _run, "run scenario files through fmpy"),
-                             ("validate", _validate, "check scenario files; exit code = "
-                                                     "number of problems")):
-        p = sub.add_parser(name, help=text)
-        p.add_argument("scenarios", nargs="+", help="TOML scenario files, or .ssp chains")
-        p.add_argument("--fmus", default="fmus", help="folder of built FMUs (default fmus; "
-                       "fmus/native for the native ones)")
-        p.set_defaults(func=func)
-        if name == "validate":  # the options below are the run's own
-            continue
-        p.add_argument("--results", default="results", help="output folder (default results)")
-        p.add_argument("--quiet", action="store_true", help="no progress bar")
-        p.add_argument("--engine", default="fmpy", help="for .ssp chains: fmpy, libcosim, "
-                       "ecos, a comma-separated list of them, or all (default fmpy)")
-        p.add_argument("--step", type=float, default=None, help="for .ssp chains: the "
-                       "communication step [s] (default: the SSD's baseStepSize)")
-        p.add_argument("--stop", type=float, default=None, help="for .ssp chains: the stop "
-                       "time [s] (default: the SSD's DefaultExperiment)")
-    p = sub.add_parser("study", help="work-precision study of a scene: methods x integrators x "
-                                     "tolerances, in parallel, resumable")
-    p.add_argument("scenarios", nargs="+", help="TOML scenario files (with a [study] table), "
-                                                "or row files with --regenerate")
-    _add_point_runner_options(p, "the study", "study")
-    p.add_argument("--regenerate", action="store_true", help="run row files again")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=_study)
-    p = sub.add_parser("tune", help="the cheapest method, integrator and tolerance that meet "
-                                    "a scene's targets, proved in a fresh process")
-    p.add_argument("scenarios", nargs="+", help="TOML scenario files (targets in a [tune] "
-                                                "table, or --target), or .ssp chains "
-                                                "(with --component and --target)")
-    p.add_argument("--target", action="append", default=None, metavar="NAME<=VALUE",
-                   help="a bound on a measure of study.csv (err_KE<=1e-8, max_abs_V<=1e-10, "
-                        "mescd>=8); repeat for several; replaces the [tune] table's targets")
-    p.add_argument("--cost", choices=("cpu", "rhs"), default="cpu",
-                   help="what a setting costs: cpu (median CPU time of --repeats runs) or "
-                        "rhs (right-hand-side evaluations, noise-free); default cpu")
-    p.add_argument("--repeats", type=int, default=3, help="with --cost cpu: runs per "
-                   "candidate pick whose median is its cost (default 3)")
-    _add_point_runner_options(p, "the tuning", "tune")
-    p.add_argument("--methods", default=None, metavar="A,B", help="the methods searched "
-                   "(default: the [tune] table's, else the FMU's choices)")
-    p.add_argument("--integrators", default=None, metavar="A,B", help="the integrators "
-                   "searched (default: the [tune] table's, else the FMU's choices)")
-    p.add_argument("--rtols", default=None, metavar="LOOSEST,TIGHTEST",
-                   help="the tolerance range (default: the [tune] table's, else 1e-4,1e-13)")
-    p.add_argument("--component", default=None, help="for a chain: the component tuned")
-    p.add_argument("--compare", action="append", default=None, metavar="ELEMENT.VARIABLE",
-                   help="for a chain: a signal whose reference_error the targets bound "
-                        "(repeat for several; default: every connected output)")
-    p.add_argument("--stop", type=float, default=None, help="for a chain: the stop time "
-                   "(default: the .ssp's)")
-    p.add_argument("--step", type=float, default=None, help="for a chain: the communication "
-                   "step (default: the .ssp's)")
-    p.set_defaults(func=_tune)
-    p = sub.add_parser("host-env", help="print the environment a C/C++ host needs to load "
-                                        "cvfmu's FMUs (eval \"$(cvfmu host-env)\")")
-    p.set_defaults(func=_host_env)
-    p = sub.add_parser("report", help="write results/report.md from the run summaries")
-    p.add_argument("--results", default="results",
-                   help="the folder the scenes were run into (default results); the report "
-                        "goes to RESULTS/report.md")
-    p.set_defaults(func=_report)
+    for command in COMMANDS:
+        p = sub.add_parser(command.name, help=command.help)
+        for argument in command.arguments:
+            p.add_argument(*argument.flags, **argument.options)
+        p.set_defaults(func=command.func)
     return parser
 
 
