@@ -94,29 +94,34 @@ class _Names:
                             f"{self.s.fmu.name}{hint}")
         return problems
 
+    def not_a(self, causality: str, label: str, name: str) -> str | None:
+        """Why ``name`` is no variable of this causality (naming those there are), or None."""
+        var = self.variables.get(name)
+        if var is not None and var.causality == causality:
+            return None
+        article = "an" if causality[0] in "aeiou" else "a"
+        return (f"{self.where}: {label}: {name!r} is not {article} {causality} of "
+                f"{self.s.fmu.name}; {causality}s are {', '.join(self.of(causality)) or 'none'}")
+
     def parameter_problems(self, label: str, table: dict) -> list[str]:
         problems = []
         for name, value in table.items():
-            var = self.variables.get(name)
-            if var is None or var.causality != "parameter":
-                problems.append(f"{self.where}: {label}: {name!r} is not a parameter of "
-                                f"{self.s.fmu.name}; parameters are "
-                                f"{', '.join(self.of('parameter'))}")
-                continue
-            problem = Key(name, PYTHON_TYPES[var.type], "").type_problem(
-                f"{self.where}: {label}", value)
+            problem = self.not_a("parameter", label, name)
+            if problem is None:
+                var = self.variables[name]
+                problem = Key(name, PYTHON_TYPES[var.type], "").type_problem(
+                    f"{self.where}: {label}", value)
+                problem = problem and f"{problem} ({var.type} parameter)"
             if problem:
-                problems.append(f"{problem} ({var.type} parameter)")
+                problems.append(problem)
         return problems
 
     def input_problems(self) -> list[str]:
         problems = []
         for name, spec in self.s.inputs.items():
-            var = self.variables.get(name)
-            if var is None or var.causality != "input":
-                problems.append(f"{self.where}: inputs: {name!r} is not an input of "
-                                f"{self.s.fmu.name}; inputs are "
-                                f"{', '.join(self.of('input')) or 'none'}")
+            problem = self.not_a("input", "inputs", name)
+            if problem:
+                problems.append(problem)
                 continue
             try:  # a constant is held to the stop time: any will do where it is unusable
                 signal_table(name, spec, self.s.stop_time or 1.0, self.s.path.parent)

@@ -32,7 +32,9 @@ under a key made of everything it depends on, so it cannot be reused for other p
 from __future__ import annotations
 
 import contextlib
+import copy
 import csv
+import dataclasses
 import functools
 import hashlib
 import json
@@ -44,26 +46,41 @@ import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
+from typing import Any, Mapping
 
 import numpy as np
 
 from . import runner
 from . import scenario as scenarios
 from ..errors import ScenarioError
-from .targets import ACCURACY_MEASURES
+from .measures import METRICS, TableRow
 
-DEFAULTS = {"methods": ["none", "baumgarte", "reimpose"],
-            "integrators": ["kutta_merson", "DOP853", "Radau"],
-            "rtols": [1e-5, 1e-7, 1e-9], "atol_per_rtol": 1e-2, "compare": None,
-            "reference": {"integrator": "DOP853", "rtol": 1e-12, "method": "reimpose"},
-            "energy_balance": None, "published": None, "step": None}
-METRICS = ("cpu_time", "n_steps", "n_rhs") + ACCURACY_MEASURES
+def _default(value):
+    return dataclasses.field(default_factory=lambda: copy.deepcopy(value))
 
 
-def study_spec(s: scenarios.Scenario, raw: dict) -> dict:
+@dataclasses.dataclass
+class StudySpec:
+    """A scene's [study] table with its defaults filled in (docs/studies.md, every key)."""
+    methods: list[str] = _default(["none", "baumgarte", "reimpose"])
+    integrators: list[str] = _default(["kutta_merson", "DOP853", "Radau"])
+    rtols: list[float] = _default([1e-5, 1e-7, 1e-9])
+    atol_per_rtol: float = 1e-2  # atol = rtol * this
+    compare: list[str] | None = None  # outputs compared with the reference
+    reference: dict = _default({"integrator": "DOP853", "rtol": 1e-12, "method": "reimpose"})
+    energy_balance: dict | None = None  # {energy = ..., work = [...]}
+    published: dict | None = None  # output -> its published value at stop_time
+    step: float | None = None  # the communication step of every point (default the scene's)
+
+
+#: the [study] keys and their defaults
+DEFAULTS = dataclasses.asdict(StudySpec())
+
+
+def study_spec(s: scenarios.Scenario, raw: dict) -> StudySpec:
     """The [study] table of a scenario with defaults filled in, checked."""
     where = f"{s.path}: study"
-    spec = {**DEFAULTS, **raw}
+    spec = {**dataclasses.asdict(StudySpec()), **raw}
     for key, option in (("methods", "method"), ("integrators", "integrator")):
         allowed = _choices(s.fmu, option)
         if key not in raw and allowed:  # a default the FMU lacks (a native FMU has no
@@ -107,7 +124,7 @@ def study_spec(s: scenarios.Scenario, raw: dict) -> dict:
                                 f"among the scenario's `outputs`")
     if problems:
         raise ScenarioError(problems)
-    return spec
+    return StudySpec(**spec)
 
 
 def _choices(fmu, option: str) -> list[str]:
@@ -117,31 +134,80 @@ def _choices(fmu, option: str) -> list[str]:
     return annotation.read(fmu)["choices"].get(option, [])
 
 
-def load(path: Path | str, fmu_dir: Path | str = "fmus") -> tuple[scenarios.Scenario, dict]:
+def load(path: Path | str, fmu_dir: Path | str = "fmus"
+         ) -> tuple[scenarios.Scenario, StudySpec]:
     s = scenarios.load(path, fmu_dir)
     return s, study_spec(s, s.study)
 
 
-def points(s: scenarios.Scenario, spec: dict) -> list[dict]:
-    """One row per method x integrator x tolerance, holding what defines the run."""
-    return [point(s, spec, method, integrator, rtol) for method in spec["methods"]
-            for integrator in spec["integrators"] for rtol in spec["rtols"]]
+@dataclasses.dataclass
+class Point(Mapping):
+    """One point of a study: everything its run depends on, so that its row file
+    (``runs/<key>.json``, these fields) is all :func:`run_point` needs. A mapping of its
+    fields, as the row files read back (plain dicts of the same keys) are."""
+    scene: str
+    fmu: str  # the FMU file, resolved
+    stop_time: float
+    step: float
+    outputs: list[str]
+    compare: list[str]
+    invariants: dict[str, Any]
+    energy_balance: dict | None
+    start_values: dict[str, Any]
+    reference: dict[str, Any]
+    published: dict[str, float] | None
+    inputs: dict[str, Any]
+    scenario_dir: str  # where input files are read from
+    # what the numbers depend on beyond the row's own values: the FMU built (its GUID, new
+    # at every build) and the contents of every input file
+    identity: dict[str, Any] = dataclasses.field(default_factory=dict)
+    key: str = ""  # names the row file: a hash of everything above but the two paths
+    note: str = ""  # what the point is in fact (:func:`same_as_another`)
+
+    def __getitem__(self, name: str):
+        if name not in self.__dataclass_fields__:
+            raise KeyError(name)
+        return getattr(self, name)
+
+    def __iter__(self):
+        return iter(self.__dataclass_fields__)
+
+    def __len__(self) -> int:
+        return len(self.__dataclass_fields__)
+
+    @classmethod
+    def of(cls, s: scenarios.Scenario, spec: StudySpec, start: dict) -> Point:
+        """The point of a scene run from ``start``, with its identity and key."""
+        p = cls(scene=s.name, fmu=str(Path(s.fmu).resolve()), stop_time=s.stop_time,
+                step=float(spec.step or s.step), outputs=list(dict.fromkeys(s.outputs)),
+                compare=spec.compare, invariants=s.invariants,
+                energy_balance=spec.energy_balance, start_values=start,
+                reference=spec.reference, published=spec.published, inputs=dict(s.inputs),
+                scenario_dir=str(Path(s.path).resolve().parent),
+                identity={"fmu_guid": _fmu_guid(s.fmu), "input_files": _input_files(s)})
+        p.key = _key({k: v for k, v in p.items()
+                      if k not in ("fmu", "scenario_dir", "key", "note")})
+        return p
 
 
-def point(s: scenarios.Scenario, spec: dict, method: str, integrator: str,
-          rtol: float) -> dict:
-    """The row of one run: the scene with this method, integrator and tolerance (atol tied
+def points(s: scenarios.Scenario, spec: StudySpec) -> list[Point]:
+    """One point per method x integrator x tolerance, holding what defines the run."""
+    return [point(s, spec, method, integrator, rtol) for method in spec.methods
+            for integrator in spec.integrators for rtol in spec.rtols]
+
+
+def point(s: scenarios.Scenario, spec: StudySpec, method: str, integrator: str,
+          rtol: float) -> Point:
+    """The point of one run: the scene with this method, integrator and tolerance (atol tied
     to rtol by the spec's ``atol_per_rtol``); a ``note`` where the method's parameters make
     it another method (:func:`same_as_another`)."""
     start = {**s.parameters, "method": method, "integrator": integrator,
-             "rtol": float(rtol), "atol": float(rtol) * spec["atol_per_rtol"]}
+             "rtol": float(rtol), "atol": float(rtol) * spec.atol_per_rtol}
     start.update(_variant_parameters(s, method))
-    row = _row(s, spec, start)
-    note = method == "baumgarte" and same_as_another(
-        start, _gain_defaults(str(Path(s.fmu).resolve())))
-    if note:
-        row["note"] = note
-    return row
+    p = Point.of(s, spec, start)
+    p.note = (method == "baumgarte" and same_as_another(
+        start, _gain_defaults(str(Path(s.fmu).resolve())))) or ""
+    return p
 
 
 #: an FMU's Baumgarte gains, alpha<k> and beta<k> for each constraint V_k
@@ -177,21 +243,6 @@ def _variant_parameters(s, method):
     return {}
 
 
-def _row(s, spec, start):
-    row = {"scene": s.name, "fmu": str(Path(s.fmu).resolve()), "stop_time": s.stop_time,
-           "step": float(spec["step"] or s.step), "outputs": list(dict.fromkeys(s.outputs)),
-           "compare": spec["compare"], "invariants": s.invariants,
-           "energy_balance": spec["energy_balance"], "start_values": start,
-           "reference": spec["reference"], "published": spec["published"],
-           "inputs": {k: v for k, v in s.inputs.items()},
-           "scenario_dir": str(Path(s.path).resolve().parent)}
-    # what the numbers depend on beyond the row's own values: the FMU built (its GUID, new
-    # at every build) and the contents of every input file
-    row["identity"] = {"fmu_guid": _fmu_guid(s.fmu), "input_files": _input_files(s)}
-    row["key"] = _key({k: row[k] for k in row if k not in ("fmu", "scenario_dir")})
-    return row
-
-
 def _fmu_guid(fmu) -> str:
     from fmpy import read_model_description
 
@@ -208,7 +259,7 @@ def _key(data) -> str:
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def _simulate(row: dict, start_values: dict) -> tuple[np.ndarray, float]:
+def _simulate(row: Mapping, start_values: dict) -> tuple[np.ndarray, float]:
     """An fmpy run of the row's scene with these start values: (result, CPU seconds)."""
     from fmpy import read_model_description
 
@@ -220,7 +271,7 @@ def _simulate(row: dict, start_values: dict) -> tuple[np.ndarray, float]:
     return result, time.process_time() - started
 
 
-def reference(row: dict, spec_reference: dict, cache: Path) -> np.ndarray:
+def reference(row: Mapping, spec_reference: dict, cache: Path) -> np.ndarray:
     """The reference solution for a row's scene, from the cache when its key matches."""
     start = {k: v for k, v in row["start_values"].items()
              if k not in ("method", "integrator", "rtol", "atol")
@@ -252,7 +303,7 @@ def _as_array(columns):
                     dtype=[(n, float) for n in names])
 
 
-def run_point(row: dict, cache: Path | str) -> dict:
+def run_point(row: Mapping, cache: Path | str) -> dict:
     """Run one row and return it with its measurements (the row is all it needs)."""
     cache = Path(cache)
     out = dict(row)
@@ -413,19 +464,9 @@ class Points:
                 self._references.add(key)
 
 
-def table_rows(rows: list[dict]) -> list[dict]:
-    flat = []
-    for r in rows:
-        entry = {"method": r["start_values"]["method"],
-                 "integrator": r["start_values"]["integrator"],
-                 "rtol": r["start_values"]["rtol"], "status": r.get("status", ""),
-                 "note": r.get("note", "")}
-        entry.update({m: r.get(m, math.nan) for m in METRICS})
-        for name, err in r.get("invariant_errors", {}).items():
-            entry[f"err_{name}"] = err
-        entry["key"] = r["key"]
-        flat.append(entry)
-    return flat
+def table_rows(rows: list[Mapping]) -> list[dict]:
+    """The finished rows as study.csv's lines (:class:`.measures.TableRow`)."""
+    return [TableRow.of(r).columns() for r in rows]
 
 
 def write_outputs(rows: list[dict], out: Path, name: str) -> None:

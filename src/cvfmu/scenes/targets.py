@@ -13,10 +13,9 @@ import math
 import re
 
 from ..fmi import annotation
+from .measures import measure_names
 from .schema import TUNE
 
-#: what a study measures of a run's accuracy (:mod:`.study`), beside each invariant's error
-ACCURACY_MEASURES = ("max_abs_V", "max_residual", "reference_error", "mescd")
 TARGET_FORM = re.compile(r"^\s*([A-Za-z_]\w*)\s*(<=|>=)\s*(\S+)\s*$")
 MARGIN_CAP = 30.0  # digits: a measure of 0 (or a failed run) is this far inside (outside)
 
@@ -59,15 +58,6 @@ def parse_target(text) -> Target:
         raise ValueError(f"target {text!r} must read NAME<=VALUE (an error's bound) or "
                          f"mescd>=VALUE (correct digits), VALUE a number")
     return Target(match.group(1), match.group(2), bound)
-
-
-def measure_names(s) -> list[str]:
-    """The measures a study computes of each run of the scene ``s`` (the columns of
-    study.csv a target may name): the accuracy measures and each invariant's error."""
-    names = list(ACCURACY_MEASURES) + [f"err_{name}" for name in s.invariants]
-    if isinstance(s.study, dict) and s.study.get("energy_balance"):
-        names.append("err_energy_balance")
-    return names
 
 
 def tune_problems(s, table: dict) -> list[str]:

@@ -2,7 +2,7 @@
 integrator, the loosest tolerance that meets the scene's targets, picks the cheapest, and
 proves the pick in a fresh process.
 
-Targets bound the measures a study computes of a run (:func:`.scenario.measure_names`):
+Targets bound the measures a study computes of a run (:func:`.measures.measure_names`):
 ``err_KE <= 1e-8``, ``max_abs_V <= 1e-10``, ``mescd >= 8``. The tolerance is searched in log
 space between the loosest and the tightest rtol of the range (atol tied to it as in the
 study), by scipy's Brent root finder on the worst target's margin in digits: the boundary
@@ -33,6 +33,7 @@ from scipy.optimize import brentq
 from . import scenario as scenarios
 from . import study
 from . import targets as targeting
+from .measures import measure_names
 from .schema import TUNE
 from ..errors import ScenarioError
 
@@ -74,7 +75,7 @@ def load(path: Path | str, fmu_dir: Path | str = "fmus", targets: list[str] | No
         problems += targeting.tune_problems(s, given)
     if not table["targets"]:
         problems.append(f"{s.path}: tune: no targets: give them in the scene's [tune] table "
-                        f"(targets = [\"{targeting.measure_names(s)[0]} <= 1e-10\"]) or with "
+                        f"(targets = [\"{measure_names(s)[0]} <= 1e-10\"]) or with "
                         f"--target")
     choices = study._choices(s.fmu, "method"), study._choices(s.fmu, "integrator")
     table["methods"] = table["methods"] or choices[0]
