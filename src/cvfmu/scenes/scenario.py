@@ -173,19 +173,18 @@ def examine(path: Path | str, fmu_dir: Path | str = "fmus") -> Examined:
     scene(SCENE.problems(where, raw))
     good = SCENE.usable(raw)  # what the checks below may use
     fmu = _find_fmu(where, good, path, Path(fmu_dir), found)
-    stop_time, step = good.get("stop_time"), good.get("step")
-    stop_time, step = (None if x is None else float(x) for x in (stop_time, step))
+    stop_time, step = (float(good[k]) if k in good else None for k in ("stop_time", "step"))
     if step is not None and stop_time is not None and step > stop_time:
         scene([f"{where}: key `step` = {step!r} must not exceed stop_time = {stop_time!r}"])
     outputs = [name for name in good.get("outputs", []) if isinstance(name, str)]
     scene(f"{where}: outputs: {name!r} must be the name of an output (a string)"
           for name in good.get("outputs", []) if not isinstance(name, str))
     variants, own_checks = _variants(where, good, found)
-    plot_problems = []
-    plots = []
+    plot_problems, plots = [], []
     for here, entry in PLOT.entries(f"{where}: plots", good.get("plots", []), plot_problems):
-        if _plot_problem(here, PLOT.usable(entry), plot_problems) is None:
-            plots.append(PLOT.usable(entry))
+        entry = PLOT.usable(entry)
+        if _plot_problem(here, entry, plot_problems) is None:
+            plots.append(entry)
     scene(plot_problems)
     common_problems = []
     common = _parse_checks(f"{where}: checks", good.get("checks", []), common_problems)
@@ -197,8 +196,11 @@ def examine(path: Path | str, fmu_dir: Path | str = "fmus") -> Examined:
         if v.expect_failure is None:
             v.expect_failure = good.get("expect_failure")
 
-    tables = {k: dict(good.get(k, {})) for k in ("parameters", "inputs", "invariants", "paper",
-                                                 "study", "tune")}
+    # the tables a scene keeps as they are ([sweep] is folded into the variants); their
+    # entries are checked against the FMU below
+    fields = {f.name for f in dataclasses.fields(Scenario)}
+    tables = {k.name: dict(good.get(k.name, {})) for k in SCENE
+              if k.types is dict and k.name in fields}
     scenario = Scenario(path=path, name=path.stem, description=good.get("description", ""),
                         fmu=fmu, stop_time=stop_time, step=step, outputs=outputs,
                         variants=variants, plots=plots, **tables)
