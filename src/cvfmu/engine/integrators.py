@@ -8,15 +8,21 @@ cached data that depend on y are refreshed, so the next step starts from the new
   (or for their Jacobian): f is re-evaluated at the new y.
 * BDF keeps backward differences D with D[0] = y: D[0] is moved, which shifts the whole
   interpolating polynomial by the jump.
-* LSODA keeps a Nordsieck array whose first column is y: that column is moved.
+* LSODA keeps a Nordsieck array whose first column is y, which scipy's public API does not
+  reach: LSODA integrates a shifted state instead, and the jump moves the shift (see
+  :class:`_HookedLSODA`).
+
+LSODA is driven through scipy's public API only. The others still build on scipy's private
+``integrate/_ivp`` internals (the Runge-Kutta base class and its step-control constants, the
+cached f and h_abs, BDF's differences D); tests/test_integrators.py fails where they change.
 """
 from __future__ import annotations
 
 import functools
 
 import numpy as np
-from scipy.integrate import BDF, DOP853, LSODA, RK23, RK45, Radau
-from scipy.integrate._ivp.common import norm
+from scipy.integrate import (BDF, DOP853, LSODA, RK23, RK45, DenseOutput, OdeSolver,
+                             Radau)
 from scipy.integrate._ivp.rk import MAX_FACTOR, MIN_FACTOR, SAFETY, RungeKutta  # private:
 # the base of scipy's RK23/RK45 and its step-size controller constants, see tests
 
@@ -28,6 +34,11 @@ INTEGRATOR_OPTIONS = (
     Option("rtol", float, 1e-8, "relative tolerance of the integrator", "1", positive=True),
     Option("atol", float, 1e-10, "absolute tolerance of the integrator", "1", positive=True),
 )
+
+
+def norm(x: np.ndarray) -> float:
+    """The RMS norm scipy's step control uses (``integrate/_ivp/common.norm``)."""
+    return float(np.linalg.norm(x) / x.size ** 0.5)
 
 
 class KuttaMerson(RungeKutta):
@@ -89,16 +100,77 @@ class _HookedBDF(_PostStep, BDF):
         self.y = y
 
 
-class _HookedLSODA(_PostStep, LSODA):
-    def _move_state(self, y):
-        integrator = self._lsoda_solver._integrator
-        integrator.rwork[20:20 + self.n] = y  # first Nordsieck column is y
-        self._lsoda_solver._y = y.copy()
-        self.y = y
+class _HookedLSODA(OdeSolver):
+    """scipy's LSODA through its public interface, with the post-step hook.
 
-    @property
-    def step_size(self) -> float:
-        return float(self._lsoda_solver._integrator.rwork[11])  # step to be tried next
+    Two things LSODA keeps cannot be set through scipy's public API: its history (a
+    Nordsieck array whose first column is y) and its critical time (the bound it never steps
+    past). Restarting LSODA instead, after every imposition or at every new bound, would hold
+    it at low order. So:
+
+    * LSODA integrates the shifted state z = y - c, z' = f(t, z + c), and a jump of the hook
+      moves the shift c, not z: y = z + c jumps, LSODA's history of z is kept. This is what
+      moving the first Nordsieck column does (the next predictor starts from the moved y, the
+      scaled derivatives are kept); only LSODA's error weights read |z| for |y|, and c is of
+      the size of the corrections.
+    * LSODA runs without a bound; a step that passes this solver's bound ends at the bound
+      with LSODA's interpolant there (ODEPACK's own output mode), the hook applied as after a
+      step, and LSODA continues from where it got. So the bound can move (:func:`retarget`)
+      without a restart; the price is one step past the last bound.
+
+    A changed right-hand side (:meth:`_move_state`: the inputs changed) restarts LSODA from
+    (t, y): the history it would keep was made with the old inputs. ``step_size`` is the last
+    step taken.
+    """
+
+    def __init__(self, fun, t0, y0, t_bound, *, rtol, atol, first_step=None, max_step=np.inf):
+        super().__init__(fun, t0, y0, t_bound, vectorized=False)
+        self.post_step = None
+        self._options = {"rtol": rtol, "atol": atol, "max_step": max_step}
+        self._restart(first_step)
+
+    def _restart(self, first_step=None):
+        self._shift = np.zeros(self.n)  # c: y = z + c
+        self._lsoda = LSODA(lambda t, z: self.fun(t, z + self._shift), self.t, self.y,
+                            np.inf, first_step=first_step, **self._options)
+
+    def _step_impl(self):
+        lsoda = self._lsoda
+        if not lsoda.t > self.t:  # LSODA is not ahead of this solver: one step of it
+            message = lsoda.step()
+            if lsoda.status == "failed":
+                return False, message
+        self._step_shift = self._shift.copy()  # y = z + c over the step, up to its end
+        if lsoda.t <= self.t_bound:
+            self.t, self.y = lsoda.t, lsoda.y + self._shift
+        else:
+            self.t, self.y = self.t_bound, lsoda.dense_output()(self.t_bound) + self._shift
+        if self.post_step is not None:
+            y_new = self.post_step(self.t, self.y)
+            if y_new is not None:
+                y_new = np.asarray(y_new, dtype=float)
+                self._shift = self._shift + (y_new - self.y)
+                self.y = y_new
+        return True, None
+
+    def _move_state(self, y):
+        self.y = y
+        self._restart()
+
+    def _dense_output_impl(self):
+        return _Shifted(self.t_old, self.t, self._lsoda.dense_output(), self._step_shift)
+
+
+class _Shifted(DenseOutput):
+    """LSODA's interpolant of z over the last step, plus the shift c: y = z + c."""
+
+    def __init__(self, t_old, t, z, shift):
+        super().__init__(t_old, t)
+        self.z, self.shift = z, shift
+
+    def _call_impl(self, t):
+        z = self.z(t)
+        return z + (self.shift if z.ndim == 1 else self.shift[:, None])
 
 
 class _ImposeBeforeLastStage(_PostStep):
@@ -171,8 +243,6 @@ def retarget(solver, t_bound: float) -> None:
     """Let a solver that reached its bound continue to a later one, keeping its history."""
     solver.t_bound = t_bound
     solver.status = "running"
-    if isinstance(solver, LSODA):
-        solver._lsoda_solver._integrator.rwork[0] = t_bound  # LSODA's tcrit
 
 
 #: the explicit Runge-Kutta pairs, from the registry: scipy's RungeKutta subclasses
