@@ -40,11 +40,14 @@ study: fmus
 # build it and the scene is left out (`=`, not `:=`: looked at once `fmus` has been made)
 BENCH_SCENES = $(filter-out $(if $(wildcard fmus/native/NFourBar.fmu),,scenarios/benchmarks/nfourbar.toml),$(wildcard scenarios/benchmarks/*.toml))
 
+# every benchmark, run as a module from the root (benchmarks/timing.py is their shared helper)
+BENCHMARKS = $(filter-out __init__ timing,$(basename $(notdir $(wildcard benchmarks/*.py))))
+
 bench: fmus
 	$(BIN)/cvfmu run $(BENCH_SCENES) --results results
 	$(BIN)/cvfmu study scenarios/benchmarks/andrews.toml scenarios/benchmarks/caraxis.toml \
 		scenarios/benchmarks/bricard.toml --results results
-	for script in benchmarks/*.py; do $(BIN)/python $$script || exit 1; done
+	for name in $(BENCHMARKS); do $(BIN)/python -m benchmarks.$$name || exit 1; done
 
 # the tests spread over the cores (each worker builds the FMUs its tests need)
 test: $(STAMP)

@@ -1,7 +1,7 @@
 """What a co-simulation engine costs: the four-bar + PI chain in each engine against the same
 closed loop stepped directly through the library (no FMI), all measured in this one run.
 
-    .venv/bin/cvfmu build && .venv/bin/python benchmarks/chain_overhead.py
+    .venv/bin/cvfmu build && .venv/bin/python -m benchmarks.chain_overhead
 
 The direct loop does what the engines do (Jacobi: the mechanism and the controller step
 from the same time with the previous step's values), so both give the same numbers and the
@@ -10,7 +10,6 @@ process (the FMUs run in it); read the ratios of one run.
 """
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +18,8 @@ from cvfmu.chains import ssp as chains, engines
 from cvfmu.mechanisms import mechanism_class
 from cvfmu.partners import SpeedController
 from cvfmu.engine.simulation import Simulation, make_parameters
+
+from benchmarks.timing import timed
 
 SSP = Path(__file__).resolve().parent.parent / "scenarios" / "chains" / "fourbar_pi.ssp"
 
@@ -45,9 +46,8 @@ def direct_loop(h=0.005, stop=10.0):
 
 def main():
     chain = chains.load(SSP)
-    start = time.process_time()
-    u1 = direct_loop()
-    direct = time.process_time() - start
+    u1, watch = timed(direct_loop)
+    direct = watch.cpu
     print(f"direct library loop: {len(u1)} steps, CPU {direct:.2f} s")
     for engine in engines.ENGINES:
         result = engines.run(chain, engine)

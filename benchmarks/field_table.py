@@ -3,7 +3,7 @@ the benchmark's reference, CPU time, steps, max |G u - g| and the energy drift.
 
 Reads the runs of `cvfmu run scenarios/benchmarks/*.toml --results results` (make bench runs
 them first: each variant of a scene is one FMU run through fmpy) and holds each against its
-reference from tests/reference_*.py:
+reference from tests/references/:
 
 * Andrews: q(0.03) against the numpy index-1 reference (good to 6e-14) and, as mescd, against
   the test set's published values (good to about 1.5e-9);
@@ -17,7 +17,7 @@ reference from tests/reference_*.py:
 
 Writes results/benchmarks/field.md and field.csv and prints the table.
 
-    python benchmarks/field_table.py [--results results]
+    python -m benchmarks.field_table [--results results]
 """
 from __future__ import annotations
 
@@ -31,13 +31,12 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "tests"))
+from tests.references import andrews as reference_andrews
+from tests.references import caraxis as reference_caraxis
+from tests.references import nfourbar as reference_nfourbar
+from tests.references import pendulum as reference_pendulum
 
-import reference_andrews  # noqa: E402
-import reference_caraxis  # noqa: E402
-import reference_nfourbar  # noqa: E402
-import reference_pendulum  # noqa: E402
+ROOT = Path(__file__).resolve().parent.parent
 
 CARAXIS = {k: reference_caraxis.REFERENCE[k] for k in reference_caraxis.POSITIONS}
 ANDREWS = ["beta", "Theta", "gamma", "Phi", "delta", "Omega", "epsilon"]

@@ -3,7 +3,7 @@ Wine against the linux64 binary, a plain compile of the shipped sources against 
 binary, the four-bar chain in ecos (FMI 3.0) and as an fmucontainer container against the
 chain in fmpy (the numbers docs/native.md and docs/hosts.md quote; the tests hold the bounds).
 
-    .venv/bin/python benchmarks/native_platforms.py
+    .venv/bin/python -m benchmarks.native_platforms
 
 Prints, for each comparison, the largest difference of each output over the run relative to
 that output's largest magnitude, and whether the step counts are equal. The Windows part runs
@@ -21,7 +21,6 @@ import numpy as np
 from fmpy import read_model_description, simulate_fmu
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "src"))
 MODELS = {"FourBar": (ROOT / "models" / "fourbar.py", "FourBar", 100.0, 0.1, {}),
           "SliderCrank": (ROOT / "models" / "slider_crank.py", None, 4.0, 0.05,
                           {"torque": 0.5}),

@@ -1,7 +1,7 @@
 """What the native (C) FMUs buy in CPU time against the Python FMUs and against MuJoCo, side
 by side in one run.
 
-    .venv/bin/python benchmarks/native_speed.py [--rebuild] [--quick]
+    .venv/bin/python -m benchmarks.native_speed [--rebuild] [--quick]
 
 (--rebuild: build the native FMUs again even if the cached ones are newer than their sources;
 --quick: a smaller search and shorter per-step runs, for trying the script out.)
@@ -45,16 +45,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import shutil
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import fmpy
 import numpy as np
+
+from benchmarks.timing import Stopwatch, best_run
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "results" / "benchmarks"
@@ -130,10 +130,10 @@ def fourbar_run(fmu: str, setting: dict, native: bool, t_end: float = T_FOURBAR)
              "atol": setting["rtol"] * 1e-2, "project_positions": setting["project_positions"],
              # the Python FMU computes only what is named; max_residual costs it a solve
              "outputs": " ".join(outputs)}
-    started = time.process_time()
+    watch = Stopwatch()
     r = fmpy.simulate_fmu(fmu, stop_time=t_end, step_size=dt, output_interval=dt,
                           start_values=start, output=list(outputs))
-    cpu = time.process_time() - started
+    cpu = watch.cpu
     q = np.column_stack([r["q1"], r["q2"], r["q3"]])
     ke = np.asarray(r["KE"])
     out = {"cpu": cpu, "t_end": float(r["time"][-1]),
@@ -149,10 +149,8 @@ def fourbar_run(fmu: str, setting: dict, native: bool, t_end: float = T_FOURBAR)
 
 
 def best_of(fn, repeat=3) -> dict:
-    runs = [fn() for _ in range(repeat)]
-    best = min(runs, key=lambda r: r["cpu"])
-    best["cpu_all"] = [r["cpu"] for r in runs]
-    return best
+    """The run of least CPU (each run measures itself), with every run's under cpu_all."""
+    return best_run(fn, repeat, key="cpu")
 
 
 def settings(quick: bool) -> list[dict]:
@@ -227,7 +225,7 @@ def mujoco_run(mujoco, setting: dict, start: dict, abandon: bool) -> dict:
     ke0 = float(data.energy[1])
     per_second = int(round(1.0 / setting["timestep"]))
     drift = worst_closure = 0.0
-    started = time.process_time()
+    watch = Stopwatch()
     for _ in range(int(T_FOURBAR)):
         mujoco.mj_step(model, data, nstep=per_second)
         mujoco.mj_energyVel(model, data)
@@ -235,7 +233,7 @@ def mujoco_run(mujoco, setting: dict, start: dict, abandon: bool) -> dict:
         worst_closure = max(worst_closure, float(closure(np.cumsum(data.qpos)[None, :])[0]))
         if abandon and not drift <= KE_BOUND:  # NaN counts as failing
             break
-    cpu = time.process_time() - started
+    cpu = watch.cpu
     done = data.time >= T_FOURBAR - 1e-6
     return {"setting": setting, "cpu": cpu, "t_end": float(data.time), "KE0": ke0,
             "ke_drift": drift, "closure": worst_closure,
@@ -273,13 +271,14 @@ def mujoco_label(s: dict) -> str:
 
 # -- part 3: CPU per accepted step ---------------------------------------------------------------
 WORKER = r"""
-import json, sys, time
+import json, sys
 import fmpy
+from benchmarks.timing import Stopwatch
 fmu, t_end, dt, start = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), json.loads(sys.argv[4])
-started = time.process_time()
+watch = Stopwatch()
 def point(t, recorder):
     row = recorder.rows[-1]
-    print(json.dumps([t, time.process_time() - started, int(row[1]), int(row[2])]), flush=True)
+    print(json.dumps([t, watch.cpu, int(row[1]), int(row[2])]), flush=True)
     return True
 fmpy.simulate_fmu(fmu, stop_time=t_end, step_size=dt, output_interval=dt, start_values=start,
                   output=["n_steps", "n_rhs"], step_finished=point)
@@ -292,7 +291,7 @@ def per_step(fmu: str, t_end: float, dt: float, start: dict, wall_limit: float) 
     try:
         done = subprocess.run([sys.executable, "-c", WORKER, fmu, str(t_end), str(dt),
                                json.dumps(start)], capture_output=True, text=True,
-                              timeout=wall_limit)
+                              timeout=wall_limit, cwd=ROOT)  # the root: benchmarks.timing
         text, finished, error = done.stdout, done.returncode == 0, done.stderr.strip()[-300:]
     except subprocess.TimeoutExpired as timeout:
         text = timeout.stdout or ""
@@ -319,10 +318,8 @@ def window(run: dict, t_to: float) -> float | None:
 
 
 def best_slope(fn, repeat=3) -> dict:
-    runs = [fn() for _ in range(repeat)]
-    best = min(runs, key=lambda r: r.get("slope_us", math.inf))
-    best["slope_all_us"] = [r.get("slope_us") for r in runs]
-    return best
+    """The run of least CPU per step, with every run's under slope_us_all."""
+    return best_run(fn, repeat, key="slope_us")
 
 
 def part3(fmus: dict, fourbar_setting: dict, quick: bool) -> dict:
@@ -409,7 +406,7 @@ def main(argv=None):
     parser.add_argument("--rebuild", action="store_true")
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args(argv)
-    wall = time.perf_counter()
+    wall = Stopwatch()
     workdir = Path(tempfile.mkdtemp(prefix="native_speed_"))
     try:
         fmus = {name: (extracted(native_fmu(name, args.rebuild), workdir),
@@ -428,7 +425,7 @@ def main(argv=None):
            "quick": args.quick}
     if "best" in p2:
         res["native_over_mujoco"] = p1["native"]["cpu"] / p2["best"]["cpu"]
-    res["runtime_s"] = time.perf_counter() - wall
+    res["runtime_s"] = wall.wall
 
     lines = table(res)
     print("\n".join(lines))

@@ -1,7 +1,7 @@
 """IFToMM A02 (the N four-bar) at N = 40 for 20 s: cvfmu's native FMU against MuJoCo and
 Pinocchio, side by side in one run.
 
-    .venv/bin/python benchmarks/nfourbar_peers.py [--N 40] [--t-end 20] [--python]
+    .venv/bin/python -m benchmarks.nfourbar_peers [--N 40] [--t-end 20] [--python]
         [--skip-cvfmu] [--skip-mujoco] [--skip-pinocchio] [--no-sweep]
 
 (--skip-*: leave that solver out, to iterate on the others quickly; --no-sweep: Pinocchio's
@@ -14,7 +14,7 @@ benchmark only (`.venv/bin/pip install mujoco pin`); one that is missing is said
    (the peers' sampling: DOP853's steps, about 0.05 s long between flat positions, are cut at
    every communication point) and 0.05 s (the scene's, scenarios/benchmarks/nfourbar.toml);
    CPU of the run (instantiation included), accepted steps, rhs calls; the error of the tip B0
-   against the one-DOF reduction (tests/reference_nfourbar.py) over the grid and at the end,
+   against the one-DOF reduction (tests/references/nfourbar.py) over the grid and at the end,
    the energy drift. With --python also the Python FMU of the same model on the 0.05 s grid.
 2. MuJoCo (RK4, 1 ms, the loops closed by stiff `connect` equalities: solref timeconst 2 ms,
    MuJoCo's safe floor of two time steps, solimp at its ceiling 0.9999): the same mechanism in
@@ -46,16 +46,15 @@ import argparse
 import importlib.util
 import multiprocessing
 import os
-import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
+from benchmarks.timing import Stopwatch
+from tests.references.nfourbar import b0_history
+
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "tests"))
-from reference_nfourbar import b0_history  # noqa: E402
 
 MAKER = ROOT / "models" / "benchmarks" / "nfourbar.py"
 GRID = 0.01
@@ -77,12 +76,12 @@ def maker():
 def _fmu_run(fmu: str, t_end: float, N: int, grid: float, queue) -> None:
     import fmpy
 
-    started = time.process_time()
+    watch = Stopwatch()
     r = fmpy.simulate_fmu(fmu, stop_time=t_end, output_interval=grid,
                           start_values={"integrator": "DOP853", "rtol": 1e-10, "atol": 1e-12,
                                         "method": "reimpose", "project_positions": True},
                           output=["xB0", "yB0", "energy", "n_steps", "n_rhs"])
-    cpu = time.process_time() - started
+    cpu = watch.cpu
     x, y, _, _ = b0_history(r["time"], N)
     error = np.hypot(r["xB0"] - x, r["yB0"] - y)
     queue.put({"cpu": cpu, "t": float(r["time"][-1]), "steps": int(r["n_steps"][-1]),
@@ -103,7 +102,7 @@ def fmu_run(fmu: Path, t_end: float, N: int, grid: float) -> dict:
 
 def build(N: int, dest: Path, native: bool) -> tuple[Path, float]:
     os.environ["CVFMU_CACHE"] = str(dest / "cache")
-    started = time.perf_counter()
+    watch = Stopwatch()
     if native:
         from cvfmu.native.build import build_native_fmu
 
@@ -112,7 +111,7 @@ def build(N: int, dest: Path, native: bool) -> tuple[Path, float]:
         from cvfmu.fmi.build import build_model_fmu
 
         fmu = build_model_fmu(maker()(N), dest)
-    return fmu, time.perf_counter() - started
+    return fmu, watch.wall
 
 
 def mjcf(N: int, timestep: float) -> str:
@@ -151,14 +150,14 @@ def mujoco_run(mujoco, N: int, t_end: float, timestep: float = 1e-3) -> dict:
     every = round(GRID / timestep)
     steps = round(t_end / timestep)
     samples = []
-    started = time.process_time()
+    watch = Stopwatch()
     for k in range(steps + 1):
         if k % every == 0:
             mujoco.mj_kinematics(model, data)
             samples.append((data.time, data.site_xpos[tip][0], data.site_xpos[tip][1]))
         if k < steps:
             mujoco.mj_step(model, data)
-    cpu = time.process_time() - started
+    cpu = watch.cpu
     t, x, y = np.array(samples).T
     xr, yr, _, _ = b0_history(t, N)
     return {"cpu": cpu, "steps": steps, "b0_error": float(np.max(np.hypot(x - xr, y - yr))),
@@ -219,7 +218,7 @@ def pinocchio_run(pin, N: int, t_end: float, scheme: str, h: float, Kp: float = 
     steps = round(t_end / h)
     tip = cranks[0]
     samples = []
-    started = time.process_time()
+    watch = Stopwatch()
     for k in range(steps + 1):
         if k % every == 0:
             pin.forwardKinematics(model, data, q)
@@ -240,7 +239,7 @@ def pinocchio_run(pin, N: int, t_end: float, scheme: str, h: float, Kp: float = 
         else:  # semi-implicit Euler
             v = v + h * acc(q, v)
             q = pin.integrate(model, q, h * v)
-    cpu = time.process_time() - started
+    cpu = watch.cpu
     t, x, y = np.array(samples).T
     xr, yr, _, _ = b0_history(t, N)
     error = float(np.max(np.hypot(x - xr, y - yr)))  # nan once the run has blown up

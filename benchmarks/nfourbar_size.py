@@ -1,6 +1,6 @@
 """What the N four-bar (IFToMM A02) costs against its size N, native and Python FMU, in one run.
 
-    .venv/bin/python benchmarks/nfourbar_size.py [--sizes N ...] [--all] [--python-max N]
+    .venv/bin/python -m benchmarks.nfourbar_size [--sizes N ...] [--all] [--python-max N]
         [--t-end T] [--limit S]
 
 Sizes: by default N = 1 2 5 10 20 40 80 (a few minutes), with --all also 160 and 320 (the
@@ -17,7 +17,7 @@ its CPU time (time.process_time of the worker, instantiation included), accepted
 right-hand-side calls, so CPU per accepted step and per rhs, and the energy drift. The motion
 passes a flat position (cranks horizontal, where the constraint Jacobian loses N ranks) at
 t ~ 0.73 s and again later; the run says which it passed (from the reference of
-tests/reference_nfourbar.py). A run is stopped at --limit seconds of CPU (default 120): the
+tests/references/nfourbar.py). A run is stopped at --limit seconds of CPU (default 120): the
 steps so far are what is measured and "t reached" says how far it got.
 
 The fitted exponent p of cost ~ N^p over N >= 10 (CPU per accepted step, per rhs, build CPU),
@@ -29,17 +29,15 @@ import argparse
 import importlib.util
 import multiprocessing
 import os
-import resource
-import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
+from benchmarks.timing import Stopwatch
+from tests.references.nfourbar import b0_history
+
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "tests"))
-from reference_nfourbar import b0_history  # noqa: E402
 
 MAKER = ROOT / "models" / "benchmarks" / "nfourbar.py"
 DEFAULT = [1, 2, 5, 10, 20, 40, 80]
@@ -53,16 +51,10 @@ def maker():
     return module.nfourbar
 
 
-def _cpu() -> float:
-    own, children = (resource.getrusage(w) for w in (resource.RUSAGE_SELF,
-                                                      resource.RUSAGE_CHILDREN))
-    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
-
-
 def build(N: int, dest: Path, native: bool) -> tuple[Path, float, float]:
     """(the FMU, wall s, CPU s of this process and the compiler's)"""
     os.environ["CVFMU_CACHE"] = str(dest / "cache")
-    started, cpu = time.perf_counter(), _cpu()
+    watch = Stopwatch(children=True)  # the compiler's CPU too
     if native:
         from cvfmu.native.build import build_native_fmu
 
@@ -71,23 +63,23 @@ def build(N: int, dest: Path, native: bool) -> tuple[Path, float, float]:
         from cvfmu.fmi.build import build_model_fmu
 
         fmu = build_model_fmu(maker()(N), dest)
-    return fmu, time.perf_counter() - started, _cpu() - cpu
+    return fmu, watch.wall, watch.cpu
 
 
 def _run(fmu: str, t_end: float, limit: float, queue) -> None:
     import fmpy
 
-    started = time.process_time()
+    watch = Stopwatch()
 
     def step_finished(t, recorder):
-        return time.process_time() - started < limit
+        return watch.cpu < limit
 
     r = fmpy.simulate_fmu(fmu, stop_time=t_end, output_interval=0.01,
                           start_values={"integrator": "DOP853", "rtol": 1e-10, "atol": 1e-12,
                                         "method": "reimpose", "project_positions": True},
                           output=["xB0", "energy", "n_steps", "n_rhs"],
                           step_finished=step_finished)
-    queue.put({"cpu": time.process_time() - started, "t": float(r["time"][-1]),
+    queue.put({"cpu": watch.cpu, "t": float(r["time"][-1]),
                "steps": int(r["n_steps"][-1]), "rhs": int(r["n_rhs"][-1]),
                "energy_drift": float(np.max(np.abs(r["energy"] - r["energy"][0])))})
 

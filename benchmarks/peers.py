@@ -1,7 +1,7 @@
 """What solving the same constrained problem "the usual way" with scipy costs, against
 cvfmu's FMU, at matched accuracy; every number from this one run.
 
-    .venv/bin/python benchmarks/peers.py [--quick] [--verbose] [problem ...]
+    .venv/bin/python -m benchmarks.peers [--quick] [--verbose] [problem ...]
 
 (--quick: every other rtol; --verbose: one line per run; problems by name, default all.)
 
@@ -58,26 +58,26 @@ import json
 import math
 import sys
 import tempfile
-import time
 import warnings
 from pathlib import Path
 from typing import Callable
 
 import fmpy
 import numpy as np
+import scipy.integrate
 from scipy.integrate import solve_ivp
-from scipy.integrate._ivp.ivp import METHODS as SCIPY_METHODS
 
 from cvfmu.engine.methods import as_dense
 from cvfmu.fmi.build import build_model_fmu
 from cvfmu.symbolic import compile_model, load_model_file
 
+from benchmarks.timing import Stopwatch, repeat
+from tests.references import nfourbar as reference_nfourbar
+from tests.references import pendulum as reference_pendulum
+from tests.references import slider_crank as reference_slider_crank
+
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = ROOT / "models"
-sys.path.insert(0, str(ROOT / "tests"))  # the independent references live beside the tests
-import reference_nfourbar  # noqa: E402
-import reference_pendulum  # noqa: E402
-import reference_slider_crank  # noqa: E402
 
 RESULTS = ROOT / "results" / "benchmarks"
 RTOLS = tuple(10.0 ** -k for k in (3, 4.5, 6, 7.5, 9, 10.5, 12))
@@ -135,11 +135,11 @@ def _slider_reference(t):
     return p.position(theta, p.DEFAULTS["r"], p.DEFAULTS["l"])[1][:, None]
 
 
-# the test set's published end values: Andrews' from tests/reference_andrews.py (PSIDE at 1e-14,
+# the test set's published end values: Andrews' from tests/references/andrews.py (PSIDE at 1e-14,
 # good to about 1.5e-9 in beta, Theta), the car axis' 21-digit ones (deTestSet's
 # R/ex_reference.R)
 try:
-    from reference_andrews import TEST_SET_Q as ANDREWS_Q
+    from tests.references.andrews import TEST_SET_Q as ANDREWS_Q
 except ImportError:  # the model and its reference arrive together
     ANDREWS_Q = None
 CARAXIS_P = np.array([0.493455784275402809122e-1, 0.496989460230171153861,
@@ -208,15 +208,10 @@ class Run:
 def best_of(run_once):
     """(result, best CPU) of repeated calls: five below 0.1 s (the fastest runs are the
     noisiest), three below REPEAT_BELOW, else one."""
-    best, out = math.inf, None
-    for attempt in range(5):
-        start = time.process_time()
-        out = run_once()
-        best = min(best, time.process_time() - start)
-        if best > REPEAT_BELOW or getattr(out, "failed", False) or (
-                attempt >= 2 and best > 0.1):
-            break
-    return out, best
+    runs = repeat(run_once, times=5, until=lambda runs: (
+        runs.best > REPEAT_BELOW or getattr(runs.result, "failed", False)
+        or (len(runs.cpu) >= 3 and runs.best > 0.1)))
+    return runs.result, runs.best
 
 
 class History:
@@ -271,11 +266,11 @@ def run_peer(mech, problem: Problem, method: str, baumgarte: bool, rtol: float) 
     a = BAUMGARTE_FACTOR * problem.omega
     q0, u0 = start_state(mech)
     calls = [0]
-    started = time.process_time()
+    watch = Stopwatch()
 
     def rhs(t, y):
         calls[0] += 1
-        if calls[0] % 1000 == 0 and time.process_time() - started > RUN_LIMIT:
+        if calls[0] % 1000 == 0 and watch.cpu > RUN_LIMIT:
             raise GaveUp(f"gave up after {RUN_LIMIT:.0f} s CPU at t = {t:.6g} s")
         q, u = y[:nq], y[nq:]
         qdot, M, f, G, gamma = mech.dynamics(t, q, u, w)
@@ -293,7 +288,7 @@ def run_peer(mech, problem: Problem, method: str, baumgarte: bool, rtol: float) 
 
     accepted = [0]
 
-    class Counting(SCIPY_METHODS[method]):  # solve_ivp does not report accepted steps
+    class Counting(getattr(scipy.integrate, method)):  # solve_ivp does not report accepted steps
         def _step_impl(self):
             ok, message = super()._step_impl()
             accepted[0] += ok
@@ -502,7 +497,7 @@ def main(argv):
     verbose = "--verbose" in argv
     log = print if verbose else (lambda *_: None)
     RESULTS.mkdir(parents=True, exist_ok=True)
-    wall = time.perf_counter()
+    wall = Stopwatch()
     all_runs, summary = [], {"settings": {
         "rtols": list(rtols), "atol": "rtol * 1e-2", "targets": list(TARGETS),
         "baumgarte": f"alpha = beta = {BAUMGARTE_FACTOR:g} * omega (critically damped)",
@@ -511,7 +506,7 @@ def main(argv):
     with tempfile.TemporaryDirectory(prefix="cvfmu_peers_") as tmp:
         chosen = [a for a in argv if not a.startswith("--")]
         for problem in (p for p in PROBLEMS if not chosen or p.name in chosen):
-            started = time.perf_counter()
+            problem_watch = Stopwatch()
             runs = sweep(problem, Path(tmp), rtols, log)
             if isinstance(runs, str):
                 print(f"{problem.name}: {runs}")
@@ -519,7 +514,7 @@ def main(argv):
                 continue
             table = ratios(problem, runs)
             report(problem, runs, table)
-            print(f"   ({time.perf_counter() - started:.0f} s)", flush=True)
+            print(f"   ({problem_watch.wall:.0f} s)", flush=True)
             all_runs += runs
             summary["problems"][problem.name] = {
                 "title": problem.title, "error": problem.error_text,
@@ -530,7 +525,7 @@ def main(argv):
         writer.writeheader()
         for r in all_runs:
             writer.writerow(dataclasses.asdict(r))
-    summary["wall_time_s"] = time.perf_counter() - wall
+    summary["wall_time_s"] = wall.wall
     (RESULTS / "peers.json").write_text(json.dumps(finite(summary), indent=1) + "\n")
     print(f"wrote {RESULTS.relative_to(ROOT)}/peers.csv and peers.json "
           f"({summary['wall_time_s']:.0f} s)")

@@ -2,7 +2,7 @@
 the N four-bar (IFToMM A02), and 2 s of its motion; the four-bar (models/fourbar.py, dense) for
 comparison.
 
-    .venv/bin/python benchmarks/python_sparse.py [N ...]     (default 9 20 40)
+    .venv/bin/python -m benchmarks.python_sparse [N ...]     (default 9 20 40)
 
 Per N: CPU per rhs (Method.rhs of reimpose, at the start), per post_step (the imposition
 with position projection) and the 2 s run of the benchmark (DOP853, rtol 1e-10, atol 1e-12,
@@ -19,14 +19,14 @@ from __future__ import annotations
 
 import importlib.util
 import sys
-import time
-import timeit
 from pathlib import Path
 
 import numpy as np
 
 from cvfmu.engine.simulation import Simulation
 from cvfmu.symbolic import compile_model, load_model_file
+
+from benchmarks.timing import repeat
 
 ROOT = Path(__file__).resolve().parent.parent
 MAKER = ROOT / "models" / "benchmarks" / "nfourbar.py"
@@ -42,7 +42,7 @@ def maker():
 
 
 def per_call(f, number):
-    return min(timeit.repeat(f, timer=time.process_time, number=number, repeat=5)) / number
+    return repeat(f, times=5, number=number).best
 
 
 def measure(cls, label, t_end=2.0, run=True):

@@ -1,6 +1,6 @@
 """The ratios of issue "what accuracy costs in time", each measured in this one run.
 
-    .venv/bin/cvfmu build && .venv/bin/python benchmarks/ratios.py
+    .venv/bin/cvfmu build && .venv/bin/python -m benchmarks.ratios
 
 1. reimpose against none, CPU per accepted step (the paper: "no impact on run time"; aim 1.10);
 2. the FMU driven by fmpy against a direct library call, 0.01 s communication step (aim 1.25);
@@ -14,13 +14,14 @@ read the ratios of one run, not absolute times across runs.
 from __future__ import annotations
 
 import itertools
-import time
 from pathlib import Path
 
 import fmpy
 import numpy as np
 
 import cvfmu
+
+from benchmarks.timing import repeat, timed
 
 FMUS = Path(__file__).resolve().parent.parent / "fmus"
 SCENES = {"fourbar": ("FourBar", 100.0, {}), "tricycle": ("Tricycle", 120.0,
@@ -29,9 +30,9 @@ SCENES = {"fourbar": ("FourBar", 100.0, {}), "tricycle": ("Tricycle", 120.0,
 
 
 def cpu(fn):
-    start = time.process_time()
-    out = fn()
-    return out, time.process_time() - start
+    """(what fn() returns, its CPU seconds)"""
+    out, watch = timed(fn)
+    return out, watch.cpu
 
 
 def per_step_ratio():
@@ -39,12 +40,9 @@ def per_step_ratio():
     for name, (_, t_end, params) in SCENES.items():
         per_step = {}
         for method in ("none", "reimpose"):
-            best = np.inf
-            for _ in range(3):
-                r, t = cpu(lambda: cvfmu.simulate(name, t_end, method=method, parameters=params,
-                                                  output_interval=t_end, outputs=["n_steps"]))
-                best = min(best, t / r.info["n_steps"])
-            per_step[method] = best
+            runs = repeat(lambda: cvfmu.simulate(name, t_end, method=method, parameters=params,
+                                                 output_interval=t_end, outputs=["n_steps"]))
+            per_step[method] = runs.best / runs.result.info["n_steps"]  # the same steps each
         print(f"   {name:9} none {per_step['none'] * 1e6:7.1f} us/step  reimpose "
               f"{per_step['reimpose'] * 1e6:7.1f} us/step  ratio "
               f"{per_step['reimpose'] / per_step['none']:.3f}")
@@ -55,13 +53,11 @@ def fmu_overhead():
     for name, (model, t_end, params) in SCENES.items():
         t_end = min(t_end, 20.0)
         outputs = ["u1", "n_steps"] if name != "beam" else ["x", "n_steps"]
-        lib = min(cpu(lambda: cvfmu.simulate(name, t_end, parameters=params,
-                                             output_interval=0.01, outputs=outputs))[1]
-                  for _ in range(3))
-        fmu = min(cpu(lambda: fmpy.simulate_fmu(
+        lib = repeat(lambda: cvfmu.simulate(name, t_end, parameters=params,
+                                            output_interval=0.01, outputs=outputs)).best
+        fmu = repeat(lambda: fmpy.simulate_fmu(
             str(FMUS / f"{model}.fmu"), stop_time=t_end, output_interval=0.01,
-            start_values={**params, "outputs": " ".join(outputs)}, output=outputs))[1]
-            for _ in range(3))
+            start_values={**params, "outputs": " ".join(outputs)}, output=outputs)).best
         print(f"   {name:9} library {lib:6.2f} s  fmpy {fmu:6.2f} s  ratio {fmu / lib:.3f}")
 
 

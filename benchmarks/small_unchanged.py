@@ -1,7 +1,7 @@
 """Small systems unchanged by the sparse path: the FMUs of this code against those of a base
 revision (the code before the sparse path, e08eb19 by default), built and run side by side.
 
-    .venv/bin/python benchmarks/small_unchanged.py [--base REV] [--pairs 7]
+    .venv/bin/python -m benchmarks.small_unchanged [--base REV] [--pairs 7]
 
 Each version's FMUs are built by that version's own `cvfmu build` (its src/ on PYTHONPATH,
 an empty derivation cache each) from the model files of this checkout:
@@ -14,16 +14,16 @@ an empty derivation cache each) from the model files of this checkout:
    * the N four-bar (models/benchmarks/nfourbar.py) at N = 2 and 5, 3 s through the first
      flat position (DOP853, rtol 1e-10, atol 1e-12, reimpose, project_positions): native and
      Python FMUs; and the difference of each from the one-DOF reduction
-     (tests/reference_nfourbar.py);
+     (tests/references/nfourbar.py);
    * Bricard's mechanism with its redundant row (models/benchmarks/bricard.py, 2 s, its
      defaults): native and Python;
    * the benchmark bicycle's lean and steer eigenvalues at 5 m/s, measured from perturbations
      of the Python FMU as tests/test_bicycle.py measures them.
 2. Cost: the paper's four-bar over 1000 s with the setting of benchmarks/native_speed.py
    (DOP853, rtol 1e-9, atol 1e-11, project_positions, 10 s communication step), native and
-   Python FMU, the two versions run in turn (A B A B ...) in fresh processes, CPU of each run
-   (process time of the worker: instantiation and simulation); the ratio this / base is the
-   median of the pairs (the issue's bound: 1.05).
+   Python FMU, the two versions run in turn (A B, B A, ...: benchmarks.timing.side_by_side)
+   in fresh processes, CPU of each run (process time of the worker: instantiation and
+   simulation); the ratio this / base is the median of the pairs (the issue's bound: 1.05).
 
 Process times on a shared machine: read the ratios of one run.
 """
@@ -32,7 +32,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import statistics
 import subprocess
 import sys
 import tarfile
@@ -40,6 +39,8 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+
+from benchmarks.timing import side_by_side
 
 ROOT = Path(__file__).resolve().parent.parent
 PYTHON = sys.executable
@@ -106,10 +107,10 @@ def difference(a: dict, b: dict) -> float:
 
 
 def answers(base: dict, this: dict) -> list[tuple[str, float, str]]:
-    sys.path.insert(0, str(ROOT / "tests"))
     import fmpy
-    import reference_nfourbar
-    from test_bicycle import measured_modes
+
+    from tests.references import nfourbar as reference_nfourbar
+    from tests.test_bicycle import measured_modes
 
     rows = []
     for kind in ("python", "native"):
@@ -140,26 +141,23 @@ def answers(base: dict, this: dict) -> list[tuple[str, float, str]]:
 
 def timed_run(fmu: Path) -> float:
     """CPU seconds of the four-bar's 1000 s in a fresh process."""
-    code = ("import time, fmpy, json, sys\n"
-            "t = time.process_time()\n"
+    code = ("import fmpy, json\n"
+            "from benchmarks.timing import Stopwatch\n"
+            "watch = Stopwatch()\n"
             f"fmpy.simulate_fmu({str(fmu)!r}, stop_time=1000.0, output_interval=10.0, "
             f"start_values={FOURBAR_1000!r}, output=['q1', 'KE'])\n"
-            "print(json.dumps(time.process_time() - t))\n")
-    out = subprocess.run([PYTHON, "-c", code], capture_output=True, text=True, check=True)
+            "print(json.dumps(watch.cpu))\n")
+    out = subprocess.run([PYTHON, "-c", code], capture_output=True, text=True, check=True,
+                         cwd=ROOT)  # the root: benchmarks.timing
     return float(out.stdout.strip().splitlines()[-1])
 
 
 def cost(base: dict, this: dict, pairs: int) -> list[tuple[str, float, float, float]]:
     rows = []
     for key in ("native FourBar", "python FourBar"):
-        ratios, a_times, b_times = [], [], []
-        for _ in range(pairs):
-            b_time, a_time = timed_run(base[key]), timed_run(this[key])
-            ratios.append(a_time / b_time)
-            a_times.append(a_time)
-            b_times.append(b_time)
-        rows.append((key, statistics.median(a_times), statistics.median(b_times),
-                     statistics.median(ratios)))
+        runs = side_by_side(lambda: timed_run(this[key]), lambda: timed_run(base[key]), pairs,
+                            reported=True)
+        rows.append((key, runs.a.median, runs.b.median, runs.ratio))
     return rows
 
 

@@ -1,7 +1,7 @@
 """Per-step cost breakdown of each mechanism: right-hand side, projection, integrator
 bookkeeping, FMU call overhead, as times per accepted step and ratios measured in one run.
 
-    .venv/bin/python benchmarks/step_cost.py [--repeat N]
+    .venv/bin/python -m benchmarks.step_cost [--repeat N]
 
 Machines here are shared and noisy: compare the ratios printed by one run, not absolute
 times across runs.
@@ -9,24 +9,20 @@ times across runs.
 from __future__ import annotations
 
 import argparse
-import time
-
 
 import cvfmu
 from cvfmu.mechanisms import mechanism_class
 from cvfmu.engine.simulation import Simulation
 
+from benchmarks.timing import repeat
+
 SCENES = {"fourbar": dict(t_end=200.0), "tricycle": dict(t_end=120.0),
           "beam": dict(t_end=1.0, parameters={"n_modes": 6})}
 
 
-def best_of(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return min(times)
+def best_of(fn, times):
+    """The least wall time of ``times`` calls (the ratios of one run are read)."""
+    return repeat(fn, times).best_wall
 
 
 def breakdown(name, repeat, t_end, parameters=None):

@@ -1,6 +1,6 @@
 """What symbolic models cost: derivation, cached rebuilds, instantiation, right-hand sides.
 
-    .venv/bin/python benchmarks/symbolic_models.py
+    .venv/bin/python -m benchmarks.symbolic_models
 
 1. per model file in models/: `cvfmu build` with an empty cache (derive and generate), then
    the same build again from the cache (no derivation): their difference is the derivation;
@@ -17,13 +17,13 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
-import timeit
 from pathlib import Path
 
 import fmpy
 import numpy as np
 from fmpy.fmi2 import FMU2Slave
+
+from benchmarks.timing import Runs, Stopwatch, repeat
 
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = sorted((ROOT / "models").glob("*.py"))
@@ -33,13 +33,10 @@ def build_times(dest: Path, cache: Path) -> dict[str, tuple[float, float]]:
     env = {**os.environ, "CVFMU_CACHE": str(cache)}
     times = {}
     for model in MODELS:
-        runs = []
-        for _ in range(2):  # first: empty cache; second: from the cache
-            start = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", str(model), "--dest",
-                            str(dest)], check=True, env=env, capture_output=True)
-            runs.append(time.perf_counter() - start)
-        times[model.stem] = tuple(runs)
+        runs = repeat(lambda: subprocess.run(  # first: empty cache; second: from the cache
+            [sys.executable, "-m", "cvfmu.cli", "build", str(model), "--dest", str(dest)],
+            check=True, env=env, capture_output=True), times=2, children=True)
+        times[model.stem] = tuple(runs.wall)
     return times
 
 
@@ -47,19 +44,19 @@ def instantiation_time(fmu: Path, repeats: int = 5) -> tuple[float, float]:
     """(the first instantiation in this process, the best of the next ``repeats``)."""
     md = fmpy.read_model_description(str(fmu))
     folder = fmpy.extract(str(fmu))
-    times = []
+    runs = Runs()
     for _ in range(1 + repeats):
-        start = time.perf_counter()
-        slave = FMU2Slave(guid=md.guid, unzipDirectory=folder,
-                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName="i")
-        slave.instantiate()
-        slave.setupExperiment(startTime=0.0)
-        slave.enterInitializationMode()
-        slave.exitInitializationMode()
-        times.append(time.perf_counter() - start)
+        with Stopwatch() as watch:
+            slave = FMU2Slave(guid=md.guid, unzipDirectory=folder,
+                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName="i")
+            slave.instantiate()
+            slave.setupExperiment(startTime=0.0)
+            slave.enterInitializationMode()
+            slave.exitInitializationMode()
+        runs.add(watch.cpu, watch.wall)
         slave.terminate()
         slave.freeInstance()
-    return times[0], min(times[1:])
+    return runs.wall[0], min(runs.wall[1:])
 
 
 def rhs_times() -> dict[str, tuple[float, float]]:
@@ -74,9 +71,8 @@ def rhs_times() -> dict[str, tuple[float, float]]:
         method = make_method("reimpose", mech)
         w = mech.input_start()
         n = 20000
-        rhs = min(timeit.repeat(lambda: method.rhs(0.0, y, w), number=n, repeat=3)) / n
-        dyn = min(timeit.repeat(lambda: mech.dynamics(0.0, y[:3], y[3:], w), number=n,
-                                repeat=3)) / n
+        rhs = repeat(lambda: method.rhs(0.0, y, w), times=3, number=n).best_wall
+        dyn = repeat(lambda: mech.dynamics(0.0, y[:3], y[3:], w), times=3, number=n).best_wall
         out[label] = (rhs, dyn)
     return out
 

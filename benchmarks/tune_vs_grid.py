@@ -9,7 +9,7 @@ time of each, which is noisy), and the runs each needed. With `--cost cpu` the t
 the grid both cost CPU time as the median of `--repeats` runs of each point (every grid
 point run that often). Writes results/tune_vs_grid/<scene>.json and prints a Markdown table.
 
-    python benchmarks/tune_vs_grid.py [SCENE.toml ...] [--fmus DIR] [--results DIR]
+    python -m benchmarks.tune_vs_grid [SCENE.toml ...] [--fmus DIR] [--results DIR]
         [--workers N] [--cost rhs|cpu] [--repeats N]
 """
 from __future__ import annotations
@@ -25,6 +25,8 @@ import statistics
 import numpy as np
 
 from cvfmu.scenes import study, tune
+
+from benchmarks.timing import Runs
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -45,10 +47,10 @@ def grid(path, results: Path, fmu_dir, workers, repeats: int = 1) -> tuple[list[
         done = pool.run(rows)
         again = pool.run(copies) if copies else []
     for k, r in enumerate(done):
-        times = [r["cpu_time"]] + [a["cpu_time"] for a in again[k * (repeats - 1):
-                                                                (k + 1) * (repeats - 1)]]
-        r["cpu_time"] = statistics.median(times)
-        r["cpu_spread"] = (max(times) - min(times)) / r["cpu_time"] if r["cpu_time"] else 0
+        runs = Runs(cpu=[r["cpu_time"]] + [a["cpu_time"] for a in again[k * (repeats - 1):
+                                                                       (k + 1) * (repeats - 1)]])
+        r["cpu_time"] = runs.median  # each run's CPU as the study runner measured it
+        r["cpu_spread"] = (max(runs.cpu) - runs.best) / r["cpu_time"] if r["cpu_time"] else 0
     return done, space["targets"]
 
 

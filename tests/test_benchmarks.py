@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
-import reference_andrews as andrews
-import reference_caraxis
+from tests.references import andrews
+from tests.references import caraxis as reference_caraxis
 from cvfmu.fmi.build import build_model_fmu
 
 ROOT = Path(__file__).resolve().parent.parent

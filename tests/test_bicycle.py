@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
-import reference_bicycle as ref
+from tests.references import bicycle as ref
 
 ROOT = Path(__file__).resolve().parent.parent
 LEAN_STEER = ["roll", "steer", "roll_rate", "steer_rate"]

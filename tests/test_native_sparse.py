@@ -2,7 +2,7 @@
 runtimes read, and the native FMU's sparse path, on IFToMM A02 (the N four-bar).
 
 The oracles: sympy's own dense Jacobians (the derivation), the pattern of A02 counted by hand
-(the structure), the one-DOF hand reduction of tests/reference_nfourbar.py and the energy
+(the structure), the one-DOF hand reduction of tests/references/nfourbar.py and the energy
 (the FMUs); the sparse native FMU against the Python FMU of the same model (which takes the
 sparse path too, engine/sparse_metric.py: the same algorithm) to a stated tolerance.
 """
@@ -17,7 +17,7 @@ import pytest
 import sympy as sm
 from fmpy import simulate_fmu
 
-import reference_nfourbar
+from tests.references import nfourbar as reference_nfourbar
 from cvfmu.symbolic.structure import SPARSE_MIN_SPEEDS, factor_size, structure
 
 MAKER = Path(__file__).resolve().parent.parent / "models" / "benchmarks" / "nfourbar.py"

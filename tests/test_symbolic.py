@@ -14,8 +14,8 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 import cvfmu
-import reference_rolling_disk as disk_reference
-import reference_slider_crank as crank_reference
+from tests.references import rolling_disk as disk_reference
+from tests.references import slider_crank as crank_reference
 from cvfmu.mechanisms import FourBar, Tricycle
 from cvfmu.engine.simulation import make_parameters
 from cvfmu.symbolic import Model, ModelError, Output, Parameter, compile_model, load_model_file
@@ -290,7 +290,7 @@ def test_the_iftomm_pendulum_meets_its_closed_form_and_holds_its_energy(model_fm
     """IFToMM A01 through fmpy for 100 s (42 periods; the benchmark's 2000 s is a scene of
     `make bench`): the position within the high-precision class (1e-3) of the elliptic-function
     closed form, the energy to the tolerance's level."""
-    import reference_pendulum
+    from tests.references import pendulum as reference_pendulum
 
     r = simulate_fmu(str(model_fmus["Pendulum"]), stop_time=100.0, output_interval=0.1,
                      start_values={"integrator": "DOP853", "rtol": 1e-10, "atol": 1e-12},
@@ -368,7 +368,7 @@ def test_the_n_four_bar_stays_on_its_branch_through_every_flat_position(tmp_path
     every flat position (G loses N ranks at once there). With position projection B0 follows
     the hand reduction of the parallelogram branch; the speeds alone cannot choose the branch:
     the run leaves it (or fails) and the FMU warns once, naming the N ranks lost."""
-    import reference_nfourbar
+    from tests.references import nfourbar as reference_nfourbar
 
     maker = MODELS / "benchmarks" / "nfourbar.py"
     model_file = tmp_path / "nfourbar_2.py"
