@@ -184,7 +184,7 @@ class Simulation:
         q, u = self._start_values(start, options.consistent_start)
         self.t = float(t0)
         self.y = self.method.initial_state(q, u)
-        self.h = 0.0  # the integrator's next step size; 0 lets it choose
+        self.h = 0.0  # the integrator's next step (LSODA's: its last); 0 lets it choose
         self.n_steps = 0
         self.n_rhs = 0
         self.max_abs_V = 0.0  # largest |V_k| after any accepted step (not the start's)
