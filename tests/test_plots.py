@@ -5,7 +5,7 @@ import re
 import numpy as np
 import pytest
 
-from cvfmu.scenes import plots
+from cvfmu.scenes import plots, study_figure
 
 UNIT = re.compile(r"\[[^\]]+\]")
 UNITS = {"q1": "rad", "x": "m", "u1": "m/s", "V2": "m/s", "V3": "rad/s", "KE": "J",
@@ -124,7 +124,7 @@ def test_work_precision_points_carry_their_rtol_and_axes_their_units():
     labels = {"max_abs_V": "largest constraint violation\nmax |V_k| [rad/s]",
               "reference_error": "largest error against the reference\nmax |x - x_ref| [rad]",
               "err_KE": "error of KE\nmax |KE/KE(0) - 1| [-]"}
-    fig = plots.work_precision_figure(study_rows(), "demo", labels)
+    fig = study_figure.work_precision_figure(study_rows(), "demo", labels)
     axes = visible_axes(fig)
     assert [ax.get_xlabel() for ax in axes[:3]] == list(labels.values())
     assert axes[3].get_xlabel() == "mixed significant correct digits\nmescd [-]"
@@ -199,7 +199,7 @@ def test_units_and_study_labels_come_from_the_model_description(fmus):
     assert units["max_abs_V"] == "m/s or rad/s"
     row = {"fmu": str(fmus["FourBar"]), "compare": ["q1", "u1"],
            "invariants": {"f1": 0.6, "KE": "initial"}}
-    labels = plots.study_axis_labels(row)
+    labels = study_figure.study_axis_labels(row)
     assert labels["max_abs_V"].endswith("[rad/s]")
     assert labels["reference_error"].endswith("[rad or rad/s]")
     assert labels["err_f1"].endswith("max |f1 - 0.6| [m]")
@@ -283,7 +283,7 @@ def test_a_studys_baumgarte_without_gains_is_said_to_be_none():
     for r in rows:
         if r["method"] == "none":   # drawn as if it were a zero-gain Baumgarte
             r.update(method="baumgarte", note="zero gains = none")
-    fig = plots.work_precision_figure(rows, "demo")
+    fig = study_figure.work_precision_figure(rows, "demo")
     legend = [t.get_text() for t in fig.legends[0].get_texts()]
     assert "baumgarte / DOP853 (zero gains = none)" in legend
     assert "reimpose / DOP853" in legend

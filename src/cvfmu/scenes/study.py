@@ -470,7 +470,7 @@ def table_rows(rows: list[Mapping]) -> list[dict]:
 
 
 def write_outputs(rows: list[dict], out: Path, name: str) -> None:
-    from . import plots
+    from . import study_figure
 
     flat = table_rows(rows)
     columns = list(dict.fromkeys(k for e in flat for k in e))
@@ -485,8 +485,9 @@ def write_outputs(rows: list[dict], out: Path, name: str) -> None:
     for e in flat:
         lines.append("| " + " | ".join(_cell(e.get(c, "")) for c in columns) + " |")
     (out / "study.md").write_text("\n".join(lines) + "\n")
-    plots.work_precision_plot(flat, out / "work_precision.png", title=name,
-                              labels=plots.study_axis_labels(rows[0]) if rows else None)
+    study_figure.work_precision_plot(
+        flat, out / "work_precision.png", title=name,
+        labels=study_figure.study_axis_labels(rows[0]) if rows else None)
 
 
 def _cell(x) -> str:

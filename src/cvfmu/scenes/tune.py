@@ -354,10 +354,10 @@ def write_outputs(searches: list[Search], summary: dict, targets, out: Path) -> 
 
 
 def _labels(searches) -> dict | None:
-    from . import plots
+    from . import study_figure
 
     rows = [r for f in searches for r in f.tried.values()]
-    return plots.study_axis_labels(rows[0]) if rows else None
+    return study_figure.study_axis_labels(rows[0]) if rows else None
 
 
 def describe(summary: dict) -> list[str]:

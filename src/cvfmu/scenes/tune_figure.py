@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from . import plots
+from . import plots, study_figure
 
 plt = plots.plt
 COST_LABELS = {"rhs": "cost: right-hand-side evaluations [-]", "cpu": "cost: CPU time [s]"}
@@ -27,13 +27,13 @@ def tune_figure(flat: list[dict], summary: dict, targets, labels: dict | None = 
                            == (method, integrator) and e["status"] == "ok"),
                           key=lambda e: -e["rtol"])
             x = [_drawable(e[measure], log_x) for e in rows]
-            colour = plots.METHOD_COLOURS.get(method, f"C{4 + methods.index(method)}")
-            marker = plots.INTEGRATOR_MARKERS[integrators.index(integrator)
-                                              % len(plots.INTEGRATOR_MARKERS)]
+            colour = study_figure.METHOD_COLOURS.get(method, f"C{4 + methods.index(method)}")
+            marker = study_figure.INTEGRATOR_MARKERS[integrators.index(integrator)
+                                              % len(study_figure.INTEGRATOR_MARKERS)]
             ax.plot(x, [e[cost] for e in rows], marker=marker, color=colour, ms=4, lw=1,
                     label=f"{method} / {integrator}")
             for e, xi in zip(rows, x):
-                ax.annotate(f"{e['rtol']:.2g}", (xi, e[cost]), fontsize=plots.RTOL_FONTSIZE,
+                ax.annotate(f"{e['rtol']:.2g}", (xi, e[cost]), fontsize=study_figure.RTOL_FONTSIZE,
                             xytext=(2, 2), textcoords="offset points")
         for t in targets:
             if t.measure == measure:
