@@ -13,76 +13,6 @@
 #define POSITION_TOL 1e-14
 #define MAX_NEWTON 20
 
-cvfmu_status cvfmu_metric_of(cvfmu_sim *s, const double *M, const double *G, int rows)
-{
-    if (cvfmu_metric_factor(&s->metric, M, G, rows) == CVFMU_OK)
-        return CVFMU_OK;
-    cvfmu_set_error(s, "mass matrix M is not positive definite");
-    return CVFMU_ERROR;
-}
-
-/* -- the two paths: dense (M, G, metric) or sparse (their nonzeros, sparse_metric) */
-
-static void evaluate_mass(cvfmu_sim *s, double t, const double *q)
-{
-    if (s->sparse)
-        s->model->mass_values(t, q, s->w, s->p, s->sparse_metric.Mx);
-    else
-        s->model->mass_matrix(t, q, s->w, s->p, s->M);
-}
-
-/* G and g at q (G's nonzeros on the sparse path) */
-static void evaluate_constraints(cvfmu_sim *s, double t, const double *q)
-{
-    if (s->sparse)
-        s->model->constraint_values(t, q, s->w, s->p, s->sparse_metric.Gx, s->g);
-    else
-        s->model->constraints(t, q, s->w, s->p, s->G, s->g);
-}
-
-/* out = G x (m rows) */
-static void G_times(cvfmu_sim *s, const double *x, double *out)
-{
-    if (s->sparse)
-        cvfmu_sparse_G_times(&s->sparse_metric, s->m, x, out);
-    else
-        cvfmu_matvec(s->m, s->n, s->G, x, out);
-}
-
-/* the metric of the evaluated M and the first `rows` rows of G (dense: of G_dense); on the
- * sparse path the accelerations (`cluster`) leave all nearly dependent rows out together,
- * the impositions no more rows than they must (a row left out keeps its residual) */
-static cvfmu_status factor(cvfmu_sim *s, const double *G_dense, int rows, int cluster)
-{
-    if (!s->sparse)
-        return cvfmu_metric_of(s, s->M, G_dense, rows);
-    if (cvfmu_sparse_factor(&s->sparse_metric, rows, cluster) == CVFMU_OK)
-        return CVFMU_OK;
-    cvfmu_set_error(s, "mass matrix M is not positive definite");
-    return CVFMU_ERROR;
-}
-
-static void correction(cvfmu_sim *s, const double *r, double *out)
-{
-    if (s->sparse)
-        cvfmu_sparse_correction(&s->sparse_metric, r, out);
-    else
-        cvfmu_metric_correction(&s->metric, r, out);
-}
-
-static void solve(cvfmu_sim *s, const double *f, double *out)
-{
-    if (s->sparse)
-        cvfmu_sparse_solve(&s->sparse_metric, f, out);
-    else
-        cvfmu_metric_solve(&s->metric, f, out);
-}
-
-static int lost_rank(const cvfmu_sim *s)
-{
-    return s->sparse ? s->sparse_metric.lost_rank : s->metric.lost_rank;
-}
-
 /* -- Method.rhs */
 
 cvfmu_status cvfmu_method_rhs(cvfmu_sim *s, double t, const double *y, double *out)
@@ -90,28 +20,30 @@ cvfmu_status cvfmu_method_rhs(cvfmu_sim *s, double t, const double *y, double *o
     const cvfmu_model *md = s->model;
     int nq = s->nq, n = s->n, m = s->m;
     const double *q = y, *u = y + nq;
+    const cvfmu_metric_ops *path = s->path;
     md->qdot(t, q, u, s->w, s->p, s->qdot);
-    evaluate_mass(s, t, q);
+    path->evaluate_mass(s, t, q);
     md->forces(t, q, u, s->w, s->p, s->on, s->f);
     if (m) {
-        evaluate_constraints(s, t, q);
+        path->evaluate_constraints(s, t, q);
         md->gamma(t, q, u, s->w, s->p, s->gamma);
     }
     const double *target = s->method->acceleration_target(s, u, y);
-    if (factor(s, s->G, m, 1) != CVFMU_OK)
+    /* the nearly dependent rows leave the accelerations together (cluster) */
+    if (path->factor(s, m, 1) != CVFMU_OK)
         return CVFMU_ERROR;
     /* constrained accelerations (constrained_accelerations) with one refinement pass */
-    solve(s, s->f, s->accel_free);
-    G_times(s, s->accel_free, s->accel_residual);
+    path->solve(s, s->f, s->accel_free);
+    path->G_times(s, s->accel_free, s->accel_residual);
     for (int i = 0; i < m; ++i)
         s->accel_residual[i] = target[i] - s->accel_residual[i];
-    correction(s, s->accel_residual, s->accel_correction);
+    path->correction(s, s->accel_residual, s->accel_correction);
     for (int i = 0; i < n; ++i)
         s->accel[i] = s->accel_free[i] + s->accel_correction[i];
-    G_times(s, s->accel, s->accel_residual);
+    path->G_times(s, s->accel, s->accel_residual);
     for (int i = 0; i < m; ++i)
         s->accel_residual[i] = target[i] - s->accel_residual[i];
-    correction(s, s->accel_residual, s->accel_correction);
+    path->correction(s, s->accel_residual, s->accel_correction);
     for (int i = 0; i < nq; ++i)
         out[i] = s->qdot[i];
     for (int i = 0; i < n; ++i)
@@ -149,7 +81,7 @@ static void baumgarte_configure(cvfmu_sim *s, const cvfmu_options *o)
 static const double *baumgarte_target(cvfmu_sim *s, const double *u, const double *y)
 {
     int m = s->m, own = s->nq + s->n;
-    G_times(s, u, s->Gu);
+    s->path->G_times(s, u, s->Gu);
     for (int i = 0; i < m; ++i) {
         s->target[i] = s->gamma[i] - 2.0 * s->alpha[i] * (s->Gu[i] - s->g[i]);
         if (s->n_own)
@@ -161,7 +93,7 @@ static const double *baumgarte_target(cvfmu_sim *s, const double *u, const doubl
 /* (int V)' = G u - g */
 static void baumgarte_own_rate(cvfmu_sim *s, const double *u, double *rate)
 {
-    G_times(s, u, s->Gu);
+    s->path->G_times(s, u, s->Gu);
     for (int i = 0; i < s->m; ++i)
         rate[i] = s->Gu[i] - s->g[i];
 }
@@ -198,86 +130,27 @@ static void rank_note(cvfmu_sim *s, double t, int lost, int rows, int first)
     cvfmu_add_note(s, text);
 }
 
-/* Newton with the metric frozen at the step's end: q <- q - A M^-1 G_h^T (G_h M^-1
+/* Newton with the metric and A frozen at the step's end: q <- q - A M^-1 G_h^T (G_h M^-1
  * G_h^T)^+ Phi, G_h = Phi_q A, to max|Phi| <= tol (Reimpose.project_coordinates) */
-static cvfmu_status project_coordinates_sparse(cvfmu_sim *s, double t, double *q);
-
 static cvfmu_status project_coordinates(cvfmu_sim *s, double t, double *q)
 {
-    if (s->sparse)
-        return project_coordinates_sparse(s, t, q);
-    const cvfmu_model *md = s->model;
-    int nq = s->nq, n = s->n, nh = s->nh;
-    md->mass_matrix(t, q, s->w, s->p, s->M);
-    int have_A = md->speed_map != NULL;
-    if (have_A)
-        md->speed_map(t, q, s->w, s->p, s->A_map);
+    const cvfmu_metric_ops *path = s->path;
+    int nh = s->nh;
+    path->evaluate_mass(s, t, q);
+    path->evaluate_speed_map(s, t, q);
     for (int it = 0; it < MAX_NEWTON; ++it) {
-        md->holonomic(t, q, s->w, s->p, s->Phi, s->Phi_q);
+        path->evaluate_holonomic(s, t, q);
         if (cvfmu_max_abs(s->Phi, nh) <= POSITION_TOL)
             return CVFMU_OK;
-        const double *G_h = s->Phi_q;
-        if (have_A) {
-            for (int i = 0; i < nh; ++i)
-                for (int j = 0; j < n; ++j) {
-                    double acc = 0.0;
-                    for (int k = 0; k < nq; ++k)  /* dgemm: fused, in order */
-                        acc = fma(s->Phi_q[i * nq + k], s->A_map[k * n + j], acc);
-                    s->G_holo[i * n + j] = acc;
-                }
-            G_h = s->G_holo;
-        }
-        if (cvfmu_metric_of(s, s->M, G_h, nh) != CVFMU_OK)
+        path->holonomic_rows(s, t, q);
+        if (path->factor(s, nh, 0) != CVFMU_OK)
             return CVFMU_ERROR;
-        cvfmu_metric_correction(&s->metric, s->Phi, s->position_correction);
-        if (have_A) {
-            cvfmu_matvec(nq, n, s->A_map, s->position_correction, s->q_correction);
-            for (int i = 0; i < nq; ++i)
-                q[i] = q[i] - s->q_correction[i];
-        } else {
-            for (int i = 0; i < nq; ++i)
-                q[i] = q[i] - s->position_correction[i];
-        }
+        path->correction(s, s->Phi, s->position_correction);
+        path->move_coordinates(s, s->position_correction, q);
     }
-    md->holonomic(t, q, s->w, s->p, s->Phi, s->Phi_q);
+    path->evaluate_holonomic(s, t, q);
     double worst = cvfmu_max_abs(s->Phi, nh);
-    if (worst <= 100 * POSITION_TOL)
-        return CVFMU_OK;
-    cvfmu_set_error(s, "position projection did not converge: max|Phi| = %.3e after %d Newton "
-                    "steps", worst, MAX_NEWTON);
-    return CVFMU_ERROR;
-}
-
-/* the same Newton on the sparse path: G_h = Phi_q A is the holonomic rows of G (the
- * derivation's), here at each iterate, with M and A frozen at the step's end */
-static cvfmu_status project_coordinates_sparse(cvfmu_sim *s, double t, double *q)
-{
-    const cvfmu_model *md = s->model;
-    cvfmu_sparse_metric *sm = &s->sparse_metric;
-    int nq = s->nq, nh = s->nh;
-    md->mass_values(t, q, s->w, s->p, sm->Mx);
-    md->speed_map_values(t, q, s->w, s->p, s->A_values);
-    for (int it = 0; it < MAX_NEWTON; ++it) {
-        md->residual_values(t, q, s->w, s->p, s->Phi);
-        if (cvfmu_max_abs(s->Phi, nh) <= POSITION_TOL)
-            return CVFMU_OK;
-        md->constraint_values(t, q, s->w, s->p, sm->Gx, s->g);
-        if (factor(s, NULL, nh, 0) != CVFMU_OK)
-            return CVFMU_ERROR;
-        cvfmu_sparse_correction(sm, s->Phi, s->position_correction);
-        for (int i = 0; i < nq; ++i) {  /* q -= A dx */
-            double acc = 0.0;
-            for (int p = md->A_rowptr[i]; p < md->A_rowptr[i + 1]; ++p)
-                acc = fma(s->A_values[p], s->position_correction[md->A_cols[p]], acc);
-            q[i] = q[i] - acc;
-        }
-    }
-    md->residual_values(t, q, s->w, s->p, s->Phi);
-    double worst = cvfmu_max_abs(s->Phi, nh);
-    /* Newton stalls at the rounding of Phi, which grows with the coordinates (a chain of
-     * tens of metres) and, at a singular position, with the rows left out */
-    double size = cvfmu_max_abs(q, nq);
-    if (worst <= 100 * POSITION_TOL * (size > 1.0 ? size : 1.0))
+    if (worst <= 100 * POSITION_TOL * path->rounding_scale(s, q))
         return CVFMU_OK;
     cvfmu_set_error(s, "position projection did not converge: max|Phi| = %.3e after %d Newton "
                     "steps", worst, MAX_NEWTON);
@@ -288,10 +161,10 @@ static cvfmu_status project_coordinates_sparse(cvfmu_sim *s, double t, double *q
 static void impose_pass(cvfmu_sim *s, const double *u_from)
 {
     int m = s->m, n = s->n;
-    G_times(s, u_from, s->speed_residual);
+    s->path->G_times(s, u_from, s->speed_residual);
     for (int i = 0; i < m; ++i)
         s->speed_residual[i] -= s->g[i];
-    correction(s, s->speed_residual, s->speed_correction);
+    s->path->correction(s, s->speed_residual, s->speed_correction);
     for (int i = 0; i < n; ++i)
         s->u_imposed[i] = u_from[i] - s->speed_correction[i];
 }
@@ -305,20 +178,17 @@ static cvfmu_status reimpose_post_step(cvfmu_sim *s, double t, const double *y, 
     memcpy(q, y, sizeof(double) * (size_t)nq);
     if (s->project && project_coordinates(s, t, q) != CVFMU_OK)
         return CVFMU_ERROR;
+    const cvfmu_metric_ops *path = s->path;
     if (m)
-        evaluate_constraints(s, t, q);
-    evaluate_mass(s, t, q);
-    if (factor(s, s->G, m, 0) != CVFMU_OK)
+        path->evaluate_constraints(s, t, q);
+    path->evaluate_mass(s, t, q);
+    /* no more rows left out than must be (a row left out keeps its residual) */
+    if (path->factor(s, m, 0) != CVFMU_OK)
         return CVFMU_ERROR;
     impose_pass(s, u);
     impose_pass(s, u1);
     if (s->watch_rank) {
-        int first = s->rank_lost_before < 0, lost = lost_rank(s);
-        if (s->sparse && lost > 0) {  /* the directions lost are those the accelerations
-                                        * leave out: the rows nearly dependent, together */
-            cvfmu_sparse_factor(&s->sparse_metric, m, 1);
-            lost = lost_rank(s);
-        }
+        int first = s->rank_lost_before < 0, lost = path->lost_rank(s);
         if (lost > (first ? 0 : s->rank_lost_before))
             rank_note(s, t, lost, m, first);
         if (first)
@@ -327,19 +197,11 @@ static cvfmu_status reimpose_post_step(cvfmu_sim *s, double t, const double *y, 
             s->watch_rank = 0;
     }
     /* KE(u) - KE(u+) as 1/2 (u - u+)^T M (u + u+): no cancellation of large terms */
-    for (int i = 0; i < n; ++i)
+    for (int i = 0; i < n; ++i) {
         s->half_jump[i] = 0.5 * (u[i] - u1[i]);
-    double e = 0.0;
-    for (int i = 0; s->sparse && i < n; ++i)
         s->accel[i] = u[i] + u1[i];  /* accel: free between two rhs, a work array here */
-    if (s->sparse)
-        e = cvfmu_sparse_M_form(&s->sparse_metric, s->half_jump, s->accel);
-    for (int j = 0; !s->sparse && j < n; ++j) {
-        double acc = 0.0;
-        for (int i = 0; i < n; ++i)
-            acc += s->half_jump[i] * s->M[i * n + j];
-        e += acc * (u[j] + u1[j]);
     }
+    double e = path->M_form(s, s->half_jump, s->accel);
     s->energy_change = e;
     memcpy(out, q, sizeof(double) * (size_t)nq);
     memcpy(out + nq, u1, sizeof(double) * (size_t)n);

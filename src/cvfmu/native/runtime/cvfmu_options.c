@@ -115,7 +115,6 @@ static size_t buffers(cvfmu_sim *s, buffer *b)
     BUFFER(A_map, nq * n);
     BUFFER(Phi, nh);
     BUFFER(Phi_q, nh * nq);
-    BUFFER(G_holo, nh * n);
     BUFFER(position_correction, n);
     BUFFER(q_correction, nq);
     BUFFER(newton_q, nq);
@@ -144,12 +143,8 @@ void cvfmu_sim_free(cvfmu_sim *s)
     free(s->G_dep_piv);
     free(s->newton_piv);
     cvfmu_rk_free(&s->rk);
-    cvfmu_metric_free(&s->metric);
-    if (s->sparse) {
-        cvfmu_sparse_free(&s->sparse_metric);
-        cvfmu_sparse_free(&s->sparse_violation);
-        free(s->A_values);
-    }
+    if (s->path)
+        s->path->free(s);
     free(s);
 }
 
@@ -204,24 +199,14 @@ cvfmu_sim *cvfmu_sim_new(const cvfmu_model *model, const cvfmu_options *o, char 
         *b[i].field = calloc(b[i].count ? b[i].count : 1, sizeof(double));
         fail |= !*b[i].field;
     }
-    int mm = s->m > s->nh ? s->m : s->nh;
     s->on = calloc(s->ne ? (size_t)s->ne : 1, sizeof(int));
     s->G_dep_piv = calloc(s->m ? (size_t)s->m : 1, sizeof(int));
     s->newton_piv = calloc(s->nh ? (size_t)s->nh : 1, sizeof(int));
     fail |= !s->on || !s->G_dep_piv || !s->newton_piv;
     fail |= cvfmu_rk_alloc(&s->rk, s->tableau, s->ny, s->rtol, s->atol, cvfmu_sim_rhs,
                            cvfmu_sim_post_step, s) != CVFMU_OK;
-    fail |= cvfmu_metric_alloc(&s->metric, s->n, mm) != CVFMU_OK;
-    if (model->sparse) {
-        s->sparse = 1;
-        fail |= cvfmu_sparse_alloc(&s->sparse_metric, model->metric_pattern) != CVFMU_OK;
-        fail |= cvfmu_sparse_alloc(&s->sparse_violation, model->violation_pattern) != CVFMU_OK;
-        int nnz_A = model->A_rowptr[model->nq];
-        s->A_values = calloc(nnz_A ? (size_t)nnz_A : 1, sizeof(double));
-        fail |= !s->A_values;
-        for (int i = 0; !fail && i < s->m; ++i)  /* the identity, as the violation's metric */
-            s->sparse_violation.Mx[i] = 1.0;
-    }
+    s->path = cvfmu_metric_path_of(model);  /* dense or sparse, once */
+    fail |= s->path->alloc(s) != CVFMU_OK;
     if (fail) {
         cvfmu_sim_free(s);
         if (err && errlen)

@@ -11,7 +11,9 @@
  *
  * The implementation is in rooms that mirror the Python package: cvfmu_messages.c (error
  * texts, Python's float repr), cvfmu_options.c (the options' check and the allocation),
- * cvfmu_metric.c (the mass metric), cvfmu_methods.c (none, reimpose, baumgarte: a table
+ * cvfmu_paths.c (the dense and the sparse path of the mass metric, chosen once: a table of
+ * operations over cvfmu_metric.c, the dense metric, and cvfmu_sparse.c, the sparse one),
+ * cvfmu_methods.c (none, reimpose, baumgarte: a table
  * of operations), cvfmu_rk.c (the Runge-Kutta engine, driven by the data of
  * cvfmu_tableaux.h), cvfmu_violation.c (V of Eq. 13), cvfmu_start.c (the consistent start
  * and the check of M), cvfmu_sim.c (the life cycle: init, advance_to, inputs, queries) and

@@ -35,6 +35,54 @@ typedef struct cvfmu_method_ops {
 /* the operations of a method (enum cvfmu_method), or NULL */
 const cvfmu_method_ops *cvfmu_method_of(int method);
 
+/* The mass metric's path, chosen once at instantiation from the model's structure
+ * (cvfmu_model.sparse, decided when the model is printed): dense (M and G as matrices, the
+ * metric of cvfmu_metric.h) or sparse (their nonzeros, the metric of cvfmu_sparse.h). Each
+ * operation reads and writes the sim's buffers of its path; the methods, the violation and
+ * the start reach M and G only through this table. */
+typedef struct cvfmu_metric_ops {
+    const char *name;
+    /* the path's work arrays (cvfmu_sim_new), and their release (NULL-safe) */
+    cvfmu_status (*alloc)(cvfmu_sim *s);
+    void (*free)(cvfmu_sim *s);
+    /* the model's M, and its G and g, at (t, q), held for the operations below */
+    void (*evaluate_mass)(cvfmu_sim *s, double t, const double *q);
+    void (*evaluate_constraints)(cvfmu_sim *s, double t, const double *q);
+    /* MassMetric of the evaluated M and the first `rows` rows of the evaluated G, or the
+     * sim's error "mass matrix M is not positive definite". Sparse: where a row is lost,
+     * `cluster` leaves every nearly dependent row out together (the accelerations); without
+     * it no more rows than must (the impositions: a row left out keeps its residual) */
+    cvfmu_status (*factor)(cvfmu_sim *s, int rows, int cluster);
+    /* out = M^-1 f; out = M^-1 G^T (G M^-1 G^T)^+ r over the rows factored */
+    void (*solve)(cvfmu_sim *s, const double *f, double *out);
+    void (*correction)(cvfmu_sim *s, const double *r, double *out);
+    /* out = G x (m rows); x^T M y */
+    void (*G_times)(cvfmu_sim *s, const double *x, double *out);
+    double (*M_form)(cvfmu_sim *s, const double *x, const double *y);
+    /* the directions of the constraints the last factorization lost (sparse: counted as the
+     * accelerations count them, the nearly dependent rows together) */
+    int (*lost_rank)(cvfmu_sim *s);
+    /* the position projection's Newton: A at q (held); Phi at q into s->Phi; G_h = Phi_q A
+     * as the first nh rows of G, at the q of the last evaluate_holonomic; q -= A dx; and the
+     * scale Phi's rounding grows with (its stopping test) */
+    void (*evaluate_speed_map)(cvfmu_sim *s, double t, const double *q);
+    void (*evaluate_holonomic)(cvfmu_sim *s, double t, const double *q);
+    void (*holonomic_rows)(cvfmu_sim *s, double t, const double *q);
+    void (*move_coordinates)(cvfmu_sim *s, const double *dx, double *q);
+    double (*rounding_scale)(const cvfmu_sim *s, const double *q);
+    /* V = G_D^-1 (G u - g) and the residual G u - g (cvfmu_violation.c) */
+    void (*violation)(cvfmu_sim *s, double t, const double *q, const double *u, double *V,
+                      double *residual);
+    /* u_D solved from G u = g at q; CVFMU_ERROR (no message) where G_D is singular
+     * (cvfmu_start.c) */
+    cvfmu_status (*dependent_speeds)(cvfmu_sim *s, const double *q, double *u);
+    /* the eigenvalues of the (finite, symmetric) M, ascending, into eig (cvfmu_start.c) */
+    void (*mass_eigenvalues)(cvfmu_sim *s, const double *M, double *eig);
+} cvfmu_metric_ops;
+
+/* the path of a model's structure (cvfmu_paths.c) */
+const cvfmu_metric_ops *cvfmu_metric_path_of(const cvfmu_model *model);
+
 struct cvfmu_sim {
     const cvfmu_model *model;
     int nq, n, m, nh, nw, np, ne, nout;
@@ -73,11 +121,9 @@ struct cvfmu_sim {
     int watch_rank, rank_lost_before; /* -1: not stepped yet */
     double energy_change;
 
-    cvfmu_metric metric;     /* the mass metric of the configuration at hand */
-    int sparse;              /* the model's sparse path (cvfmu_model.sparse): then the hot
-                              * path (rhs, imposition, projection) uses sparse_metric, its
-                              * nonzeros, not M, G and metric */
-    cvfmu_sparse_metric sparse_metric;
+    const cvfmu_metric_ops *path;  /* dense or sparse, from the model's structure */
+    cvfmu_metric metric;     /* dense path: the mass metric of the configuration at hand */
+    cvfmu_sparse_metric sparse_metric;     /* sparse path: of M and G, on their nonzeros */
     cvfmu_sparse_metric sparse_violation;  /* of the identity and G_D: V = G_D^-1 r */
     double *A_values;        /* nnz(A): the nonzeros of A (sparse path) */
 
@@ -106,7 +152,6 @@ struct cvfmu_sim {
     /* the position projection (Reimpose.project_coordinates) */
     double *A_map;           /* nq x n: q' = A u + b */
     double *Phi, *Phi_q;     /* nh; nh x nq */
-    double *G_holo;          /* nh x n: Phi_q A */
     double *position_correction;  /* n: the metric's correction for Phi */
     double *q_correction;    /* nq: A times it */
     /* the consistent start */
@@ -141,13 +186,16 @@ int cvfmu_options_problem(const cvfmu_model *model, const cvfmu_options *o, char
 /* -- cvfmu_methods.c */
 /* Method.rhs: f(t, y) of the second approach with the sim's method (counts nothing) */
 cvfmu_status cvfmu_method_rhs(cvfmu_sim *s, double t, const double *y, double *out);
-/* the metric of (M, G) or the sim's error "mass matrix M is not positive definite" */
-cvfmu_status cvfmu_metric_of(cvfmu_sim *s, const double *M, const double *G, int rows);
 
 /* -- cvfmu_violation.c */
 /* V = G_D^-1 (G u - g) (m), least squares where G_D is (nearly) singular; residual (m) */
 void cvfmu_violation_and_residual(cvfmu_sim *s, double t, const double *q, const double *u,
                                   double *V, double *residual);
+/* the two paths' ways (cvfmu_metric_ops.violation) */
+void cvfmu_violation_dense(cvfmu_sim *s, double t, const double *q, const double *u,
+                           double *V, double *residual);
+void cvfmu_violation_sparse(cvfmu_sim *s, double t, const double *q, const double *u,
+                            double *V, double *residual);
 
 /* -- cvfmu_sim.c: Simulation._rhs and Simulation._post_step, for the engine */
 cvfmu_status cvfmu_sim_rhs(void *sim, double t, const double *y, double *ydot);
@@ -159,5 +207,10 @@ cvfmu_status cvfmu_sim_post_step(void *sim, double t, const double *y, double *o
 cvfmu_status cvfmu_consistent_start(cvfmu_sim *s, double *q, double *u);
 /* GeneratedMechanism.check_start: M at q finite, symmetric and positive definite */
 cvfmu_status cvfmu_check_start(cvfmu_sim *s, const double *q);
+/* the two paths' ways (cvfmu_metric_ops.dependent_speeds and .mass_eigenvalues) */
+cvfmu_status cvfmu_dependent_speeds_dense(cvfmu_sim *s, const double *q, double *u);
+cvfmu_status cvfmu_dependent_speeds_sparse(cvfmu_sim *s, const double *q, double *u);
+void cvfmu_mass_eigenvalues_dense(cvfmu_sim *s, const double *M, double *eig);
+void cvfmu_mass_eigenvalues_blocks(cvfmu_sim *s, const double *M, double *eig);
 
 #endif

@@ -107,7 +107,7 @@ static cvfmu_status dependent_speeds_singular(cvfmu_sim *s)
  * metric of (identity, G_D), whose factorization also says whether G_D has full rank (no
  * pivot of G_D G_D^T below CVFMU_RANK_CUTOFF^2 of the largest: a rank test on G_D's
  * conditioning, where the dense path asks numpy's matrix_rank) */
-static cvfmu_status solve_dependent_speeds_sparse(cvfmu_sim *s, const double *q, double *u)
+cvfmu_status cvfmu_dependent_speeds_sparse(cvfmu_sim *s, const double *q, double *u)
 {
     const cvfmu_model *md = s->model;
     int m = s->m;
@@ -117,7 +117,7 @@ static cvfmu_status solve_dependent_speeds_sparse(cvfmu_sim *s, const double *q,
         sv->Gx[p] = s->sparse_metric.Gx[md->violation_G[p]];
     cvfmu_sparse_factor(sv, m, 0);
     if (sv->lost_rank)
-        return dependent_speeds_singular(s);
+        return CVFMU_ERROR;
     cvfmu_sparse_G_times(&s->sparse_metric, m, u, s->u_dep);
     for (int i = 0; i < m; ++i)
         s->speed_residual[i] = s->g[i] - s->u_dep[i];
@@ -128,10 +128,8 @@ static cvfmu_status solve_dependent_speeds_sparse(cvfmu_sim *s, const double *q,
 }
 
 /* u_D = G_D^-1 (g - G_I u_I), where G_D has full rank (numpy's matrix_rank) */
-static cvfmu_status solve_dependent_speeds(cvfmu_sim *s, const double *q, double *u)
+cvfmu_status cvfmu_dependent_speeds_dense(cvfmu_sim *s, const double *q, double *u)
 {
-    if (s->sparse)
-        return solve_dependent_speeds_sparse(s, q, u);
     const cvfmu_model *md = s->model;
     int n = s->n, m = s->m;
     const int *du = md->dependent_speeds;
@@ -147,7 +145,7 @@ static cvfmu_status solve_dependent_speeds(cvfmu_sim *s, const double *q, double
     for (int j = 0; j < m; ++j)
         rank += sv[j] > tol;
     if (rank != m)
-        return dependent_speeds_singular(s);
+        return CVFMU_ERROR;
     double *u_dep = s->u_dep;
     for (int i = 0; i < m; ++i) {
         double acc = 0.0;
@@ -173,9 +171,46 @@ cvfmu_status cvfmu_consistent_start(cvfmu_sim *s, double *q, double *u)
     const cvfmu_model *md = s->model;
     if (s->nh && md->dependent_coordinates && close_coordinates(s, q) != CVFMU_OK)
         return CVFMU_ERROR;
-    if (s->m && md->dependent_speeds && solve_dependent_speeds(s, q, u) != CVFMU_OK)
-        return CVFMU_ERROR;
+    if (s->m && md->dependent_speeds && s->path->dependent_speeds(s, q, u) != CVFMU_OK)
+        return dependent_speeds_singular(s);
     return CVFMU_OK;
+}
+
+void cvfmu_mass_eigenvalues_dense(cvfmu_sim *s, const double *M, double *eig)
+{
+    cvfmu_sym_eigenvalues(s->n, M, eig, s->eigen_work);
+}
+
+/* M's blocks one by one, then sorted ascending; the whole M where a block is not much
+ * smaller than M */
+void cvfmu_mass_eigenvalues_blocks(cvfmu_sim *s, const double *M, double *eig)
+{
+    const cvfmu_pattern *pt = s->model->metric_pattern;
+    int n = s->n, biggest = 0;
+    for (int b = 0; b < pt->n_blocks; ++b)
+        if (pt->block_ptr[b + 1] - pt->block_ptr[b] > biggest)
+            biggest = pt->block_ptr[b + 1] - pt->block_ptr[b];
+    if (2 * biggest * biggest > n * n) {
+        cvfmu_sym_eigenvalues(n, M, eig, s->eigen_work);
+        return;
+    }
+    int filled = 0;
+    for (int b = 0; b < pt->n_blocks; ++b) {
+        int first = pt->block_ptr[b], size = pt->block_ptr[b + 1] - first;
+        double *block = s->eigen_work + n * n - size * size;  /* past what eig uses */
+        for (int i = 0; i < size; ++i)
+            for (int j = 0; j < size; ++j)
+                block[i * size + j] = M[pt->block_coords[first + i] * n
+                                        + pt->block_coords[first + j]];
+        cvfmu_sym_eigenvalues(size, block, eig + filled, s->eigen_work);
+        filled += size;
+    }
+    for (int i = 1; i < n; ++i)  /* insertion sort: blocks are small, n once */
+        for (int k = i; k > 0 && eig[k - 1] > eig[k]; --k) {
+            double tmp = eig[k];
+            eig[k] = eig[k - 1];
+            eig[k - 1] = tmp;
+        }
 }
 
 cvfmu_status cvfmu_check_start(cvfmu_sim *s, const double *q)
@@ -197,32 +232,7 @@ cvfmu_status cvfmu_check_start(cvfmu_sim *s, const double *q)
         return CVFMU_ERROR;
     }
     double *eig = s->mass_eigenvalues;
-    const cvfmu_pattern *pt = s->sparse ? s->model->metric_pattern : NULL;
-    int biggest = 0;
-    for (int b = 0; pt && b < pt->n_blocks; ++b)
-        if (pt->block_ptr[b + 1] - pt->block_ptr[b] > biggest)
-            biggest = pt->block_ptr[b + 1] - pt->block_ptr[b];
-    if (pt && 2 * biggest * biggest <= n * n) {  /* M's blocks one by one, then ascending */
-        int filled = 0;
-        for (int b = 0; b < pt->n_blocks; ++b) {
-            int first = pt->block_ptr[b], size = pt->block_ptr[b + 1] - first;
-            double *block = s->eigen_work + n * n - size * size;  /* past what eig uses */
-            for (int i = 0; i < size; ++i)
-                for (int j = 0; j < size; ++j)
-                    block[i * size + j] = M[pt->block_coords[first + i] * n
-                                            + pt->block_coords[first + j]];
-            cvfmu_sym_eigenvalues(size, block, eig + filled, s->eigen_work);
-            filled += size;
-        }
-        for (int i = 1; i < n; ++i)  /* insertion sort: blocks are small, n once */
-            for (int k = i; k > 0 && eig[k - 1] > eig[k]; --k) {
-                double tmp = eig[k];
-                eig[k] = eig[k - 1];
-                eig[k - 1] = tmp;
-            }
-    } else {
-        cvfmu_sym_eigenvalues(n, M, eig, s->eigen_work);
-    }
+    s->path->mass_eigenvalues(s, M, eig);
     double top = n ? eig[n - 1] : 0.0;
     if (!(n == 0 || eig[0] > 1e-12 * (top > DBL_EPSILON ? top : DBL_EPSILON))) {
         char list[CVFMU_ERROR_LEN / 2] = "";

@@ -7,27 +7,36 @@
 #include "cvfmu_sim_internal.h"
 #include "cvfmu_vector.h"
 
-/* V = G_D^-1 (G u - g), or its minimum-norm least-squares value where G_D is (nearly)
- * singular */
 void cvfmu_violation_and_residual(cvfmu_sim *s, double t, const double *q, const double *u,
                                   double *V, double *residual)
 {
+    if (s->m)
+        s->path->violation(s, t, q, u, V, residual);
+}
+
+/* V = G_D^T (G_D G_D^T)^-1 r on G's nonzeros: G_D^-1 r, or its minimum-norm value where G_D
+ * loses rank */
+void cvfmu_violation_sparse(cvfmu_sim *s, double t, const double *q, const double *u,
+                            double *V, double *residual)
+{
+    int m = s->m;
+    cvfmu_sparse_metric *sv = &s->sparse_violation;
+    s->model->constraint_values(t, q, s->w, s->p, s->sparse_metric.Gx, s->g);
+    cvfmu_sparse_G_times(&s->sparse_metric, m, u, residual);
+    for (int i = 0; i < m; ++i)
+        residual[i] -= s->g[i];
+    for (int p = 0; p < sv->nnz_G; ++p)
+        sv->Gx[p] = s->sparse_metric.Gx[s->model->violation_G[p]];
+    cvfmu_sparse_factor(sv, m, 0);
+    cvfmu_sparse_correction(sv, residual, V);
+}
+
+/* V = G_D^-1 (G u - g), or its minimum-norm least-squares value where G_D is (nearly)
+ * singular */
+void cvfmu_violation_dense(cvfmu_sim *s, double t, const double *q, const double *u,
+                           double *V, double *residual)
+{
     int n = s->n, m = s->m;
-    if (!m)
-        return;
-    if (s->sparse) {  /* V = G_D^T (G_D G_D^T)^-1 r on G's nonzeros: G_D^-1 r, or its
-                       * minimum-norm value where G_D loses rank */
-        cvfmu_sparse_metric *sv = &s->sparse_violation;
-        s->model->constraint_values(t, q, s->w, s->p, s->sparse_metric.Gx, s->g);
-        cvfmu_sparse_G_times(&s->sparse_metric, m, u, residual);
-        for (int i = 0; i < m; ++i)
-            residual[i] -= s->g[i];
-        for (int p = 0; p < sv->nnz_G; ++p)
-            sv->Gx[p] = s->sparse_metric.Gx[s->model->violation_G[p]];
-        cvfmu_sparse_factor(sv, m, 0);
-        cvfmu_sparse_correction(sv, residual, V);
-        return;
-    }
     const int *dep = s->model->dependent_speeds;
     s->model->constraints(t, q, s->w, s->p, s->G, s->g);
     cvfmu_matvec(m, n, s->G, u, residual);
