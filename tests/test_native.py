@@ -148,7 +148,7 @@ def test_the_native_fmu_has_the_python_fmus_variables_and_no_python(native, fmus
         "cvfmu_fmi2.c", "cvfmu_fmi2_states.c", "cvfmu_fmi2_values.c", "cvfmu_linalg.c",
         "cvfmu_messages.c", "cvfmu_methods.c",
         "cvfmu_metric.c", "cvfmu_options.c", "cvfmu_paths.c", "cvfmu_rk.c", "cvfmu_saved_state.c",
-        "cvfmu_sim.c", "cvfmu_sparse.c", "cvfmu_start.c", "cvfmu_violation.c", "model.c",
+        "cvfmu_sim.c", "cvfmu_sparse.c", "cvfmu_sparse_setup.c", "cvfmu_start.c", "cvfmu_violation.c", "model.c",
         "fmu_table.c"}
 
 

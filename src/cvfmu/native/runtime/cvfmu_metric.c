@@ -5,37 +5,40 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "cvfmu_carve.h"
 #include "cvfmu_linalg.h"
 #include "cvfmu_vector.h"
 
+/* every work array, for n speeds and up to max_rows rows */
+static void metric_layout(void *target, const void *sizes, cvfmu_carver *c)
+{
+    cvfmu_metric *mt = target;
+    size_t n = (size_t)mt->n, rows = (size_t)mt->max_rows;
+    (void)sizes;
+    CVFMU_TAKE(c, mt->R, n * n);
+    CVFMU_TAKE(c, mt->X, n * rows);
+    CVFMU_TAKE(c, mt->W, rows * rows);
+    CVFMU_TAKE(c, mt->W_chol, rows * rows);
+    CVFMU_TAKE(c, mt->gain_t, rows * n);
+    CVFMU_TAKE(c, mt->gain, n * rows);
+    CVFMU_TAKE(c, mt->B_t, rows * n);
+    CVFMU_TAKE(c, mt->z, n);
+    CVFMU_TAKE(c, mt->lstsq_work, n * rows + rows * rows + rows);  /* lstsq_minnorm(rows, n) */
+}
+
 cvfmu_status cvfmu_metric_alloc(cvfmu_metric *mt, int n, int max_rows)
 {
-    size_t nn = (size_t)n, rr = (size_t)max_rows;
     memset(mt, 0, sizeof *mt);
     mt->n = n;
     mt->max_rows = max_rows;
-    double **ptr[] = {&mt->R, &mt->X, &mt->W, &mt->W_chol, &mt->gain_t, &mt->gain, &mt->B_t,
-                      &mt->z, &mt->lstsq_work};
-    size_t count[] = {nn * nn, nn * rr, rr * rr, rr * rr, rr * nn, nn * rr, rr * nn, nn,
-                      /* cvfmu_lstsq_minnorm(rows, n): n rows + rows rows + rows */
-                      nn * rr + rr * rr + rr};
-    cvfmu_status status = CVFMU_OK;
-    for (size_t i = 0; i < sizeof ptr / sizeof ptr[0]; ++i) {
-        *ptr[i] = calloc(count[i] ? count[i] : 1, sizeof(double));
-        if (!*ptr[i])
-            status = CVFMU_ERROR;
-    }
-    return status;
+    mt->block = cvfmu_alloc_layout(metric_layout, mt, NULL);
+    return mt->block ? CVFMU_OK : CVFMU_ERROR;
 }
 
 void cvfmu_metric_free(cvfmu_metric *mt)
 {
-    double **ptr[] = {&mt->R, &mt->X, &mt->W, &mt->W_chol, &mt->gain_t, &mt->gain, &mt->B_t,
-                      &mt->z, &mt->lstsq_work};
-    for (size_t i = 0; i < sizeof ptr / sizeof ptr[0]; ++i) {
-        free(*ptr[i]);
-        *ptr[i] = NULL;
-    }
+    free(mt->block);
+    memset(mt, 0, sizeof *mt);
 }
 
 cvfmu_status cvfmu_metric_factor(cvfmu_metric *mt, const double *M, const double *G, int rows)

@@ -27,6 +27,7 @@ typedef struct cvfmu_metric {
     int rows;
     int has_gain;        /* W was well conditioned: the gain is used */
     int lost_rank;       /* rows - the rank the last least-squares correction found */
+    void *block;         /* the one allocation the arrays above are carved from */
 } cvfmu_metric;
 
 /* work arrays for n speeds and up to max_rows constraint rows; CVFMU_ERROR: no memory */

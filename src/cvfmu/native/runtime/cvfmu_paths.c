@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "cvfmu_carve.h"
 #include "cvfmu_sim_internal.h"
 #include "cvfmu_vector.h"
 
@@ -134,15 +135,20 @@ static const cvfmu_metric_ops DENSE = {
 
 /* -- sparse: the nonzeros of M and G (in sparse_metric) and of A (A_values) */
 
+static void speed_map_layout(void *target, const void *sizes, cvfmu_carver *c)
+{
+    cvfmu_sim *s = target;
+    (void)sizes;
+    CVFMU_TAKE(c, s->A_values, s->model->A_rowptr[s->model->nq]);  /* nnz(A) */
+}
+
 static cvfmu_status sparse_alloc(cvfmu_sim *s)
 {
     const cvfmu_model *md = s->model;
     if (cvfmu_sparse_alloc(&s->sparse_metric, md->metric_pattern) != CVFMU_OK
         || cvfmu_sparse_alloc(&s->sparse_violation, md->violation_pattern) != CVFMU_OK)
         return CVFMU_ERROR;
-    int nnz_A = md->A_rowptr[md->nq];
-    s->A_values = calloc(nnz_A ? (size_t)nnz_A : 1, sizeof(double));
-    if (!s->A_values)
+    if (!cvfmu_alloc_layout(speed_map_layout, s, NULL))
         return CVFMU_ERROR;
     for (int i = 0; i < s->m; ++i)  /* the identity, as the violation's metric */
         s->sparse_violation.Mx[i] = 1.0;

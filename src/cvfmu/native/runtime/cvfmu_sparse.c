@@ -1,17 +1,12 @@
-/* The sparse mass metric (cvfmu_sparse.h). */
+/* The sparse mass metric (cvfmu_sparse.h): its numeric part, per configuration (the symbolic
+ * set-up is cvfmu_sparse_setup.c). */
 #include "cvfmu_sparse.h"
 
 #include <math.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include "cvfmu_linalg.h"
 #include "cvfmu_metric.h"
-
-static void *zeroed(size_t count, size_t size)
-{
-    return calloc(count ? count : 1, size);
-}
 
 /* R^T x = b and R x = b in place for one small block (R upper triangular, size x size):
  * inline, since most blocks of a body have one to six coordinates */
@@ -65,229 +60,6 @@ static inline int chol(int size, double *a)
             a[j * size + i] = 0.0;
     }
     return 1;
-}
-
-/* the size of block b */
-static inline int block_size(const cvfmu_pattern *md, int b)
-{
-    return md->block_ptr[b + 1] - md->block_ptr[b];
-}
-
-cvfmu_status cvfmu_sparse_alloc(cvfmu_sparse_metric *sm, const cvfmu_pattern *md)
-{
-    memset(sm, 0, sizeof *sm);
-    sm->pt = md;
-    int n = md->n, m = md->m, nb = md->n_blocks;
-    sm->n = n;
-    sm->m = m;
-    sm->nnz_M = md->M_rowptr[n];
-    sm->nnz_G = md->G_rowptr[m];
-    int *block_of = zeroed((size_t)n, sizeof(int));
-    sm->pos_of = zeroed((size_t)n, sizeof(int));
-    sm->Rb_off = zeroed((size_t)nb + 1, sizeof(int));
-    sm->M_slot = zeroed((size_t)sm->nnz_M, sizeof(int));
-    sm->Bp = zeroed((size_t)m + 1, sizeof(int));
-    sm->Bseg_p = zeroed((size_t)m + 1, sizeof(int));
-    sm->G_slot = zeroed((size_t)sm->nnz_G, sizeof(int));
-    sm->flag = zeroed((size_t)(m > nb ? m : nb), sizeof(int));
-    if (!block_of || !sm->pos_of || !sm->Rb_off || !sm->M_slot || !sm->Bp || !sm->Bseg_p
-        || !sm->G_slot || !sm->flag) {
-        free(block_of);
-        return CVFMU_ERROR;
-    }
-    for (int b = 0; b < nb; ++b) {
-        int size = block_size(md, b);
-        sm->Rb_off[b + 1] = sm->Rb_off[b] + size * size;
-        for (int k = md->block_ptr[b]; k < md->block_ptr[b + 1]; ++k) {
-            block_of[md->block_coords[k]] = b;
-            sm->pos_of[md->block_coords[k]] = k;
-        }
-    }
-    for (int i = 0; i < n; ++i)  /* M(i, j) at row-major (i, j) of its block */
-        for (int p = md->M_rowptr[i]; p < md->M_rowptr[i + 1]; ++p) {
-            int j = md->M_cols[p], b = block_of[i], base = md->block_ptr[b];
-            sm->M_slot[p] = sm->Rb_off[b] + (sm->pos_of[i] - base) * block_size(md, b)
-                            + (sm->pos_of[j] - base);
-        }
-    /* the blocks of each row of G: a bucket per row, marked by flag */
-    for (int b = 0; b < nb; ++b)
-        sm->flag[b] = -1;
-    int segments = 0;
-    for (int j = 0; j < m; ++j)
-        for (int p = md->G_rowptr[j]; p < md->G_rowptr[j + 1]; ++p) {
-            int b = block_of[md->G_cols[p]];
-            if (sm->flag[b] != j) {
-                sm->flag[b] = j;
-                ++segments;
-            }
-        }
-    sm->Bseg = zeroed((size_t)segments, sizeof(int));
-    if (!sm->Bseg) {
-        free(block_of);
-        return CVFMU_ERROR;
-    }
-    for (int b = 0; b < nb; ++b)
-        sm->flag[b] = -1;
-    for (int j = 0; j < m; ++j) {
-        int start = sm->Bseg_p[j], count = 0;
-        for (int p = md->G_rowptr[j]; p < md->G_rowptr[j + 1]; ++p) {
-            int b = block_of[md->G_cols[p]];
-            if (sm->flag[b] != j) {
-                sm->flag[b] = j;
-                /* insertion: the row's blocks ascending */
-                int k = start + count++;
-                while (k > start && sm->Bseg[k - 1] > b) {
-                    sm->Bseg[k] = sm->Bseg[k - 1];
-                    --k;
-                }
-                sm->Bseg[k] = b;
-            }
-        }
-        sm->Bseg_p[j + 1] = start + count;
-        int width = 0;
-        for (int k = start; k < start + count; ++k)
-            width += block_size(md, sm->Bseg[k]);
-        sm->Bp[j + 1] = sm->Bp[j] + width;
-        for (int p = md->G_rowptr[j]; p < md->G_rowptr[j + 1]; ++p) {
-            int c = md->G_cols[p], b = block_of[c], offset = sm->Bp[j];
-            for (int k = start; sm->Bseg[k] != b; ++k)
-                offset += block_size(md, sm->Bseg[k]);
-            sm->G_slot[p] = offset + sm->pos_of[c] - md->block_ptr[b];
-        }
-    }
-    free(block_of);
-    sm->nnz_B = sm->Bp[m];
-    /* the symbolic factorization of W: elimination tree and column counts of L */
-    sm->parent = zeroed((size_t)m, sizeof(int));
-    sm->Lnz = zeroed((size_t)m, sizeof(int));
-    sm->Lp = zeroed((size_t)m + 1, sizeof(int));
-    if (!sm->parent || !sm->Lnz || !sm->Lp)
-        return CVFMU_ERROR;
-    for (int k = 0; k < m; ++k) {
-        sm->parent[k] = -1;
-        sm->flag[k] = k;
-        for (int p = md->W_colptr[k]; p < md->W_colptr[k + 1]; ++p)
-            for (int i = md->W_rows[p]; i < k && sm->flag[i] != k; i = sm->parent[i]) {
-                if (sm->parent[i] == -1)
-                    sm->parent[i] = k;
-                sm->Lnz[i]++;
-                sm->flag[i] = k;
-            }
-    }
-    for (int k = 0; k < m; ++k)
-        sm->Lp[k + 1] = sm->Lp[k] + sm->Lnz[k];
-    sm->nnz_L = sm->Lp[m];
-    double **values[] = {&sm->Mx, &sm->Gx, &sm->Rb, &sm->Bx, &sm->Wx, &sm->Lx, &sm->D,
-                         &sm->y, &sm->work_m, &sm->work_n};
-    size_t counts[] = {(size_t)sm->nnz_M, (size_t)sm->nnz_G, (size_t)sm->Rb_off[nb], (size_t)sm->nnz_B,
-                       (size_t)md->W_colptr[m], (size_t)sm->nnz_L, (size_t)m, (size_t)m,
-                       (size_t)m, (size_t)n};
-    cvfmu_status status = CVFMU_OK;
-    for (size_t i = 0; i < sizeof values / sizeof values[0]; ++i)
-        if (!(*values[i] = zeroed(counts[i], sizeof(double))))
-            status = CVFMU_ERROR;
-    /* the terms of each entry of W, value by value: the pairs of positions in B of the
-     * blocks both rows touch, so that assembling W is one sum of products per entry
-     * (counted in the first pass, written in the second) */
-    int nnz_W = md->W_colptr[m], pairs = 0;
-    sm->Wpair_p = zeroed((size_t)nnz_W + 1, sizeof(int));
-    for (int pass = 0; pass < 2 && sm->Wpair_p; ++pass) {
-        pairs = 0;
-        for (int k = 0; k < m; ++k)
-            for (int p = md->W_colptr[k]; p < md->W_colptr[k + 1]; ++p) {
-                int i = md->W_order[md->W_rows[p]], j = md->W_order[k];
-                int a = sm->Bseg_p[i], c = sm->Bseg_p[j], x = sm->Bp[i], y = sm->Bp[j];
-                while (a < sm->Bseg_p[i + 1] && c < sm->Bseg_p[j + 1]) {
-                    int ba = sm->Bseg[a], bc = sm->Bseg[c];
-                    if (ba == bc)
-                        for (int l = 0; l < block_size(md, ba); ++l, ++pairs)
-                            if (pass) {
-                                sm->Wpair[2 * pairs] = x + l;
-                                sm->Wpair[2 * pairs + 1] = y + l;
-                            }
-                    if (ba <= bc) {
-                        x += block_size(md, ba);
-                        ++a;
-                    }
-                    if (bc <= ba) {
-                        y += block_size(md, bc);
-                        ++c;
-                    }
-                }
-                if (pass)
-                    sm->Wpair_p[p + 1] = pairs;
-            }
-        if (!pass && !(sm->Wpair = zeroed(2 * (size_t)pairs, sizeof(int))))
-            status = CVFMU_ERROR;
-        if (!pass && status != CVFMU_OK)
-            break;
-    }
-    if (!sm->Wpair_p)
-        status = CVFMU_ERROR;
-    sm->Li = zeroed((size_t)sm->nnz_L, sizeof(int));
-    sm->stack = zeroed((size_t)m, sizeof(int));
-    sm->dropped = zeroed((size_t)m, sizeof(char));
-    sm->reach_p = zeroed((size_t)m + 1, sizeof(int));
-    sm->reach = zeroed((size_t)sm->nnz_L, sizeof(int));
-    sm->slot = zeroed((size_t)sm->nnz_L, sizeof(int));
-    sm->Bcol = zeroed((size_t)sm->nnz_B, sizeof(int));
-    if (status != CVFMU_OK || !sm->Li || !sm->stack || !sm->dropped || !sm->reach_p
-        || !sm->reach || !sm->slot || !sm->Bcol)
-        return CVFMU_ERROR;
-    for (int j = 0; j < m; ++j) {
-        int e = sm->Bp[j];
-        for (int k = sm->Bseg_p[j]; k < sm->Bseg_p[j + 1]; ++k)
-            for (int c = md->block_ptr[sm->Bseg[k]]; c < md->block_ptr[sm->Bseg[k] + 1]; ++c)
-                sm->Bcol[e++] = c;
-    }
-    /* the reach of each row of L along the elimination tree, in the order of a depth-first
-     * walk from W's entries (the numeric factorization then only follows the list) */
-    int count = 0;
-    for (int i = 0; i < m; ++i) {
-        sm->flag[i] = -1;
-        sm->Lnz[i] = 0;
-    }
-    for (int k = 0; k < m; ++k) {
-        int top = m;
-        sm->flag[k] = k;
-        for (int p = md->W_colptr[k]; p < md->W_colptr[k + 1]; ++p) {
-            int i = md->W_rows[p], len = 0;
-            if (i == k)
-                continue;
-            for (; sm->flag[i] != k; i = sm->parent[i]) {
-                sm->stack[len++] = i;
-                sm->flag[i] = k;
-            }
-            while (len > 0)
-                sm->stack[--top] = sm->stack[--len];
-        }
-        for (; top < m; ++top) {
-            int i = sm->stack[top], end = sm->Lp[i] + sm->Lnz[i]++;
-            sm->reach[count] = i;
-            sm->slot[count++] = end;
-            sm->Li[end] = k;
-        }
-        sm->reach_p[k + 1] = count;
-    }
-    /* the tree, the column counts and the walk's work arrays served the set-up only: the
-     * factorization reads the reach */
-    void *scratch[] = {sm->parent, sm->Lnz, sm->flag, sm->stack};
-    for (size_t i = 0; i < sizeof scratch / sizeof scratch[0]; ++i)
-        free(scratch[i]);
-    sm->parent = sm->Lnz = sm->flag = sm->stack = NULL;
-    return status;
-}
-
-void cvfmu_sparse_free(cvfmu_sparse_metric *sm)
-{
-    void *all[] = {sm->Mx, sm->Gx, sm->Rb, sm->Bx, sm->Wx, sm->Lx, sm->D, sm->y,
-                   sm->work_m, sm->work_n, sm->Rb_off, sm->M_slot, sm->pos_of, sm->Bp,
-                   sm->Bseg_p, sm->Bseg, sm->G_slot, sm->parent, sm->Lp, sm->Lnz, sm->Li,
-                   sm->flag, sm->stack, sm->dropped, sm->reach_p, sm->reach, sm->slot,
-                   sm->Bcol, sm->Wpair_p, sm->Wpair};
-    for (size_t i = 0; i < sizeof all / sizeof all[0]; ++i)
-        free(all[i]);
-    memset(sm, 0, sizeof *sm);
 }
 
 /* L D L^T of W with the rows whose pivot is <= tol * (W's largest diagonal) left out */
@@ -346,7 +118,7 @@ cvfmu_status cvfmu_sparse_factor(cvfmu_sparse_metric *sm, int rows, int cluster)
     for (int p = 0; p < sm->nnz_M; ++p)
         sm->Rb[sm->M_slot[p]] = sm->Mx[p];
     for (int b = 0; b < nb; ++b)
-        if (!chol(block_size(md, b), sm->Rb + sm->Rb_off[b]))
+        if (!chol(cvfmu_block_size(md, b), sm->Rb + sm->Rb_off[b]))
             return CVFMU_ERROR;
     sm->rows = rows;
     sm->lost_rank = 0;
@@ -359,7 +131,7 @@ cvfmu_status cvfmu_sparse_factor(cvfmu_sparse_metric *sm, int rows, int cluster)
     for (int j = 0; j < rows; ++j) {
         double *x = sm->Bx + sm->Bp[j];
         for (int k = sm->Bseg_p[j]; k < sm->Bseg_p[j + 1]; ++k) {
-            int b = sm->Bseg[k], size = block_size(md, b);
+            int b = sm->Bseg[k], size = cvfmu_block_size(md, b);
             trsv_t(size, sm->Rb + sm->Rb_off[b], x);
             x += size;
         }
@@ -389,7 +161,7 @@ void cvfmu_sparse_solve(cvfmu_sparse_metric *sm, const double *f, double *out)
     for (int c = 0; c < sm->n; ++c)
         v[sm->pos_of[c]] = f[c];
     for (int b = 0; b < md->n_blocks; ++b) {
-        int size = block_size(md, b);
+        int size = cvfmu_block_size(md, b);
         trsv_t(size, sm->Rb + sm->Rb_off[b], v + md->block_ptr[b]);
         trsv(size, sm->Rb + sm->Rb_off[b], v + md->block_ptr[b]);
     }
@@ -433,7 +205,7 @@ void cvfmu_sparse_correction(cvfmu_sparse_metric *sm, const double *r, double *o
                 v[Bcol[e]] += Bx[e] * xk;
         }
         for (int b = 0; b < md->n_blocks; ++b)  /* R dx = v */
-            trsv(block_size(md, b), sm->Rb + sm->Rb_off[b], v + md->block_ptr[b]);
+            trsv(cvfmu_block_size(md, b), sm->Rb + sm->Rb_off[b], v + md->block_ptr[b]);
     }
     for (int c = 0; c < sm->n; ++c)
         out[c] = v[sm->pos_of[c]];

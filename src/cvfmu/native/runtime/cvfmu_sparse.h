@@ -5,7 +5,7 @@
  * B = R^-T G^T with the pattern of G widened to whole blocks, W = B^T B = G M^-1 G^T in the
  * fill-reducing ordering the pattern carries, and W = L D L^T by an up-looking sparse
  * factorization whose symbolic part (the elimination tree and the pattern of L) is done once,
- * here at allocation, and whose numeric part is repeated per configuration.
+ * at allocation, and whose numeric part is repeated per configuration.
  *
  * Rank: a pivot d_k <= CVFMU_RANK_CUTOFF^2 max_j W_jj (the dense path's rule, an eigenvalue
  * of W below CVFMU_RANK_CUTOFF^2 of the largest, read off the pivots, which bound the
@@ -40,8 +40,6 @@ typedef struct cvfmu_sparse_metric {
     int *Wpair_p, *Wpair;    /* nnz(W) + 1; entry p of W is the sum of
                               * Bx[Wpair[2e]] Bx[Wpair[2e + 1]], e from Wpair_p[p] on */
     int *Lp, *Li;            /* L's columns (m + 1; nnz(L)), below the diagonal */
-    int *parent, *Lnz, *flag, *stack;  /* set-up only (elimination tree, column counts, the
-                                        * walk's work arrays): freed when the alloc ends */
     /* the symbolic factorization, done once: row k of L holds the columns reach[reach_p[k]..]
      * in the order the up-looking solve visits them, each at Lx[slot[..]] */
     int *reach_p, *reach, *slot;
@@ -49,12 +47,21 @@ typedef struct cvfmu_sparse_metric {
     double *Lx, *D, *y;
     char *dropped;
     double *work_m, *work_n;
+    void *block;             /* the one allocation every array above is carved from */
     int rows;                /* the constraint rows factored last (the first rows of G) */
     int lost_rank;           /* rows the last factorization left out */
 } cvfmu_sparse_metric;
 
+/* the symbolic set-up for a pattern (cvfmu_sparse_setup.c), its arrays in one allocation;
+ * CVFMU_ERROR: no memory. cvfmu_sparse_free releases it (a zeroed metric too). */
 cvfmu_status cvfmu_sparse_alloc(cvfmu_sparse_metric *sm, const cvfmu_pattern *pattern);
 void cvfmu_sparse_free(cvfmu_sparse_metric *sm);
+
+/* the size of block b of M */
+static inline int cvfmu_block_size(const cvfmu_pattern *pt, int b)
+{
+    return pt->block_ptr[b + 1] - pt->block_ptr[b];
+}
 
 /* where some pivot is lost, the pivots below this share of W's largest diagonal are left out
  * too (with `cluster`): the directions a singular position takes away leave together, in
