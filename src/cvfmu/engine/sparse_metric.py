@@ -45,6 +45,25 @@ from .rank import RANK_CUTOFF
 CLUSTER = 1e-6
 
 
+def elimination_tree(colptr, rows, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """The elimination tree of the L D L^T of a symmetric m x m pattern given by its upper
+    triangle (CSC: ``colptr``, ``rows``): the parent of each row (-1 at a root) and the
+    nonzeros of each column of L below the diagonal (their sum is nnz(L)). The native twin is
+    elimination_tree in native/runtime/cvfmu_sparse_setup.c (QDLDL's etree)."""
+    colptr, rows = np.asarray(colptr).tolist(), np.asarray(rows).tolist()
+    parent, flag, counts = [-1] * m, [-1] * m, [0] * m
+    for k in range(m):
+        flag[k] = k
+        for i in rows[colptr[k]:colptr[k + 1]]:
+            while i < k and flag[i] != k:  # up the tree from i to the first node seen at k
+                if parent[i] == -1:
+                    parent[i] = k
+                counts[i] += 1
+                flag[i] = k
+                i = parent[i]
+    return np.array(parent, dtype=np.intp), np.array(counts, dtype=np.intp)
+
+
 class Pattern:
     """The CSR pattern (row pointers, column indices) of a rows x cols matrix."""
 
@@ -114,7 +133,7 @@ class MetricStructure:
         self._blocks(blocks)
         self._rows_of_B()
         self._entries_of_W(colptr, rows)
-        self._elimination_tree(colptr, rows)
+        self.parent = elimination_tree(colptr, rows, m)[0]
         self._check_ordering()
 
     # -- made once ------------------------------------------------------------------------------
@@ -198,20 +217,6 @@ class MetricStructure:
         self.full_from_upper = full.data.astype(np.intp) - 1
         self.full_col = np.repeat(np.arange(m), np.diff(full.indptr))
         self.full_diag = np.flatnonzero(self.full_indices == self.full_col)
-
-    def _elimination_tree(self, colptr, rows):
-        """The parent of each row in W's elimination tree (-1 at a root), as native's
-        symbolic factorization finds it."""
-        parent, flag = np.full(self.m, -1, dtype=np.intp), np.full(self.m, -1, dtype=np.intp)
-        for k in range(self.m):
-            flag[k] = k
-            for i in rows[colptr[k]:colptr[k + 1]]:
-                while i < k and flag[i] != k:
-                    if parent[i] == -1:
-                        parent[i] = k
-                    flag[i] = k
-                    i = parent[i]
-        self.parent = parent
 
     def _check_ordering(self):
         """SuperLU keeps the build's ordering (it is SuperLU's own, postordered): checked on a

@@ -21,6 +21,8 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import splu
 
+from ..engine.sparse_metric import elimination_tree
+
 #: below this many speeds the dense path wins (a few microseconds a rhs either way)
 SPARSE_MIN_SPEEDS = 32
 #: above this many coordinates in one block of M the dense path is kept (joint coordinates)
@@ -128,15 +130,4 @@ def _fill_reducing(W: sp.csc_matrix) -> np.ndarray:
 
 def factor_size(W_upper: tuple, m: int) -> int:
     """Nonzeros of L (below the diagonal) of the up-looking LDL^T of a pattern (its etree)."""
-    colptr, rows = W_upper
-    parent, flag, count = [-1] * m, [-1] * m, 0
-    for k in range(m):
-        flag[k] = k
-        for i in rows[colptr[k]:colptr[k + 1]]:
-            while i < k and flag[i] != k:
-                if parent[i] == -1:
-                    parent[i] = k
-                count += 1
-                flag[i] = k
-                i = parent[i]
-    return count
+    return int(elimination_tree(*W_upper, m)[1].sum())
