@@ -3,7 +3,6 @@
  * removal-imposition, Eqs. 23-24, with the optional position projection); and Method.rhs,
  * the constrained accelerations every method shares. C99, libm only.
  */
-#include <math.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -201,8 +200,7 @@ static cvfmu_status reimpose_post_step(cvfmu_sim *s, double t, const double *y, 
         s->half_jump[i] = 0.5 * (u[i] - u1[i]);
         s->accel[i] = u[i] + u1[i];  /* accel: free between two rhs, a work array here */
     }
-    double e = path->M_form(s, s->half_jump, s->accel);
-    s->energy_change = e;
+    s->energy_change = path->M_form(s, s->half_jump, s->accel);
     memcpy(out, q, sizeof(double) * (size_t)nq);
     memcpy(out + nq, u1, sizeof(double) * (size_t)n);
     for (int i = nq + n; i < s->ny; ++i)
