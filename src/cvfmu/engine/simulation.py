@@ -21,7 +21,18 @@ from .methods import METHODS, make_method, method_options
 from .model import Mechanism, names
 from .options import Option
 
-COUNTERS = ("n_steps", "n_rhs", "max_abs_V", "max_residual", "projection_energy")
+#: the run's counters (attributes of a Simulation, outputs of every mechanism FMU, fields of
+#: the native runtime's cvfmu_counters): name -> (type, description, unit). Iterated, the
+#: names
+COUNTERS = {
+    "n_steps": (int, "accepted integration steps so far", ""),
+    "n_rhs": (int, "right-hand-side evaluations so far", ""),
+    "max_abs_V": (float, "largest |V_k| after any accepted step so far", ""),
+    "max_residual": (float, "largest |G u - g| (the constraints' own units) after any "
+                            "accepted step so far", ""),
+    "projection_energy": (float, "kinetic energy removed by the re-impositions so far [J]",
+                          "J"),
+}
 DIAGNOSTICS = ("max_abs_V", "max_residual")  # cost a solve per step: kept only if asked
 
 

@@ -27,7 +27,7 @@ from ..engine.methods import method_options
 from ..engine.model import effects
 from ..engine import requirements
 from ..engine.options import Option
-from ..engine.simulation import SIMULATION_OPTIONS, make_parameters
+from ..engine.simulation import COUNTERS, SIMULATION_OPTIONS, make_parameters
 from ..errors import ParameterError
 
 PARAMETER, INPUT, OUTPUT = "parameter", "input", "output"
@@ -192,14 +192,7 @@ def mechanism_interface(cls, probe) -> list[Variable]:
     rows += (_signal_rows(probe.violations, OUTPUT, "violation")
              + _signal_rows(probe.extra_outputs, OUTPUT, "output")
              + _signal_rows(probe.quadratures, OUTPUT, "quadrature"))
-    rows += [_counter("n_steps", int, "accepted integration steps so far"),
-             _counter("n_rhs", int, "right-hand-side evaluations so far"),
-             _counter("max_abs_V", float, "largest |V_k| after any accepted step so far"),
-             _counter("max_residual", float, "largest |G u - g| (the constraints' own units) "
-                                             "after any accepted step so far"),
-             _counter("projection_energy", float, "kinetic energy removed by the "
-                                                  "re-impositions so far [J]", "J"),
-             REFUSALS]
+    rows += [_counter(name, *spec) for name, spec in COUNTERS.items()] + [REFUSALS]
     q0 = np.array([s.start for s in probe.coordinates])
     u0 = np.array([s.start for s in probe.speeds])
     if probe.terminal_event(0.0, q0, u0, probe.input_start()) is not None:

@@ -103,31 +103,6 @@ static void *zeros(size_t count, size_t size)
     return calloc(count ? count : 1, size);
 }
 
-static void defaults(instance *c)
-{
-    const cvfmu_fmu *f = c->fmu;
-    const cvfmu_model *m = c->model;
-    memcpy(c->p, f->parameter_defaults, sizeof(double) * (size_t)m->np);
-    for (int k = 0; k < m->ne; k++)
-        c->on[k] = f->effect_defaults[k];
-    memcpy(c->q0, f->q_start, sizeof(double) * (size_t)m->nq);
-    memcpy(c->u0, f->u_start, sizeof(double) * (size_t)m->n);
-    memcpy(c->w, f->input_start, sizeof(double) * (size_t)m->nw);
-    for (int k = 0; k < m->m; k++)
-        c->alpha[k] = c->beta[k] = 0.0;
-    c->method = CVFMU_METHOD_REIMPOSE;   /* as the Python FMU */
-    c->integrator = cvfmu_integrator_index("kutta_merson");  /* as the Python FMU */
-    c->project_positions = 0;
-    c->consistent_start = f->consistent_start;
-    c->rtol = 1e-8;
-    c->atol = 1e-10;
-    c->max_steps = CVFMU_MAX_STEPS;
-    c->max_steps_per_second = CVFMU_MAX_STEPS_PER_SECOND;
-    c->outputs[0] = '\0';
-    c->refusal[0] = '\0';
-    c->n_refused = 0;
-}
-
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String guid,
                               fmi2String location, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn)
@@ -159,23 +134,18 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     *c = probe;
     c->name = malloc(strlen(probe.name) + 1);
     c->logging_on = loggingOn;
-    c->p = zeros((size_t)m->np, sizeof(double));
+    c->values = zeros((size_t)f->n_values, sizeof(double));
+    c->texts = zeros((size_t)f->n_texts, sizeof *c->texts);
     c->on = zeros((size_t)m->ne, sizeof(int));
-    c->alpha = zeros((size_t)m->m, sizeof(double));
-    c->beta = zeros((size_t)m->m, sizeof(double));
-    c->q0 = zeros((size_t)m->nq, sizeof(double));
-    c->u0 = zeros((size_t)m->n, sizeof(double));
-    c->w = zeros((size_t)m->nw, sizeof(double));
     c->V = zeros((size_t)m->m, sizeof(double));
     c->y = zeros((size_t)m->nout, sizeof(double));
-    if (!c->name || !c->p || !c->on || !c->alpha || !c->beta || !c->q0 || !c->u0 || !c->w
-        || !c->V || !c->y) {
+    if (!c->name || !c->values || !c->texts || !c->on || !c->V || !c->y) {
         cvfmu_fmi2_say(&probe, fmi2Error, "logStatusError", "out of memory");
         fmi2FreeInstance(c);
         return NULL;
     }
     strcpy(c->name, probe.name);
-    defaults(c);
+    cvfmu_fmi2_defaults(c);
     c->state = STATE_INSTANTIATED;
     return c;
 }
@@ -186,8 +156,7 @@ void fmi2FreeInstance(fmi2Component component)
     if (!c)
         return;
     cvfmu_sim_free(c->sim);
-    free(c->p); free(c->on); free(c->alpha); free(c->beta); free(c->q0); free(c->u0);
-    free(c->w); free(c->V); free(c->y); free(c->name);
+    free(c->values); free(c->texts); free(c->on); free(c->V); free(c->y); free(c->name);
     free(c);
 }
 
@@ -230,22 +199,15 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component component)
     BEGIN(fmi2ExitInitializationMode);
     char message[MESSAGE] = "";
     cvfmu_options options = {0};
-    options.method = c->method;
-    options.integrator = c->integrator;
-    options.project_positions = c->project_positions;
-    options.rtol = c->rtol;
-    options.atol = c->atol;
-    options.max_steps = c->max_steps;
-    options.max_steps_per_second = c->max_steps_per_second;
-    options.alpha = c->alpha;
-    options.beta = c->beta;
-    options.track_diagnostics = 1;
-    options.coordinate_names = c->fmu->coordinate_names;
-    options.speed_names = c->fmu->speed_names;
+    cvfmu_fmi2_options(c, &options);
+    const cvfmu_slots *at = &c->fmu->slots;
+    const double *v = c->values;
+    for (int k = 0; k < c->model->ne; k++)
+        c->on[k] = v[at->on + k] != 0.0;
     c->notes_told = 0;
     c->sim = cvfmu_sim_new(c->model, &options, message, sizeof message);
-    if (c->sim && cvfmu_sim_init(c->sim, c->p, c->on, c->q0, c->u0, c->w, c->consistent_start,
-                                 0.0) != CVFMU_OK) {
+    if (c->sim && cvfmu_sim_init(c->sim, v + at->p, c->on, v + at->q0, v + at->u0, v + at->w,
+                                 v[at->consistent_start] != 0.0, 0.0) != CVFMU_OK) {
         snprintf(message, sizeof message, "%s", cvfmu_sim_error(c->sim));
         cvfmu_sim_free(c->sim);
         c->sim = NULL;
@@ -275,7 +237,7 @@ fmi2Status fmi2Reset(fmi2Component component)
     BEGIN(fmi2Reset);
     cvfmu_sim_free(c->sim);
     c->sim = NULL;
-    defaults(c);
+    cvfmu_fmi2_defaults(c);
     c->state = STATE_INSTANTIATED;
     return fmi2OK;
 }
@@ -300,8 +262,8 @@ fmi2Status fmi2DoStep(fmi2Component component, fmi2Real currentCommunicationPoin
             "t = %.9g s", currentCommunicationPoint, t);
         return fmi2Error;
     }
-    for (int k = 0; k < c->model->nw; k++)
-        cvfmu_sim_set_input(c->sim, k, c->w[k]);   /* finite: checked where it was set */
+    for (int k = 0; k < c->model->nw; k++)   /* finite: checked where it was set */
+        cvfmu_sim_set_input(c->sim, k, c->values[c->fmu->slots.w + k]);
     if (cvfmu_sim_advance_to(c->sim, currentCommunicationPoint + communicationStepSize)
         != CVFMU_OK) {
         snprintf(message, sizeof message, "%s", cvfmu_sim_error(c->sim));

@@ -120,22 +120,16 @@ typedef struct instance {
     state_t state;
     const cvfmu_fmu *fmu;
     const cvfmu_model *model;
-    /* settable values */
-    double *p;           /* np */
-    int *on;             /* ne */
-    int method, integrator, project_positions, consistent_start;
-    double rtol, atol;
-    double max_steps, max_steps_per_second;
-    char outputs[256];
-    double *alpha, *beta;   /* m */
-    double *q0, *u0;        /* nq, n */
-    double *w;              /* nw */
+    /* the settable values (cvfmu_fmu.h: the slots of the table's rows) and the texts */
+    double *values;                  /* n_values */
+    char (*texts)[CVFMU_TEXT_LEN];   /* n_texts */
     /* the run */
     cvfmu_sim *sim;
     char refusal[MESSAGE];  /* why every step is refused (a failed initialization) */
     int notes_told;         /* the run's notes logged so far */
     int n_refused;
     double *V, *y;          /* m, nout: outputs published after each step */
+    int *on;                /* ne: the effects' switches as the run takes them */
 } instance;
 
 /* the message to the host's logger (errors and warnings always, information when asked) */
@@ -145,6 +139,10 @@ void cvfmu_fmi2_say(instance *c, fmi2Status status, const char *category, const 
 int cvfmu_fmi2_allowed(instance *c, int mask, const char *function);
 /* V and the model's outputs of the run, published after each step */
 void cvfmu_fmi2_publish(instance *c);
+/* every settable value at its default */
+void cvfmu_fmi2_defaults(instance *c);
+/* the simulation's options, read from the settable values */
+void cvfmu_fmi2_options(instance *c, cvfmu_options *options);
 
 /* The head of every FMI function that takes an instance: the instance, then its state. */
 #define BEGIN(function)                                                                \

@@ -38,31 +38,23 @@ typedef struct saved {
     double *data;
 } saved;
 
-static size_t values_size(const cvfmu_model *m)
+/* the settable values (the table's slots, cvfmu_fmu.h), the refusals so far and whether a
+ * run follows */
+static size_t values_size(const cvfmu_fmu *f)
 {
-    /* p, on, alpha, beta, q0, u0, w, and 10 scalars */
-    return (size_t)(m->np + m->ne + 2 * m->m + m->nq + m->n + m->nw) + 10;
+    return (size_t)f->n_values + 2;
 }
 
 static size_t state_size(instance *c)
 {
-    return values_size(c->model) + (c->sim ? cvfmu_sim_state_size(c->sim) : 0);
+    return values_size(c->fmu) + (c->sim ? cvfmu_sim_state_size(c->sim) : 0);
 }
 
 static void pack(instance *c, double *d)
 {
-    const cvfmu_model *m = c->model;
-    size_t k = 0;
-    for (int i = 0; i < m->np; i++) d[k++] = c->p[i];
-    for (int i = 0; i < m->ne; i++) d[k++] = c->on[i];
-    for (int i = 0; i < m->m; i++) d[k++] = c->alpha[i];
-    for (int i = 0; i < m->m; i++) d[k++] = c->beta[i];
-    for (int i = 0; i < m->nq; i++) d[k++] = c->q0[i];
-    for (int i = 0; i < m->n; i++) d[k++] = c->u0[i];
-    for (int i = 0; i < m->nw; i++) d[k++] = c->w[i];
-    d[k++] = c->method; d[k++] = c->integrator; d[k++] = c->project_positions;
-    d[k++] = c->consistent_start; d[k++] = c->rtol; d[k++] = c->atol; d[k++] = c->n_refused;
-    d[k++] = c->max_steps; d[k++] = c->max_steps_per_second;
+    size_t k = (size_t)c->fmu->n_values;
+    memcpy(d, c->values, sizeof(double) * k);
+    d[k++] = c->n_refused;
     d[k++] = c->sim != NULL;
     if (c->sim)
         cvfmu_sim_get_state(c->sim, d + k);
@@ -72,8 +64,7 @@ static void pack(instance *c, double *d)
  * nothing (it is refused before anything is written) */
 static fmi2Status unpack(instance *c, const double *d, size_t size)
 {
-    const cvfmu_model *m = c->model;
-    size_t k = 0, head = values_size(m);
+    size_t head = values_size(c->fmu);
     if (size < head) {
         cvfmu_fmi2_say(c, fmi2Error, "logStatusError",
                        "the saved state does not belong to this FMU "
@@ -92,17 +83,8 @@ static fmi2Status unpack(instance *c, const double *d, size_t size)
             cvfmu_sim_error(c->sim));
         return fmi2Error;
     }
-    for (int i = 0; i < m->np; i++) c->p[i] = d[k++];
-    for (int i = 0; i < m->ne; i++) c->on[i] = (int)d[k++];
-    for (int i = 0; i < m->m; i++) c->alpha[i] = d[k++];
-    for (int i = 0; i < m->m; i++) c->beta[i] = d[k++];
-    for (int i = 0; i < m->nq; i++) c->q0[i] = d[k++];
-    for (int i = 0; i < m->n; i++) c->u0[i] = d[k++];
-    for (int i = 0; i < m->nw; i++) c->w[i] = d[k++];
-    c->method = (int)d[k++]; c->integrator = (int)d[k++]; c->project_positions = (int)d[k++];
-    c->consistent_start = (int)d[k++]; c->rtol = d[k++]; c->atol = d[k++];
-    c->n_refused = (int)d[k++];
-    c->max_steps = d[k++]; c->max_steps_per_second = d[k++];
+    memcpy(c->values, d, sizeof(double) * (size_t)c->fmu->n_values);
+    c->n_refused = (int)d[head - 2];
     if (has_run) {
         cvfmu_fmi2_publish(c);
         /* the run is back where it was saved: a running instance, whatever its state */
@@ -318,7 +300,7 @@ static void check_blob(const instance *c, const unsigned char *b, size_t n, char
                  "(another model or another build)", other, c->fmu->guid);
         return;
     }
-    if (P % sizeof(double) != 0 || P / sizeof(double) < values_size(c->model)) {
+    if (P % sizeof(double) != 0 || P / sizeof(double) < values_size(c->fmu)) {
         snprintf(why, room, "a payload of %llu bytes is not a state of this FMU's layout",
                  (unsigned long long)P);
         return;

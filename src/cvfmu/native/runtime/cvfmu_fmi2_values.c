@@ -1,31 +1,41 @@
 /* The variables of a native FMU through FMI 2.0: the table of cvfmu_fmu.h read and
  * written by fmi2Get and fmi2Set, each value checked where it arrives (a refused one is
- * fmi2Error naming the variable, and changes nothing). */
+ * fmi2Error naming the variable, and changes nothing). Every row says where its value
+ * lives (a slot of the settable values, a text, the run's q, u, V, outputs or counters),
+ * so nothing here names a variable: a new option or output is a new row of the table. */
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include "cvfmu_fmi2_instance.h"
 
-/* in the order of enum cvfmu_method; the integrators are the table of cvfmu_tableaux.h */
-static const char *METHODS[CVFMU_N_METHODS] = {"none", "reimpose", "baumgarte"};
-
-static const char *method_name(int k)
+/* -- the settable values */
+void cvfmu_fmi2_defaults(instance *c)
 {
-    return k >= 0 && k < CVFMU_N_METHODS ? METHODS[k] : NULL;
+    const cvfmu_fmu *f = c->fmu;
+    memcpy(c->values, f->defaults, sizeof(double) * (size_t)f->n_values);
+    for (int k = 0; k < f->n_texts; k++)
+        c->texts[k][0] = '\0';
+    c->refusal[0] = '\0';
+    c->n_refused = 0;
 }
 
-/* a choice's names: name(0) .. name(count - 1) */
-typedef const char *(*name_fn)(int k);
-
-static int choice(const char *value, name_fn name, int count)
+void cvfmu_fmi2_options(instance *c, cvfmu_options *o)
 {
-    for (int i = 0; i < count; i++)
-        if (strcmp(value, name(i)) == 0)
-            return i;
-    return -1;
+    const cvfmu_slots *at = &c->fmu->slots;
+    const double *v = c->values;
+    o->method = (int)v[at->method];
+    o->integrator = (int)v[at->integrator];
+    o->project_positions = v[at->project_positions] != 0.0;
+    o->rtol = v[at->rtol];
+    o->atol = v[at->atol];
+    o->max_steps = v[at->max_steps];
+    o->max_steps_per_second = v[at->max_steps_per_second];
+    o->alpha = v + at->alpha;
+    o->beta = v + at->beta;
+    o->track_diagnostics = 1;
+    o->coordinate_names = c->fmu->coordinate_names;
+    o->speed_names = c->fmu->speed_names;
 }
 
 /* -- the variable table */
@@ -48,260 +58,121 @@ static const cvfmu_variable *variable(instance *c, fmi2ValueReference vr, int ty
     return v;
 }
 
-static int is_parameter(int kind)
-{
-    return kind <= CVFMU_KIND_CONSISTENT_START;
-}
-
 /* a parameter is fixed once the run is set up; inputs may change between steps */
 static int settable(instance *c, const cvfmu_variable *v)
 {
-    if (v->kind == CVFMU_KIND_INPUT)
-        return 1;
-    if (is_parameter(v->kind) && (c->state & BEFORE_RUN))
+    if (v->setting == CVFMU_SETTING_ANY_TIME
+        || (v->setting == CVFMU_SETTING_BEFORE_RUN && (c->state & BEFORE_RUN)))
         return 1;
     cvfmu_fmi2_say(c, fmi2Error, "logStatusError", "variable %s cannot be set %s", v->name,
-        is_parameter(v->kind) ? "after initialization (a fixed parameter)"
-                              : "(an output of the FMU)");
+        v->setting == CVFMU_SETTING_BEFORE_RUN ? "after initialization (a fixed parameter)"
+                                               : "(an output of the FMU)");
     return 0;
 }
 
-static double real_value(instance *c, const cvfmu_variable *v)
+/* a number variable's value (a boolean 0 or 1), before the run what it starts from */
+static double number(instance *c, const cvfmu_variable *v)
 {
     cvfmu_sim *s = c->sim;
+    const cvfmu_slots *at = &c->fmu->slots;
     cvfmu_counters n = {0};
-    if (s)
-        cvfmu_sim_counters(s, &n);
-    switch (v->kind) {
-    case CVFMU_KIND_PARAMETER: return c->p[v->index];
-    case CVFMU_KIND_RTOL: return c->rtol;
-    case CVFMU_KIND_ATOL: return c->atol;
-    case CVFMU_KIND_MAX_STEPS: return c->max_steps;
-    case CVFMU_KIND_MAX_STEPS_PER_SECOND: return c->max_steps_per_second;
-    case CVFMU_KIND_ALPHA: return c->alpha[v->index];
-    case CVFMU_KIND_BETA: return c->beta[v->index];
-    case CVFMU_KIND_Q0: return c->q0[v->index];
-    case CVFMU_KIND_U0: return c->u0[v->index];
-    case CVFMU_KIND_INPUT: return c->w[v->index];
-    case CVFMU_KIND_Q: return s ? cvfmu_sim_q(s)[v->index] : c->q0[v->index];
-    case CVFMU_KIND_U: return s ? cvfmu_sim_u(s)[v->index] : c->u0[v->index];
-    case CVFMU_KIND_V: return s ? c->V[v->index] : 0.0;
-    case CVFMU_KIND_OUTPUT: return s ? c->y[v->index] : 0.0;
-    case CVFMU_KIND_MAX_ABS_V: return n.max_abs_V;
-    case CVFMU_KIND_MAX_RESIDUAL: return n.max_residual;
-    case CVFMU_KIND_PROJECTION_ENERGY: return n.projection_energy;
+    switch (v->place) {
+    case CVFMU_PLACE_VALUE: return c->values[v->index];
+    case CVFMU_PLACE_COORDINATE: return s ? cvfmu_sim_q(s)[v->index]
+                                          : c->values[(size_t)at->q0 + v->index];
+    case CVFMU_PLACE_SPEED: return s ? cvfmu_sim_u(s)[v->index]
+                                     : c->values[(size_t)at->u0 + v->index];
+    case CVFMU_PLACE_VIOLATION: return s ? c->V[v->index] : 0.0;
+    case CVFMU_PLACE_OUTPUT: return s ? c->y[v->index] : 0.0;
+    case CVFMU_PLACE_REFUSALS: return c->n_refused;
+    case CVFMU_PLACE_COUNTER:
+        if (s)
+            cvfmu_sim_counters(s, &n);
+        if (v->type == CVFMU_TYPE_REAL)
+            return *(const double *)((const char *)&n + v->index);
+        return (double)*(const long *)((const char *)&n + v->index);
     default: return 0.0;
     }
 }
 
-static int integer_value(instance *c, const cvfmu_variable *v)
+static const char *text(instance *c, const cvfmu_variable *v)
 {
-    cvfmu_counters n = {0};
-    if (c->sim)
-        cvfmu_sim_counters(c->sim, &n);
-    switch (v->kind) {
-    case CVFMU_KIND_N_STEPS: return (int)n.n_steps;
-    case CVFMU_KIND_N_RHS: return (int)n.n_rhs;
-    case CVFMU_KIND_N_REFUSED: return c->n_refused;
-    default: return 0;
-    }
+    if (v->place == CVFMU_PLACE_TEXT)
+        return c->texts[v->index];
+    int k = (int)number(c, v);
+    return v->choices && k >= 0 && k < v->n_choices ? v->choices[k] : "";
 }
 
-static int boolean_value(instance *c, const cvfmu_variable *v)
+/* `x` into a number variable, if it may be set now and is what its declaration asks
+ * (cvfmu.engine.requirements.accepts); else 0 with the refusal logged in the words every
+ * cvfmu FMU uses */
+static int set_number(instance *c, const cvfmu_variable *v, double x)
 {
-    switch (v->kind) {
-    case CVFMU_KIND_EFFECT: return c->on[v->index];
-    case CVFMU_KIND_PROJECT_POSITIONS: return c->project_positions;
-    case CVFMU_KIND_CONSISTENT_START: return c->consistent_start;
-    default: return 0;
-    }
-}
-
-/* the value's check, as its declaration says (cvfmu.engine.requirements.accepts); 0 with
- * the refusal logged in the words every cvfmu FMU uses (the variable's requirement) */
-static int accept_real(instance *c, const cvfmu_variable *v, double x)
-{
+    if (!settable(c, v))
+        return 0;
     int ok = isfinite(x) && (!v->positive || x > 0) && x >= v->minimum && x <= v->maximum;
-    if (!ok)
+    if (!ok) {
         cvfmu_fmi2_say(c, fmi2Error, "logStatusError", "%s `%s` must be %s, got %.15g",
                        v->role, v->name, v->requirement ? v->requirement : "finite", x);
-    return ok;
+        return 0;
+    }
+    c->values[v->index] = x;
+    return 1;
 }
 
-/* -- get and set */
-fmi2Status fmi2GetReal(fmi2Component component, const fmi2ValueReference vr[], size_t n,
-                       fmi2Real value[])
+/* a choice is kept as its index; a text as it is (the Python FMU computes only the outputs
+ * named in its list; the native one computes all of them, they cost nothing next to a
+ * step, and keeps the list to give it back) */
+static int set_text(instance *c, const cvfmu_variable *v, const char *x)
 {
-    BEGIN(fmi2GetReal);
-    if (n > 0) {
-        NEED(vr, "fmi2GetReal");
-        NEED(value, "fmi2GetReal");
+    if (!settable(c, v))
+        return 0;
+    x = x ? x : "";
+    if (v->place == CVFMU_PLACE_TEXT) {
+        snprintf(c->texts[v->index], CVFMU_TEXT_LEN, "%s", x);
+        return 1;
     }
-    for (size_t i = 0; i < n; i++) {
-        const cvfmu_variable *v = variable(c, vr[i], CVFMU_TYPE_REAL, "fmi2GetReal");
-        if (!v)
-            return fmi2Error;
-        value[i] = real_value(c, v);
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetInteger(fmi2Component component, const fmi2ValueReference vr[], size_t n,
-                          fmi2Integer value[])
-{
-    BEGIN(fmi2GetInteger);
-    if (n > 0) {
-        NEED(vr, "fmi2GetInteger");
-        NEED(value, "fmi2GetInteger");
-    }
-    for (size_t i = 0; i < n; i++) {
-        const cvfmu_variable *v = variable(c, vr[i], CVFMU_TYPE_INTEGER, "fmi2GetInteger");
-        if (!v)
-            return fmi2Error;
-        value[i] = integer_value(c, v);
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetBoolean(fmi2Component component, const fmi2ValueReference vr[], size_t n,
-                          fmi2Boolean value[])
-{
-    BEGIN(fmi2GetBoolean);
-    if (n > 0) {
-        NEED(vr, "fmi2GetBoolean");
-        NEED(value, "fmi2GetBoolean");
-    }
-    for (size_t i = 0; i < n; i++) {
-        const cvfmu_variable *v = variable(c, vr[i], CVFMU_TYPE_BOOLEAN, "fmi2GetBoolean");
-        if (!v)
-            return fmi2Error;
-        value[i] = boolean_value(c, v);
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetString(fmi2Component component, const fmi2ValueReference vr[], size_t n,
-                         fmi2String value[])
-{
-    BEGIN(fmi2GetString);
-    if (n > 0) {
-        NEED(vr, "fmi2GetString");
-        NEED(value, "fmi2GetString");
-    }
-    for (size_t i = 0; i < n; i++) {
-        const cvfmu_variable *v = variable(c, vr[i], CVFMU_TYPE_STRING, "fmi2GetString");
-        if (!v)
-            return fmi2Error;
-        const char *name = v->kind == CVFMU_KIND_METHOD ? method_name(c->method)
-                         : v->kind == CVFMU_KIND_INTEGRATOR ? cvfmu_integrator_name(c->integrator)
-                         : c->outputs;
-        value[i] = name ? name : "";
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetReal(fmi2Component component, const fmi2ValueReference vr[], size_t n,
-                       const fmi2Real value[])
-{
-    BEGIN(fmi2SetReal);
-    if (n > 0) {
-        NEED(vr, "fmi2SetReal");
-        NEED(value, "fmi2SetReal");
-    }
-    for (size_t i = 0; i < n; i++) {
-        const cvfmu_variable *v = variable(c, vr[i], CVFMU_TYPE_REAL, "fmi2SetReal");
-        if (!v || !settable(c, v) || !accept_real(c, v, value[i]))
-            return fmi2Error;
-        double x = value[i];
-        switch (v->kind) {
-        case CVFMU_KIND_PARAMETER: c->p[v->index] = x; break;
-        case CVFMU_KIND_RTOL: c->rtol = x; break;
-        case CVFMU_KIND_ATOL: c->atol = x; break;
-        case CVFMU_KIND_MAX_STEPS: c->max_steps = x; break;
-        case CVFMU_KIND_MAX_STEPS_PER_SECOND: c->max_steps_per_second = x; break;
-        case CVFMU_KIND_ALPHA: c->alpha[v->index] = x; break;
-        case CVFMU_KIND_BETA: c->beta[v->index] = x; break;
-        case CVFMU_KIND_Q0: c->q0[v->index] = x; break;
-        case CVFMU_KIND_U0: c->u0[v->index] = x; break;
-        case CVFMU_KIND_INPUT: c->w[v->index] = x; break;
-        default: break;
+    for (int k = 0; k < v->n_choices; k++)
+        if (strcmp(x, v->choices[k]) == 0) {
+            c->values[v->index] = k;
+            return 1;
         }
-    }
-    return fmi2OK;
+    cvfmu_fmi2_say(c, fmi2Error, "logStatusError", "%s `%s` must be %s, got '%s'", v->role,
+                   v->name, v->requirement, x);
+    return 0;
 }
 
-fmi2Status fmi2SetInteger(fmi2Component component, const fmi2ValueReference vr[], size_t n,
-                          const fmi2Integer value[])
-{
-    BEGIN(fmi2SetInteger);
-    if (n > 0) {
-        NEED(vr, "fmi2SetInteger");
-        NEED(value, "fmi2SetInteger");
+/* -- get and set: one head for the eight functions */
+#define VALUES(Call, T, type, direction, each)                                          \
+    fmi2Status fmi2##Call(fmi2Component component, const fmi2ValueReference vr[],         \
+                          size_t n, direction T value[])                                  \
+    {                                                                                     \
+        BEGIN(fmi2##Call);                                                                \
+        if (n > 0) {                                                                      \
+            NEED(vr, "fmi2" #Call);                                                       \
+            NEED(value, "fmi2" #Call);                                                    \
+        }                                                                                 \
+        for (size_t i = 0; i < n; i++) {                                                  \
+            const cvfmu_variable *v = variable(c, vr[i], type, "fmi2" #Call);             \
+            if (!v || !(each))                                                            \
+                return fmi2Error;                                                         \
+        }                                                                                 \
+        return fmi2OK;                                                                    \
     }
-    (void)value;
-    for (size_t i = 0; i < n; i++) {
-        const cvfmu_variable *v = variable(c, vr[i], CVFMU_TYPE_INTEGER, "fmi2SetInteger");
-        if (!v || !settable(c, v))
-            return fmi2Error;
-    }
-    return fmi2OK;
-}
 
-fmi2Status fmi2SetBoolean(fmi2Component component, const fmi2ValueReference vr[], size_t n,
-                          const fmi2Boolean value[])
-{
-    BEGIN(fmi2SetBoolean);
-    if (n > 0) {
-        NEED(vr, "fmi2SetBoolean");
-        NEED(value, "fmi2SetBoolean");
-    }
-    for (size_t i = 0; i < n; i++) {
-        const cvfmu_variable *v = variable(c, vr[i], CVFMU_TYPE_BOOLEAN, "fmi2SetBoolean");
-        if (!v || !settable(c, v))
-            return fmi2Error;
-        int x = value[i] ? 1 : 0;
-        switch (v->kind) {
-        case CVFMU_KIND_EFFECT: c->on[v->index] = x; break;
-        case CVFMU_KIND_PROJECT_POSITIONS: c->project_positions = x; break;
-        case CVFMU_KIND_CONSISTENT_START: c->consistent_start = x; break;
-        default: break;
-        }
-    }
-    return fmi2OK;
-}
-
-fmi2Status fmi2SetString(fmi2Component component, const fmi2ValueReference vr[], size_t n,
-                         const fmi2String value[])
-{
-    BEGIN(fmi2SetString);
-    if (n > 0) {
-        NEED(vr, "fmi2SetString");
-        NEED(value, "fmi2SetString");
-    }
-    for (size_t i = 0; i < n; i++) {
-        const cvfmu_variable *v = variable(c, vr[i], CVFMU_TYPE_STRING, "fmi2SetString");
-        if (!v || !settable(c, v))
-            return fmi2Error;
-        const char *x = value[i] ? value[i] : "";
-        if (v->kind == CVFMU_KIND_METHOD || v->kind == CVFMU_KIND_INTEGRATOR) {
-            name_fn names = v->kind == CVFMU_KIND_METHOD ? method_name : cvfmu_integrator_name;
-            int count = v->kind == CVFMU_KIND_METHOD ? CVFMU_N_METHODS
-                                                     : cvfmu_integrator_count();
-            int k = choice(x, names, count);
-            if (k < 0) {
-                cvfmu_fmi2_say(c, fmi2Error, "logStatusError", "%s `%s` must be %s, got '%s'",
-                               v->role, v->name, v->requirement, x);
-                return fmi2Error;
-            }
-            if (v->kind == CVFMU_KIND_METHOD)
-                c->method = k;
-            else
-                c->integrator = k;
-        } else {
-            /* the Python FMU computes only the outputs named here; the native one computes
-             * all of them (they cost nothing next to a step), so the list is kept as text */
-            snprintf(c->outputs, sizeof c->outputs, "%s", x);
-        }
-    }
-    return fmi2OK;
-}
+VALUES(GetReal, fmi2Real, CVFMU_TYPE_REAL, ,
+       (value[i] = number(c, v), 1))
+VALUES(GetInteger, fmi2Integer, CVFMU_TYPE_INTEGER, ,
+       (value[i] = (fmi2Integer)number(c, v), 1))
+VALUES(GetBoolean, fmi2Boolean, CVFMU_TYPE_BOOLEAN, ,
+       (value[i] = number(c, v) != 0.0 ? fmi2True : fmi2False, 1))
+VALUES(GetString, fmi2String, CVFMU_TYPE_STRING, ,
+       (value[i] = text(c, v), 1))
+VALUES(SetReal, fmi2Real, CVFMU_TYPE_REAL, const,
+       set_number(c, v, value[i]))
+VALUES(SetInteger, fmi2Integer, CVFMU_TYPE_INTEGER, const,
+       set_number(c, v, (double)value[i]))
+VALUES(SetBoolean, fmi2Boolean, CVFMU_TYPE_BOOLEAN, const,
+       set_number(c, v, value[i] ? 1.0 : 0.0))
+VALUES(SetString, fmi2String, CVFMU_TYPE_STRING, const,
+       set_text(c, v, value[i]))
