@@ -99,8 +99,8 @@ def test_fmpy_and_an_independent_checker_find_no_problem(native_fmu, caplog):
 
 
 def test_the_fmu_exports_the_fmi3_api_only(native_fmu, tmp_path):
-    """The FMI 2.0 machinery inside is renamed and hidden: a host that looks for fmi2
-    functions in an FMI 3.0 binary finds none."""
+    """An FMI 3.0 build compiles the version-neutral instance and the FMI 3.0 binding only
+    (its runtime symbols hidden): a host that looks for fmi2 functions in it finds none."""
     with zipfile.ZipFile(native_fmu("SliderCrank", 3)) as archive:
         names = archive.namelist()
         archive.extractall(tmp_path)

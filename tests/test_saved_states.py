@@ -2,7 +2,7 @@
 
 A serialized state carries a format version, the identity of the FMU that saved it (the
 native FMU's GUID; the Python FMU's model name, entry module and interface digest), its size
-and CRC-32 checksums (layouts: the top of runtime/cvfmu_fmi2_states.c and the comment above
+and CRC-32 checksums (layouts: the top of runtime/cvfmu_fmi_states.c and the comment above
 ``cvfmu.fmi.fmi2.SAVED_STATE_MARK``). A corrupted, truncated or foreign blob is refused with
 a log line naming what is wrong, and the instance steps on from its own state:
 
@@ -113,7 +113,7 @@ def step_both(host, twin, h=0.1, names=OUTPUTS):
 
 
 def native_reframe(blob, version=None, guid=None):
-    """A native blob rebuilt from its fields (runtime/cvfmu_fmi2_states.c's layout) with
+    """A native blob rebuilt from its fields (runtime/cvfmu_fmi_states.c's layout) with
     zlib's CRC-32, with another version or GUID if asked."""
     mark, v, encoding, n_id, n_payload, head_crc = struct.unpack_from("<4sHHIQI", blob)
     assert mark == b"CVFS" and head_crc == zlib.crc32(blob[:20])

@@ -1,16 +1,16 @@
-/* The variables of a native FMU through FMI 2.0: the table of cvfmu_fmu.h read and
- * written by fmi2Get and fmi2Set, each value checked where it arrives (a refused one is
- * fmi2Error naming the variable, and changes nothing). Every row says where its value
+/* The variables of a native FMU, whatever the FMI version: the table of cvfmu_fmu.h read
+ * and written for the bindings' get and set, each value checked where it arrives (a refused
+ * one is Error naming the variable, and changes nothing). Every row says where its value
  * lives (a slot of the settable values, a text, the run's q, u, V, outputs or counters),
  * so nothing here names a variable: a new option or output is a new row of the table. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
 
-#include "cvfmu_fmi2_instance.h"
+#include "cvfmu_fmi_unit.h"
 
 /* -- the settable values */
-void cvfmu_fmi2_defaults(instance *c)
+void cvfmu_unit_defaults(cvfmu_unit *c)
 {
     const cvfmu_fmu *f = c->fmu;
     memcpy(c->values, f->defaults, sizeof(double) * (size_t)f->n_values);
@@ -20,7 +20,7 @@ void cvfmu_fmi2_defaults(instance *c)
     c->n_refused = 0;
 }
 
-void cvfmu_fmi2_options(instance *c, cvfmu_options *o)
+void cvfmu_unit_options(cvfmu_unit *c, cvfmu_options *o)
 {
     const cvfmu_slots *at = &c->fmu->slots;
     const double *v = c->values;
@@ -39,39 +39,37 @@ void cvfmu_fmi2_options(instance *c, cvfmu_options *o)
 }
 
 /* -- the variable table */
-static const cvfmu_variable *variable(instance *c, fmi2ValueReference vr, int type,
-                                      const char *call)
+const cvfmu_variable *cvfmu_unit_variable(cvfmu_unit *c, size_t vr, int type,
+                                          const char *call)
 {
-    if (vr >= (fmi2ValueReference)c->fmu->n_variables) {
-        cvfmu_fmi2_say(c, fmi2Error, "logStatusError",
-                       "%s: value reference %u is not a variable of %s "
-            "(0 to %d)", call, vr, c->model->name, c->fmu->n_variables - 1);
+    if (vr >= (size_t)c->fmu->n_variables) {
+        cvfmu_unit_say(c, CVFMU_FMI_ERROR, "%s: value reference %u is not a variable of %s "
+            "(0 to %d)", call, (unsigned)vr, c->model->name, c->fmu->n_variables - 1);
         return NULL;
     }
     const cvfmu_variable *v = &c->fmu->variables[vr];
     if (v->type != type) {
-        cvfmu_fmi2_say(c, fmi2Error, "logStatusError",
-                       "%s: variable %s (value reference %u) has another "
-            "type", call, v->name, vr);
+        cvfmu_unit_say(c, CVFMU_FMI_ERROR, "%s: variable %s (value reference %u) has another "
+            "type", call, v->name, (unsigned)vr);
         return NULL;
     }
     return v;
 }
 
 /* a parameter is fixed once the run is set up; inputs may change between steps */
-static int settable(instance *c, const cvfmu_variable *v)
+static int settable(cvfmu_unit *c, const cvfmu_variable *v)
 {
     if (v->setting == CVFMU_SETTING_ANY_TIME
         || (v->setting == CVFMU_SETTING_BEFORE_RUN && (c->state & BEFORE_RUN)))
         return 1;
-    cvfmu_fmi2_say(c, fmi2Error, "logStatusError", "variable %s cannot be set %s", v->name,
+    cvfmu_unit_say(c, CVFMU_FMI_ERROR, "variable %s cannot be set %s", v->name,
         v->setting == CVFMU_SETTING_BEFORE_RUN ? "after initialization (a fixed parameter)"
                                                : "(an output of the FMU)");
     return 0;
 }
 
-/* a number variable's value (a boolean 0 or 1), before the run what it starts from */
-static double number(instance *c, const cvfmu_variable *v)
+/* before the run, q and u are what the run starts from */
+double cvfmu_unit_number(cvfmu_unit *c, const cvfmu_variable *v)
 {
     cvfmu_sim *s = c->sim;
     const cvfmu_slots *at = &c->fmu->slots;
@@ -95,24 +93,24 @@ static double number(instance *c, const cvfmu_variable *v)
     }
 }
 
-static const char *text(instance *c, const cvfmu_variable *v)
+const char *cvfmu_unit_text(cvfmu_unit *c, const cvfmu_variable *v)
 {
     if (v->place == CVFMU_PLACE_TEXT)
         return c->texts[v->index];
-    int k = (int)number(c, v);
+    int k = (int)cvfmu_unit_number(c, v);
     return v->choices && k >= 0 && k < v->n_choices ? v->choices[k] : "";
 }
 
 /* `x` into a number variable, if it may be set now and is what its declaration asks
  * (cvfmu.engine.requirements.accepts); else 0 with the refusal logged in the words every
  * cvfmu FMU uses */
-static int set_number(instance *c, const cvfmu_variable *v, double x)
+int cvfmu_unit_set_number(cvfmu_unit *c, const cvfmu_variable *v, double x)
 {
     if (!settable(c, v))
         return 0;
     int ok = isfinite(x) && (!v->positive || x > 0) && x >= v->minimum && x <= v->maximum;
     if (!ok) {
-        cvfmu_fmi2_say(c, fmi2Error, "logStatusError", "%s `%s` must be %s, got %.15g",
+        cvfmu_unit_say(c, CVFMU_FMI_ERROR, "%s `%s` must be %s, got %.15g",
                        v->role, v->name, v->requirement ? v->requirement : "finite", x);
         return 0;
     }
@@ -123,7 +121,7 @@ static int set_number(instance *c, const cvfmu_variable *v, double x)
 /* a choice is kept as its index; a text as it is (the Python FMU computes only the outputs
  * named in its list; the native one computes all of them, they cost nothing next to a
  * step, and keeps the list to give it back) */
-static int set_text(instance *c, const cvfmu_variable *v, const char *x)
+int cvfmu_unit_set_text(cvfmu_unit *c, const cvfmu_variable *v, const char *x)
 {
     if (!settable(c, v))
         return 0;
@@ -137,42 +135,8 @@ static int set_text(instance *c, const cvfmu_variable *v, const char *x)
             c->values[v->index] = k;
             return 1;
         }
-    cvfmu_fmi2_say(c, fmi2Error, "logStatusError", "%s `%s` must be %s, got '%s'", v->role,
+    cvfmu_unit_say(c, CVFMU_FMI_ERROR, "%s `%s` must be %s, got '%s'", v->role,
                    v->name, v->requirement, x);
     return 0;
 }
 
-/* -- get and set: one head for the eight functions */
-#define VALUES(Call, T, type, direction, each)                                          \
-    fmi2Status fmi2##Call(fmi2Component component, const fmi2ValueReference vr[],         \
-                          size_t n, direction T value[])                                  \
-    {                                                                                     \
-        BEGIN(fmi2##Call);                                                                \
-        if (n > 0) {                                                                      \
-            NEED(vr, "fmi2" #Call);                                                       \
-            NEED(value, "fmi2" #Call);                                                    \
-        }                                                                                 \
-        for (size_t i = 0; i < n; i++) {                                                  \
-            const cvfmu_variable *v = variable(c, vr[i], type, "fmi2" #Call);             \
-            if (!v || !(each))                                                            \
-                return fmi2Error;                                                         \
-        }                                                                                 \
-        return fmi2OK;                                                                    \
-    }
-
-VALUES(GetReal, fmi2Real, CVFMU_TYPE_REAL, ,
-       (value[i] = number(c, v), 1))
-VALUES(GetInteger, fmi2Integer, CVFMU_TYPE_INTEGER, ,
-       (value[i] = (fmi2Integer)number(c, v), 1))
-VALUES(GetBoolean, fmi2Boolean, CVFMU_TYPE_BOOLEAN, ,
-       (value[i] = number(c, v) != 0.0 ? fmi2True : fmi2False, 1))
-VALUES(GetString, fmi2String, CVFMU_TYPE_STRING, ,
-       (value[i] = text(c, v), 1))
-VALUES(SetReal, fmi2Real, CVFMU_TYPE_REAL, const,
-       set_number(c, v, value[i]))
-VALUES(SetInteger, fmi2Integer, CVFMU_TYPE_INTEGER, const,
-       set_number(c, v, (double)value[i]))
-VALUES(SetBoolean, fmi2Boolean, CVFMU_TYPE_BOOLEAN, const,
-       set_number(c, v, value[i] ? 1.0 : 0.0))
-VALUES(SetString, fmi2String, CVFMU_TYPE_STRING, const,
-       set_text(c, v, value[i]))

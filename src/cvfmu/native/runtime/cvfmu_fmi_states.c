@@ -1,5 +1,5 @@
-/* Saved FMU states of a native FMU (fmi2GetFMUstate and the rest): the settable values and
- * the run as one flat array of doubles, and its serialized form.
+/* Saved FMU states of a native FMU, whatever the FMI version: the settable values and the
+ * run as one flat array of doubles, and its serialized form.
  *
  * The serialized form carries what it takes to refuse a wrong one. Every integer is
  * little-endian, every value an IEEE 754 binary64 written little-endian:
@@ -14,15 +14,15 @@
  *   20         4      CRC-32 of bytes 0-19 (the header: a corrupted size is told from a
  *                     truncated blob)
  *   24         L      the identity: the FMU's GUID (as in its model description), ASCII
- *   24+L       P      the payload: the values and the run as fmi2GetFMUstate saves them
+ *   24+L       P      the payload: the values and the run as a get of the state saves them
  *   24+L+P     4      CRC-32 of every byte before it
  *
  * CRC-32 is IEEE 802.3's, as zlib's (state_crc32 below); it detects every error of up to 32
- * consecutive bits. fmi2DeSerializeFMUstate checks, in this order, the mark, the header's
+ * consecutive bits. The deserialization checks, in this order, the mark, the header's
  * checksum, the size the header announces (truncated, or too long), the checksum, the
- * version, the encoding and the identity, and refuses a blob that fails one with fmi2Error
- * and a log line naming what is wrong; it then makes nothing, and the instance is as it
- * was (it steps on from its own state). */
+ * version, the encoding and the identity, and refuses a blob that fails one with Error and
+ * a log line naming what is wrong; it then makes nothing, and the instance is as it was (it
+ * steps on from its own state). */
 #include <math.h>
 #include <stdarg.h>
 #include <stdint.h>
@@ -30,7 +30,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "cvfmu_fmi2_instance.h"
+#include "cvfmu_fmi_unit.h"
 
 /* -- saved states: the settable values and the run, as one flat array of doubles */
 typedef struct saved {
@@ -45,12 +45,12 @@ static size_t values_size(const cvfmu_fmu *f)
     return (size_t)f->n_values + 2;
 }
 
-static size_t state_size(instance *c)
+static size_t state_size(cvfmu_unit *c)
 {
     return values_size(c->fmu) + (c->sim ? cvfmu_sim_state_size(c->sim) : 0);
 }
 
-static void pack(instance *c, double *d)
+static void pack(cvfmu_unit *c, double *d)
 {
     size_t k = (size_t)c->fmu->n_values;
     memcpy(d, c->values, sizeof(double) * k);
@@ -62,75 +62,67 @@ static void pack(instance *c, double *d)
 
 /* the saved values and run into the instance; a state that cannot be restored changes
  * nothing (it is refused before anything is written) */
-static fmi2Status unpack(instance *c, const double *d, size_t size)
+static cvfmu_fmi_status unpack(cvfmu_unit *c, const double *d, size_t size)
 {
     size_t head = values_size(c->fmu);
     if (size < head) {
-        cvfmu_fmi2_say(c, fmi2Error, "logStatusError",
-                       "the saved state does not belong to this FMU "
+        cvfmu_unit_say(c, CVFMU_FMI_ERROR, "the saved state does not belong to this FMU "
             "(%zu values)", size);
-        return fmi2Error;
+        return CVFMU_FMI_ERROR;
     }
     int has_run = d[head - 1] != 0.0;
     if (has_run && !c->sim) {
-        cvfmu_fmi2_say(c, fmi2Error, "logStatusError",
-                       "a saved state of a running FMU cannot be set "
+        cvfmu_unit_say(c, CVFMU_FMI_ERROR, "a saved state of a running FMU cannot be set "
             "before initialization");
-        return fmi2Error;
+        return CVFMU_FMI_ERROR;
     }
     if (has_run && cvfmu_sim_set_state(c->sim, d + head, size - head) != CVFMU_OK) {
-        cvfmu_fmi2_say(c, fmi2Error, "logStatusError", "saved state not restored: %s",
+        cvfmu_unit_say(c, CVFMU_FMI_ERROR, "saved state not restored: %s",
             cvfmu_sim_error(c->sim));
-        return fmi2Error;
+        return CVFMU_FMI_ERROR;
     }
     memcpy(c->values, d, sizeof(double) * (size_t)c->fmu->n_values);
     c->n_refused = (int)d[head - 2];
     if (has_run) {
-        cvfmu_fmi2_publish(c);
+        cvfmu_unit_publish(c);
         /* the run is back where it was saved: a running instance, whatever its state */
         c->state = STATE_STEP_COMPLETE;
     }
-    return fmi2OK;
+    return CVFMU_FMI_OK;
 }
 
-fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *state)
+cvfmu_fmi_status cvfmu_unit_get_state(cvfmu_unit *c, void **state)
 {
-    BEGIN(fmi2GetFMUstate);
-    NEED(state, "fmi2GetFMUstate");
     saved *s = *state ? *state : calloc(1, sizeof *s);
     size_t size = state_size(c);
     if (!s)
-        return fmi2Error;
+        return CVFMU_FMI_ERROR;
     if (s->size != size) {
         free(s->data);
         s->data = malloc(sizeof(double) * size);
         s->size = size;
     }
     if (!s->data)
-        return fmi2Error;
+        return CVFMU_FMI_ERROR;
     pack(c, s->data);
     *state = s;
-    return fmi2OK;
+    return CVFMU_FMI_OK;
 }
 
-fmi2Status fmi2SetFMUstate(fmi2Component component, fmi2FMUstate state)
+cvfmu_fmi_status cvfmu_unit_set_state(cvfmu_unit *c, void *state)
 {
-    BEGIN(fmi2SetFMUstate);
-    NEED(state, "fmi2SetFMUstate");
     saved *s = state;
     return unpack(c, s->data, s->size);
 }
 
-fmi2Status fmi2FreeFMUstate(fmi2Component component, fmi2FMUstate *state)
+void cvfmu_unit_free_state(void **state)
 {
-    BEGIN(fmi2FreeFMUstate);
     if (state && *state) {
         saved *s = *state;
         free(s->data);
         free(s);
         *state = NULL;
     }
-    return fmi2OK;
 }
 
 /* -- the serialized form (the layout is described at the top of this file) */
@@ -166,7 +158,7 @@ static uint32_t state_crc32(const unsigned char *bytes, size_t n)
 #define PYTHON_MARK "{\"cvfmu_state\":"
 #define MAX_IDENTITY 1024u
 
-static size_t serialized_size(const instance *c, const saved *s)
+static size_t serialized_size(const cvfmu_unit *c, const saved *s)
 {
     return FRAME + strlen(c->fmu->guid) + sizeof(double) * s->size;
 }
@@ -185,29 +177,20 @@ static uint64_t get_le(const unsigned char *at, int bytes)
     return value;
 }
 
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component component, fmi2FMUstate state,
-                                      size_t *size)
+size_t cvfmu_unit_serialized_size(const cvfmu_unit *c, const void *state)
 {
-    BEGIN(fmi2SerializedFMUstateSize);
-    NEED(state, "fmi2SerializedFMUstateSize");
-    NEED(size, "fmi2SerializedFMUstateSize");
-    *size = serialized_size(c, state);
-    return fmi2OK;
+    return serialized_size(c, state);
 }
 
-fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUstate state, fmi2Byte bytes[],
-                                 size_t size)
+cvfmu_fmi_status cvfmu_unit_serialize(cvfmu_unit *c, const void *state, unsigned char *b,
+                                      size_t size, const char *call)
 {
-    BEGIN(fmi2SerializeFMUstate);
-    NEED(state, "fmi2SerializeFMUstate");
-    NEED(bytes, "fmi2SerializeFMUstate");
-    saved *s = state;
+    const saved *s = state;
     size_t need = serialized_size(c, s), L = strlen(c->fmu->guid), P = sizeof(double) * s->size;
-    unsigned char *b = (unsigned char *)bytes;
     if (size < need) {
-        cvfmu_fmi2_say(c, fmi2Error, "logStatusError", "fmi2SerializeFMUstate: the buffer "
-                       "has %zu bytes, the serialized state %zu", size, need);
-        return fmi2Error;
+        cvfmu_unit_say(c, CVFMU_FMI_ERROR, "%s: the buffer has %zu bytes, the serialized "
+                       "state %zu", call, size, need);
+        return CVFMU_FMI_ERROR;
     }
     memcpy(b, MARK, 4);
     put_le(b + 4, FORMAT_VERSION, 2);
@@ -222,11 +205,11 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component component, fmi2FMUstate state, fm
         put_le(b + HEAD + L + 8 * i, bits, 8);
     }
     put_le(b + HEAD + L + P, state_crc32(b, HEAD + L + P), 4);
-    return fmi2OK;
+    return CVFMU_FMI_OK;
 }
 
 /* why `b` (n bytes) is not a serialized state of this FMU, in `why` (empty: it is one) */
-static void check_blob(const instance *c, const unsigned char *b, size_t n, char *why,
+static void check_blob(const cvfmu_unit *c, const unsigned char *b, size_t n, char *why,
                        size_t room)
 {
     size_t L_own = strlen(c->fmu->guid);
@@ -307,19 +290,15 @@ static void check_blob(const instance *c, const unsigned char *b, size_t n, char
     }
 }
 
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte bytes[], size_t size,
-                                   fmi2FMUstate *state)
+cvfmu_fmi_status cvfmu_unit_deserialize(cvfmu_unit *c, const unsigned char *b, size_t size,
+                                        void **state, const char *call)
 {
-    BEGIN(fmi2DeSerializeFMUstate);
-    NEED(bytes, "fmi2DeSerializeFMUstate");
-    NEED(state, "fmi2DeSerializeFMUstate");
-    const unsigned char *b = (const unsigned char *)bytes;
-    char why[MESSAGE - 128];
+    char why[CVFMU_MESSAGE - 128];
     check_blob(c, b, size, why, sizeof why);
     if (why[0]) {
-        cvfmu_fmi2_say(c, fmi2Error, "logStatusError", "fmi2DeSerializeFMUstate: saved state "
-                       "refused: %s; the instance is as it was", why);
-        return fmi2Error;
+        cvfmu_unit_say(c, CVFMU_FMI_ERROR, "%s: saved state refused: %s; the instance is as "
+                       "it was", call, why);
+        return CVFMU_FMI_ERROR;
     }
     size_t L = (size_t)get_le(b + 8, 4), count = (size_t)get_le(b + 12, 8) / sizeof(double);
     saved *s = calloc(1, sizeof *s);
@@ -327,9 +306,9 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte bytes
     if (!s || !data) {
         free(s);
         free(data);
-        cvfmu_fmi2_say(c, fmi2Error, "logStatusError", "fmi2DeSerializeFMUstate: out of "
-                       "memory for a saved state of %zu values", count);
-        return fmi2Error;
+        cvfmu_unit_say(c, CVFMU_FMI_ERROR, "%s: out of memory for a saved state of %zu "
+                       "values", call, count);
+        return CVFMU_FMI_ERROR;
     }
     for (size_t i = 0; i < count; i++) {
         uint64_t bits = get_le(b + HEAD + L + 8 * i, 8);
@@ -338,5 +317,5 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component component, const fmi2Byte bytes
     s->size = count;
     s->data = data;
     *state = s;
-    return fmi2OK;
+    return CVFMU_FMI_OK;
 }
