@@ -1,7 +1,8 @@
-"""The FMI 2.0 state machine of a native FMU (runtime/cvfmu_fmi_unit.c through cvfmu_fmi2.c), call by call through
-ctypes on the native FourBar's binary: every function refuses a NULL instance with fmi2Error
-(fmi2FreeInstance(NULL) does nothing), every call that is illegal in the instance's state
-returns fmi2Error with a log line naming the function and the state and changes nothing,
+"""The FMI 2.0 state machine of a native FMU (runtime/cvfmu_fmi_unit.c, through the binding
+cvfmu_fmi2.c), call by call through ctypes on the native FourBar's binary: every function
+refuses a NULL instance with fmi2Error (fmi2FreeInstance(NULL) does nothing), every call
+that is illegal in the instance's state returns fmi2Error with a log line naming the
+function and the state and changes nothing,
 and the legitimate calls keep their documented behaviour (a refused step is fmi2Discard with
 the state kept and may be retried; a bad value is fmi2Error naming the variable; saved
 states restore the run).

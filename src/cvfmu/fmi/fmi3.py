@@ -1,16 +1,12 @@
 """FMI 3.0 co-simulation slaves (pythonfmu3) from the same FMU logic as the FMI 2.0 ones.
 
 :mod:`cvfmu.fmi.core` does the work; this module maps it onto pythonfmu3. The variables are
-those of the FMI 2.0 FMUs, with three differences FMI 3.0 allows or requires:
-
-* a ``time`` variable (causality independent), which FMI 3.0 requires;
-* start values as arrays, ``q_0`` and ``u_0``, in place of the scalars ``<q>_0``/``<u>_0``;
-* the coordinates and speeds also as the array outputs ``q`` and ``u``.
-
-The arrays read and write the scalar values of the core, so the core is the same for both
-FMI versions. Array setters are cvfmu's own: pythonfmu3 0.3.4's default array setter calls
-``np.reshape(v, newshape=...)``, a keyword numpy 2.4 removed, so setting an array start value
-through it fails with a fatal status.
+those of :func:`cvfmu.fmi.fmi3_layout.variables` (the FMI 2.0 FMU's, with ``time``, the start
+values as the arrays ``q_0`` and ``u_0``, the arrays ``q`` and ``u``), the native FMI 3.0
+build's too. The arrays read and write the scalar values of the core, so the core is the
+same for both FMI versions. Array setters are cvfmu's own: pythonfmu3 0.3.4's default array
+setter calls ``np.reshape(v, newshape=...)``, a keyword numpy 2.4 removed, so setting an
+array start value through it fails with a fatal status.
 """
 from __future__ import annotations
 
@@ -18,6 +14,7 @@ import numpy as np
 from pythonfmu3 import (Boolean, Dimension, Fmi3Causality, Fmi3Slave, Fmi3Status,
                         Fmi3Variability, Float64, Int32, String, Unit)
 
+from . import fmi3_layout
 from .core import MechanismCore, PartnerCore
 from .interface import BASE_UNITS, INPUT, OUTPUT, PARAMETER
 from .fmi2 import CoreCalls, _balance_entry_module_refcount, _reset_interpreter_state_at_exit
@@ -50,20 +47,18 @@ class Fmi3Binding(CoreCalls, Fmi3Slave):
         # pythonfmu3's __init__ sets these on the instance, hiding the entry class's values
         self.author, self.license = type(self).author, type(self).license
         self.default_experiment = getattr(type(self), "default_experiment", None)
-        self.register_variable(Float64("time", causality=Fmi3Causality.independent,
-                                       variability=Fmi3Variability.continuous,
-                                       description="simulation time [s]", unit="s",
-                                       getter=lambda: self.core.current_time()))
         self.core = core = self.make_core(self.modelName, self._log)
         self.description = core.description
-        for v in core.interface:
-            if v.group is None or v.causality != PARAMETER:
-                self._register_scalar(v)
-            elif v is self._rows(v.group, PARAMETER)[0]:  # the start values as one array
-                self._register_array(f"{v.group}_0", v.group, PARAMETER)
-        for group in ("q", "u"):
-            if self._rows(group, OUTPUT):
-                self._register_array(group, group, OUTPUT)
+        for v in fmi3_layout.variables(core.table):
+            if not v.rows:  # the independent variable
+                self.register_variable(Float64(v.name, causality=Fmi3Causality.independent,
+                                               variability=Fmi3Variability.continuous,
+                                               description=v.description, unit=v.unit,
+                                               getter=lambda: self.core.current_time()))
+            elif v.array:
+                self._register_array(v)
+            else:
+                self._register_scalar(core.interface[v.rows[0]])
         self.register_units([Unit(u, **BASE_UNITS.get(u, {}))
                              for u in sorted({u for u in core.units.values() if u} | {"s"})])
 
@@ -79,23 +74,19 @@ class Fmi3Binding(CoreCalls, Fmi3Slave):
             start=None if v.causality == OUTPUT else v.default, setter=self.core.setter(v),
             getter=lambda name=v.name: self.core.values[name], **extra))
 
-    def _rows(self, group, role):
-        return [v for v in self.core.interface if v.group == group and v.causality == role]
-
-    def _register_array(self, name, group, role):
-        """A Float64 array over the scalar rows of one group (q or u): it reads and writes
-        those scalars, so the core sees the same values whatever the FMI version."""
-        rows = self._rows(group, role)
-        causality, variability = ROLES[role](float)
-        units = {v.unit for v in rows}
-        extra = {"unit": units.pop()} if len(units) == 1 and "" not in units else {}
-        what = "start values of " if role == PARAMETER else ""
+    def _register_array(self, array):
+        """A Float64 array over scalar rows of the table (an fmi3_layout.Fmi3Variable): it
+        reads and writes those scalars, so the core sees the same values whatever the FMI
+        version."""
+        rows = [self.core.interface[i] for i in array.rows]
+        causality, variability = ROLES[array.causality](float)
+        extra = {"unit": array.unit} if array.unit else {}
+        output = array.causality == OUTPUT
         self.register_variable(Float64(
-            name, causality=causality, variability=variability,
-            description=f"{what}{', '.join(v.name.removesuffix('_0') for v in rows)} as one "
-                        f"array", start=None if role == OUTPUT else [v.default for v in rows],
+            array.name, causality=causality, variability=variability,
+            description=array.description, start=None if output else list(array.start),
             dimensions=[Dimension(start=str(len(rows)))],
-            setter=None if role == OUTPUT else self._array_setter(rows), **extra,
+            setter=None if output else self._array_setter(rows), **extra,
             getter=lambda: [float(self.core.values[v.name]) for v in rows]))
 
     def _array_setter(self, rows):

@@ -1,19 +1,19 @@
-"""The FMI 3.0 side of a native FMU: its variables, model description, build description and
-the C table that maps its value references onto the FMI 2.0 table (runtime/cvfmu_fmi3.h).
+"""The FMI 3.0 side of a native FMU: its model description, build description and the C
+table that maps its value references onto the rows of the variable table
+(runtime/cvfmu_fmi3.h).
 
-The variables are those of the Python FMI 3.0 build of the same model (:mod:`cvfmu.fmi.fmi3`),
-in the same order: the independent variable ``time``, the interface table's variables with
-the start values of each group as one array (``q_0``, ``u_0``), then the arrays ``q`` and
-``u`` of the coordinates and speeds. Each array reads and writes the scalar rows of the FMI
-2.0 table, so the C machinery behind both versions is one.
+The variables are those of the Python FMI 3.0 build of the same model, from the same
+derivation (:func:`cvfmu.fmi.fmi3_layout.variables`): the independent variable ``time``, the
+interface table's variables with the start values of each group as one array (``q_0``,
+``u_0``), then the arrays ``q`` and ``u`` of the coordinates and speeds.
 """
 from __future__ import annotations
 
-import dataclasses
 import datetime
 from xml.etree import ElementTree
 
 from ..fmi.annotation import annotate
+from ..fmi.fmi3_layout import variables
 from ..fmi.interface import BASE_UNITS, OUTPUT, PARAMETER
 
 TYPES = {float: "Float64", int: "Int32", bool: "Boolean", str: "String"}
@@ -23,52 +23,6 @@ LOG_CATEGORIES = (("logStatusWarning", "Log messages with fmi3Warning status."),
                   ("logStatusFatal", "Log messages with fmi3Fatal status."),
                   ("logAll", "Log all messages."))
 TABLE_SOURCE = "fmi3_table.c"
-
-
-@dataclasses.dataclass(frozen=True)
-class Fmi3Variable:
-    """One FMI 3.0 variable over ``rows`` of the FMI 2.0 table (none: the time)."""
-
-    name: str
-    kind: type
-    causality: str
-    description: str
-    unit: str
-    rows: tuple
-    start: object = None     # a scalar, a tuple for an array, None for an output
-    array: bool = False
-    minimum: float | None = None
-    maximum: float | None = None
-
-
-def variables(table) -> list[Fmi3Variable]:
-    """The FMI 3.0 variables of an interface table, in value-reference order."""
-    rows = list(table.variables)
-    found = [Fmi3Variable("time", float, "independent", "simulation time [s]", "s", ())]
-
-    def array(name, group, role):
-        members = [i for i, v in enumerate(rows) if v.group == group and v.causality == role]
-        units = {rows[i].unit for i in members}
-        what = "start values of " if role == PARAMETER else ""
-        return Fmi3Variable(
-            name, float, role,
-            f"{what}{', '.join(rows[i].name.removesuffix('_0') for i in members)} as one "
-            f"array", units.pop() if len(units) == 1 and "" not in units else "",
-            tuple(members), None if role == OUTPUT else tuple(rows[i].default for i in members),
-            array=True)
-
-    for i, v in enumerate(rows):
-        if v.group is None or v.causality != PARAMETER:
-            found.append(Fmi3Variable(v.name, v.kind, v.causality, v.description, v.unit, (i,),
-                                      None if v.causality == OUTPUT else v.default,
-                                      minimum=v.minimum, maximum=v.maximum))
-        elif i == min(k for k, w in enumerate(rows) if w.group == v.group
-                      and w.causality == PARAMETER):
-            found.append(array(f"{v.group}_0", v.group, PARAMETER))
-    for group in ("q", "u"):
-        if any(v.group == group and v.causality == OUTPUT for v in rows):
-            found.append(array(group, group, OUTPUT))
-    return found
 
 
 def _text(kind, value) -> str:
@@ -151,8 +105,8 @@ def build_description(model_identifier: str, sources, definitions=None) -> Eleme
 
 
 def c_table(table, c_types: dict) -> str:
-    """``fmi3_table.c``: the FMI 3.0 variables as rows of the FMI 2.0 table; ``c_types`` the
-    C type of each Python kind (the FMI 2.0 table's, :data:`cvfmu.native.build.TYPES`)."""
+    """``fmi3_table.c``: the FMI 3.0 variables as rows of the variable table (fmu_table.c);
+    ``c_types`` the C type of each Python kind (:data:`cvfmu.native.build.TYPES`)."""
     found = variables(table)
     rows, entries = [], []
     for v in found:
