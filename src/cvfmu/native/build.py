@@ -1,9 +1,10 @@
 """Build a native FMU: the model's equations as C, the runtime in C, no Python inside.
 
 ``cvfmu build --native MODEL.py`` writes ``<dest>/<Name>.fmu`` with the FMI 2.0
-co-simulation interface in C (``runtime/cvfmu_fmi2*.c``), the integrators, the methods and
-the simulation's life cycle (the other rooms of ``runtime/``) and the model's functions
-printed by :mod:`.ccode`. The variables are those of the Python FMU of the same model, names, value references, units and annotation alike (both
+co-simulation interface in C (``runtime/cvfmu_fmi2.c``, a binding over the version-neutral
+instance of ``runtime/cvfmu_fmi_*.c``; ``--fmi 3``: ``runtime/cvfmu_fmi3*.c``), the
+integrators, the methods and the simulation's life cycle (the other rooms of ``runtime/``)
+and the model's functions printed by :mod:`.ccode`. The variables are those of the Python FMU of the same model, names, value references, units and annotation alike (both
 are printed from the same interface table, :mod:`cvfmu.fmi.interface`, by the same writer,
 :mod:`cvfmu.fmi.description`), so the native FMU is a drop-in replacement; no Python FMU is
 made on the way. ``sources/`` and the source-file list in the model description let fmpy
@@ -38,8 +39,8 @@ RUNTIME_SOURCES = tuple(sorted(path.name for path in RUNTIME.glob("*.c")))
 RUNTIME_HEADERS = tuple(sorted(path.name for path in RUNTIME.glob("*.h")))
 MODEL_SOURCE = "model.c"
 FMU_TABLE = "fmu_table.c"
-#: generated per FMU: which FMI version the runtime's FMI 2.0 rooms serve (cvfmu_fmi2_instance.h)
-VERSION_HEADER = "cvfmu_fmi_version.h"
+#: generated per FMU: the enums of the variable table (fmu_enums)
+ENUMS_HEADER = "cvfmu_fmu_enums.h"
 FMI2_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
 FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
 
@@ -47,25 +48,31 @@ FMI3_HEADERS = ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")
 @dataclasses.dataclass(frozen=True)
 class FmiVersion:
     """What a native FMU of one FMI version ships: the standard's headers, the runtime rooms
-    only it compiles, the files generated for it."""
+    (C files and headers) only it compiles, the files generated for it."""
 
     headers: tuple
     own_rooms: tuple = ()
     generated: tuple = (MODEL_SOURCE, FMU_TABLE)
 
 
-#: FMI 3.0 adds its binding (cvfmu_fmi3.c, over the FMI 2.0 machinery) and its variable table
-FMI_VERSIONS = {2: FmiVersion(FMI2_HEADERS),
-                3: FmiVersion(FMI2_HEADERS + FMI3_HEADERS, ("cvfmu_fmi3.c",),
+#: each version's binding over the version-neutral instance (runtime/cvfmu_fmi_*.c, which
+#: both compile); FMI 3.0 adds its variable table
+FMI_VERSIONS = {2: FmiVersion(FMI2_HEADERS, ("cvfmu_fmi2.c",)),
+                3: FmiVersion(FMI3_HEADERS, ("cvfmu_fmi3.c", "cvfmu_fmi3_refused.c",
+                                             "cvfmu_fmi3.h"),
                               (MODEL_SOURCE, FMU_TABLE, fmi3.TABLE_SOURCE))}
+
+
+def _rooms(names, fmi_version: int) -> tuple:
+    """``names`` less the rooms of the other FMI versions."""
+    others = {room for v, spec in FMI_VERSIONS.items() if v != fmi_version
+              for room in spec.own_rooms}
+    return tuple(s for s in names if s not in others)
 
 
 def fmi_sources(fmi_version: int) -> tuple:
     """The C files a native FMU of ``fmi_version`` compiles, runtime and generated."""
-    others = {room for v, spec in FMI_VERSIONS.items() if v != fmi_version
-              for room in spec.own_rooms}
-    spec = FMI_VERSIONS[fmi_version]
-    return tuple(s for s in RUNTIME_SOURCES if s not in others) + spec.generated
+    return _rooms(RUNTIME_SOURCES, fmi_version) + FMI_VERSIONS[fmi_version].generated
 
 
 @dataclasses.dataclass(frozen=True)
@@ -156,66 +163,152 @@ def require_toolchain() -> None:
 
 
 # -- the variable table -------------------------------------------------------------------------
-#: the options the native runtime reads (the others are left out of a native FMU)
+#: the options the native runtime reads (cvfmu_slots of runtime/cvfmu_fmu.h names a field for
+#: each, where its value is found). Every other declared option is in the native FMU too:
+#: settable, read back and saved with the FMU state like these, read by nothing in C
 NATIVE_OPTIONS = ("method", "project_positions", "integrator", "rtol", "atol", "outputs",
                   "max_steps", "max_steps_per_second",
                   "consistent_start", "alpha", "beta")
-#: a variable's meaning (cvfmu.fmi.interface) -> the C kind the runtime dispatches on
-C_KINDS = {"parameter": "CVFMU_KIND_PARAMETER", "effect": "CVFMU_KIND_EFFECT",
-           "input": "CVFMU_KIND_INPUT", "output": "CVFMU_KIND_OUTPUT", "coordinate": "CVFMU_KIND_Q",
-           "speed": "CVFMU_KIND_U", "violation": "CVFMU_KIND_V", "q": "CVFMU_KIND_Q0",
-           "u": "CVFMU_KIND_U0"}
-TYPES = {float: "CVFMU_TYPE_REAL", int: "CVFMU_TYPE_INTEGER", bool: "CVFMU_TYPE_BOOLEAN",
-         str: "CVFMU_TYPE_STRING"}
+#: the arrays of settable values the runtime reads (cvfmu_slots' first fields): a variable's
+#: meaning -> its array
+VALUE_ARRAYS = {"parameter": "p", "effect": "on", "alpha": "alpha", "beta": "beta",
+                "q": "q0", "u": "u0", "input": "w"}
+#: a choice option's values as the runtime numbers them: the method is enum cvfmu_method
+#: (runtime/cvfmu_sim.h), the integrator an index into the tableaux (NATIVE_INTEGRATORS)
+C_CHOICES = {"method": ("none", "reimpose", "baumgarte"), "integrator": NATIVE_INTEGRATORS}
+#: the enums of the variable table (cvfmu_fmu_enums.h, printed by fmu_enums() for every
+#: FMU): where a variable's value lives (a slot of the settable values, a text, the run's
+#: q, u, V or outputs, a field of cvfmu_counters, the refusals), its type, when it is set
+C_PLACES = ("value", "text", "coordinate", "speed", "violation", "output", "counter",
+            "refusals")
+C_TYPES = {float: "real", int: "integer", bool: "boolean", str: "string"}
+C_SETTINGS = {"output": "never", "parameter": "before_run", "input": "any_time"}
+
+
+def c_name(enum: str, member: str) -> str:
+    """The C name of a member of one of the table's enums: c_name("place", "value") is
+    CVFMU_PLACE_VALUE."""
+    return f"CVFMU_{enum.upper()}_{member.upper()}"
+
+
+#: a Python kind -> its C type (the FMI 3.0 table's too)
+TYPES = {kind: c_name("type", name) for kind, name in C_TYPES.items()}
+
+
+def fmu_enums() -> str:
+    """``cvfmu_fmu_enums.h``: the enums the generated tables and the runtime share."""
+    def enum(name, members):
+        return f"enum cvfmu_{name} {{ {', '.join(c_name(name, m) for m in members)} }};"
+
+    return "\n".join([
+        "/* Generated by cvfmu (cvfmu.native.build.fmu_enums): the enums of the variable "
+        "table. */", "#ifndef CVFMU_FMU_ENUMS_H", "#define CVFMU_FMU_ENUMS_H",
+        enum("place", C_PLACES), enum("type", C_TYPES.values()),
+        enum("setting", dict.fromkeys(C_SETTINGS.values())), "#endif", ""])
 
 
 def native_interface(table: interface.Interface) -> interface.Interface:
-    """The interface of the native FMU: the Python FMU's, with the native runtime's choices
-    and without the options it does not read."""
+    """The interface of the native FMU: the Python FMU's, with the native runtime's choices."""
     native_choices = {"method": NATIVE_METHODS, "integrator": NATIVE_INTEGRATORS}
     rows = []
     for v in table.variables:
-        if v.meaning[0] in ("option", "gain") and v.meaning[1] not in NATIVE_OPTIONS:
-            continue
         if v.name in native_choices and v.choices:
             v = interface.with_choices(v, native_choices[v.name])
         rows.append(v)
     return dataclasses.replace(table, variables=tuple(rows))
 
 
-def c_kind(v) -> tuple[str, int]:
-    """(the C kind, its index) of a variable, from its declared meaning."""
+def _value_group(v):
+    """(the array of settable values ``v`` is an element of, its index), or (None, None) for a
+    scalar option; a text (a string without choices) is not a value."""
     what, *rest = v.meaning
-    if what in ("option", "counter"):
-        return f"CVFMU_KIND_{v.name.upper()}", 0
+    if what in ("parameter", "effect", "input"):
+        return VALUE_ARRAYS[what], rest[0]
     if what == "gain":
-        return f"CVFMU_KIND_{rest[0].upper()}", rest[1]
+        return VALUE_ARRAYS.get(rest[0], rest[0]), rest[1]
     if what == "start":
-        return C_KINDS[rest[0]], rest[1]
-    if what in C_KINDS:
-        return C_KINDS[what], rest[0]
-    raise NativeBuildError(f"variable {v.name!r} ({what}) has no native meaning")
+        return VALUE_ARRAYS[rest[0]], rest[1]
+    return None, None
 
 
-def _c_bound(value, open_end: str) -> str:
-    """A range's end as C: the value, or ``open_end`` (-HUGE_VAL, HUGE_VAL) where there is none."""
-    return open_end if value is None else repr(float(value))
+def _is_text(v) -> bool:
+    return v.kind is str and not v.choices
+
+
+def _choices(v) -> tuple:
+    return C_CHOICES.get(v.name, v.choices) if v.choices else ()
+
+
+def _as_value(v, value) -> float:
+    """A settable value as the runtime keeps it: a number, a choice as its index."""
+    return float(_choices(v).index(value)) if v.choices else float(value)
+
+
+def value_slots(table: interface.Interface):
+    """Where the settable values live: ({variable name: slot}, {array or option name: its
+    first slot}, the default of every slot). The slots are one array of doubles
+    (the instance's values), each array the runtime reads contiguous, then the scalar
+    options, then the options the runtime reads that the model has no variable of (their
+    declared defaults)."""
+    from ..engine.simulation import all_options
+
+    settable = [v for v in table.variables if v.causality in C_SETTINGS and
+                C_SETTINGS[v.causality] != "never" and not _is_text(v)]
+    groups = {}
+    for v in settable:
+        group, index = _value_group(v)
+        groups.setdefault(group, []).append((index, v))
+    order = list(VALUE_ARRAYS.values()) + [g for g in groups if g not in VALUE_ARRAYS.values()
+                                           and g is not None]
+    slot_of, first, defaults = {}, {}, []
+    for group in order:
+        first[group] = len(defaults)
+        for _, v in sorted(groups.get(group, []), key=lambda pair: pair[0]):
+            slot_of[v.name] = len(defaults)
+            defaults.append(_as_value(v, v.default))
+    for _, v in groups.get(None, []):
+        first[v.name] = slot_of[v.name] = len(defaults)
+        defaults.append(_as_value(v, v.default))
+    declared = {o.name: o for o in all_options()}
+    for name in NATIVE_OPTIONS:
+        if name not in first and name in declared and declared[name].kind is not str \
+                and not declared[name].per_constraint:
+            first[name] = len(defaults)
+            defaults.append(float(declared[name].default))
+    return slot_of, first, defaults
 
 
 def fmu_table(model, table: interface.Interface, guid: str) -> str:
-    """The C table of the FMU's variables, in value-reference order."""
-    layout = model.layout()
-    rows = []
+    """The C table of the FMU's variables, in value-reference order: each row where its
+    value lives (cvfmu_fmu.h), its type, when it may be set and what it must be; the
+    defaults of the settable values; where the runtime finds what it reads."""
+    slot_of, first, defaults = value_slots(table)
+    texts = [v for v in table.variables if _is_text(v)]
+    rows, choice_arrays = [], []
     for v in table.variables:
-        kind, index = c_kind(v)
-        settable = v.causality in ("parameter", "input")
+        place, index = _place(v, slot_of, texts)
+        setting = C_SETTINGS[v.causality]
+        settable = setting != "never"
         # a positive one's minimum 0 is the model description's way to say it; C checks > 0
         low = _c_bound(v.minimum if settable and not v.positive else None, "-HUGE_VAL")
         high = _c_bound(v.maximum if settable else None, "HUGE_VAL")
         words = _c_string(v.requirement) if settable and v.requirement else "NULL"
-        rows.append(f'    {{"{v.name}", {kind}, {index}, {TYPES[v.kind]}, '
-                    f'{int(settable and v.positive)}, {low}, {high}, '
-                    f'"{v.causality if settable else ""}", {words}}},')
+        choices = "NULL"
+        if v.choices:
+            choices = f"{v.name}_choices"
+            choice_arrays.append(f"static const char *const {choices}[] = "
+                                 f"{{{', '.join(map(_c_string, _choices(v)))}}};")
+        rows.append(f'    {{"{v.name}", {c_name("place", place)}, {index}, {TYPES[v.kind]}, '
+                    f'{c_name("setting", setting)}, {int(settable and v.positive)}, {low}, '
+                    f'{high}, "{v.causality if settable else ""}", {words}, {choices}, '
+                    f'{len(_choices(v))}}},')
+    read = [name for name in NATIVE_OPTIONS if name not in VALUE_ARRAYS.values()
+            and name not in {t.name for t in texts}]
+    if any(name not in first for name in read):
+        raise NativeBuildError(f"the native runtime reads options {model.name} has no value "
+                               f"of: {', '.join(n for n in read if n not in first)}")
+    slots = [f".{name} = {first[name]}" for name in (*VALUE_ARRAYS.values(), *read)]
+    layout = model.layout()
 
     def array(ctype, name, values, fmt=repr):
         values = list(values) or [0]
@@ -223,21 +316,41 @@ def fmu_table(model, table: interface.Interface, guid: str) -> str:
 
     return "\n".join([
         "/* Generated by cvfmu: the native FMU's variables (value reference = row). */",
-        "#include <math.h>", "#include <stddef.h>", '#include "cvfmu_fmu.h"', "",
-        "extern const cvfmu_model CVFMU_MODEL;", "",
+        "#include <math.h>", "#include <stddef.h>", '#include "cvfmu_fmu.h"',
+        '#include "cvfmu_sim.h"', "",
+        "extern const cvfmu_model CVFMU_MODEL;", "", *choice_arrays,
         "static const cvfmu_variable variables[] = {", *rows, "};",
-        array("double", "parameter_defaults", (float(p["default"]) for p in layout["parameters"])),
-        array("int", "effect_defaults", (int(e["default"]) for e in layout["effects"])),
-        array("double", "q_start", (float(s["start"]) for s in layout["coordinates"])),
-        array("double", "u_start", (float(s["start"]) for s in layout["speeds"])),
-        array("double", "input_start", (float(s["start"]) for s in layout["inputs"])),
+        array("double", "defaults", defaults),
         array("char *const", "coordinate_names", (s["name"] for s in layout["coordinates"]),
               _c_string),
         array("char *const", "speed_names", (s["name"] for s in layout["speeds"]), _c_string),
         "", "const cvfmu_fmu CVFMU_FMU = {",
-        f'    &CVFMU_MODEL, "{guid}", {len(rows)}, variables, parameter_defaults,',
-        f"    effect_defaults, q_start, u_start, input_start, "
-        f"{int(bool(layout['consistent_start']))}, coordinate_names, speed_names", "};", ""])
+        f'    &CVFMU_MODEL, "{guid}", {len(rows)}, variables, {len(defaults)}, defaults, '
+        f"{len(texts)},", f"    {{{', '.join(slots)}}},",
+        "    coordinate_names, speed_names", "};", ""])
+
+
+def _place(v, slot_of, texts) -> tuple[str, object]:
+    """(where a variable's value lives, its index there), from its declared meaning."""
+    what, *rest = v.meaning
+    if v.name in slot_of:
+        return "value", slot_of[v.name]
+    if v in texts:
+        return "text", texts.index(v)
+    places = {"coordinate": "coordinate", "speed": "speed", "violation": "violation",
+              "output": "output"}
+    if what in places:
+        return places[what], rest[0]
+    if what == "counter":
+        if v.name == interface.REFUSALS.name:
+            return "refusals", 0
+        return "counter", f"offsetof(cvfmu_counters, {rest[0]})"
+    raise NativeBuildError(f"variable {v.name!r} ({what}) has no native meaning")
+
+
+def _c_bound(value, open_end: str) -> str:
+    """A range's end as C: the value, or ``open_end`` (-HUGE_VAL, HUGE_VAL) where there is none."""
+    return open_end if value is None else repr(float(value))
 
 
 def _c_string(text) -> str:
@@ -359,14 +472,12 @@ def build_native_fmu(model, dest: Path, name: str | None = None, verbose: bool =
         for source in fmi_sources(fmi_version):
             if (RUNTIME / source).exists():
                 shutil.copyfile(RUNTIME / source, sources / source)
-        for header in RUNTIME_HEADERS:
+        for header in _rooms(RUNTIME_HEADERS, fmi_version):
             shutil.copyfile(RUNTIME / header, sources / header)
         fmpy_headers = Path(fmpy_c_code())
         for header in spec.headers:
             shutil.copyfile(fmpy_headers / header, sources / header)
-        (sources / VERSION_HEADER).write_text(
-            f"/* Generated by cvfmu: the FMI version of this FMU. */\n"
-            f"#define CVFMU_FMI_VERSION {fmi_version}\n")
+        (sources / ENUMS_HEADER).write_text(fmu_enums())
         shutil.copyfile(c_model, sources / MODEL_SOURCE)
         (sources / FMU_TABLE).write_text(fmu_table(model, table, guid))
         for platform in platforms:
