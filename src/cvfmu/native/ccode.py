@@ -1,10 +1,12 @@
 """Print a derived model as C99: the functions of ``runtime/cvfmu_model.h``, one per quantity.
 
 The same derivation as the Python generated module (:mod:`cvfmu.symbolic.codegen`), printed
-as C functions of plain arrays with common subexpressions eliminated per function
-(``sympy.cse``); an effect's forces sit in an ``if (on[k])`` block of their own. Both read
-the one cached derivation (:func:`cvfmu.symbolic.cache.derivation`); the C file is cached
-beside the Python module, under the derivation's key and this printer's version and code.
+from the same plan (:mod:`cvfmu.symbolic.printing_plan`: CSE in blocks, the parameter-only
+constants, the result layout, an effect's forces in an ``if (on[k])`` block of their own) as
+C functions of plain arrays; the tables are printed with designated initializers (``.field =
+value``), so they read by name against cvfmu_model.h. Both read the one cached derivation
+(:func:`cvfmu.symbolic.cache.derivation`); the C file is cached beside the Python module,
+under the derivation's key and this printer's version and code.
 """
 from __future__ import annotations
 
@@ -16,10 +18,11 @@ from sympy.printing.c import C99CodePrinter
 
 from ..symbolic.cache import cache_dir, derivation, derivation_key, printed_key, write_atomically
 from ..symbolic.model import Equations, Model
+from ..symbolic.printing_plan import ExactFloats, Naming, plan_function
 from ..symbolic.structure import csr_values, structure
 
 #: bump when the printed C changes shape: cached C files of other versions are remade
-C_PRINTER_VERSION = 2
+C_PRINTER_VERSION = 3
 
 #: the signature of each function, as in cvfmu_model.h (after the name)
 SIGNATURES = {
@@ -40,10 +43,7 @@ SIGNATURES = {
 }
 
 
-class _Printer(C99CodePrinter):
-    def _print_Float(self, expr):  # every digit a double holds
-        return repr(float(expr))
-
+class _Printer(ExactFloats, C99CodePrinter):
     def _print_Rational(self, expr):
         return f"({float(expr.p)!r}/{float(expr.q)!r})"
 
@@ -84,76 +84,59 @@ VALUE_SIGNATURES = {
 }
 
 
+#: the C source's names of the plan's temporaries, as it has always printed them (x0, x1_0,
+#: e0_0); a hoisted entry is c0, or c0_3 in effect 0's block
+C_NAMES = Naming(
+    temporaries=lambda prefix, hoisted, block: prefix if block == 0 else f"{prefix}{block}_",
+    constant=lambda prefix, hoisted: f"{prefix}{hoisted}")
+
+
 class _Emitter:
     def __init__(self, model: Model):
         self.names = _plain_names(model)
+        self.parameters = [sm.Symbol(f"_p{i}") for i in range(len(model.parameters))]
         self.printer = _Printer()
 
     def expr(self, e) -> str:
         return self.printer.doprint(sm.sympify(e).xreplace(self.names))
 
     def function(self, name, results, effects=(), signature=None) -> str:
-        """``results``: (array name, matrix) pairs written row-major; a large sparse matrix
-        is cleared first and only its nonzeros written. (name, list) pairs are values."""
-        written = [_written(label, mat) for label, mat in results]
-        entries = [e for _, _, pairs in written for _, e in pairs]
+        """One function of its plan: the constants first (the runtime's table has no entry
+        per parameter set, so they are computed on each call), then the temporaries, then
+        each result in its layout (a large sparse matrix cleared first and only its
+        nonzeros written); an effect's constants and temporaries in its own block."""
+        plan = plan_function(results, self.parameters, C_NAMES, effects)
         # prefixed: libm declares gamma() in some dialects
         lines = [f"static void model_{name}({signature or SIGNATURES[name]})", "{"]
-        replacements, reduced = cse_blocks(entries, "x")
-        lines += [f"    const double {s} = {self.expr(e)};" for s, e in replacements]
-        values = iter(reduced)
-        for label, size, pairs in written:
-            if size is not None:
-                lines.append(f"    memset({label}, 0, sizeof(double) * {size});")
-            for k, _ in pairs:
-                lines.append(f"    {label}[{k}] = {self.expr(next(values))};")
-        for k, forces in effects:
-            block, terms = sm.cse(list(forces), symbols=sm.numbered_symbols(f"e{k}_"),
-                                  order="none")
-            body = [f"        const double {s} = {self.expr(e)};" for s, e in block]
-            body += [f"        f[{i}] += {self.expr(e)};" for i, e in enumerate(terms)
-                     if e != 0]
+        lines += self._assignments(plan.constants + plan.temporaries, "    ")
+        for r in plan.results:
+            if r.layout == "nonzeros":
+                lines.append(f"    memset({r.label}, 0, sizeof(double) * {r.rows * r.cols});")
+            for (i, j), e in zip(r.places, r.entries):
+                lines.append(f"    {r.label}[{i * r.cols + j}] = {self.expr(e)};")
+        for block in plan.effects:
+            body = self._assignments(block.constants + block.temporaries, "        ")
+            body += [f"        f[{i}] += {self.expr(e)};" for i, e in block.terms]
             if body:
-                lines += [f"    if (on[{k}]) {{"] + body + ["    }"]
+                lines += [f"    if (on[{block.k}]) {{"] + body + ["    }"]
         lines.append("}")
         return "\n".join(lines)
 
-
-#: up to this many entries a matrix is printed whole (zeros too) and its function's common
-#: subexpressions found in one pass, as small models always were; beyond, one pass per block
-#: of this many entries, so that the printing grows with the model, not with its square
-WHOLE = 256
-
-
-def _written(label, mat):
-    """(label, the size to clear or None, [(flat index, expression)]) of one result."""
-    if isinstance(mat, list):  # values, in order
-        return label, None, list(enumerate(mat))
-    size = mat.rows * mat.cols
-    if size <= WHOLE or not isinstance(mat, sm.SparseMatrix):
-        return label, None, [(k, e) for k, e in enumerate(mat)]
-    dok = mat.todok()
-    return label, size, [(i * mat.cols + j, dok[i, j]) for i, j in sorted(dok)]
-
-
-def cse_blocks(entries, prefix):
-    """sympy.cse over blocks of WHOLE entries (one block, named as before, for small
-    functions): (replacements, reduced entries)."""
-    if not entries:
-        return [], []
-    replacements, reduced = [], []
-    for b, start in enumerate(range(0, len(entries), WHOLE)):
-        names = sm.numbered_symbols(prefix if b == 0 else f"{prefix}{b}_")
-        r, e = sm.cse(entries[start:start + WHOLE], symbols=names, order="none")
-        replacements += r
-        reduced += e
-    return replacements, reduced
+    def _assignments(self, pairs, indent) -> list[str]:
+        return [f"{indent}const double {s} = {self.expr(e)};" for s, e in pairs]
 
 
 def _int_array(name, values) -> str:
     values = [int(v) for v in values] or [0]
     rows = [", ".join(map(str, values[i:i + 16])) for i in range(0, len(values), 16)]
     return f"static const int {name}[] = {{\n    " + ",\n    ".join(rows) + "\n};"
+
+
+def _initializer(declaration: str, fields: dict) -> str:
+    """A struct of cvfmu_model.h initialized field by field, by name (C99 designated
+    initializers): a field left out is zero or NULL."""
+    return "\n".join([f"{declaration} = {{"] + [f"    .{k} = {v}," for k, v in fields.items()]
+                     + ["};"])
 
 
 def _pattern_table(name: str, pattern) -> list[str]:
@@ -164,12 +147,9 @@ def _pattern_table(name: str, pattern) -> list[str]:
               "block_coords": np.concatenate(pattern.blocks) if pattern.blocks else [],
               "W_order": pattern.order, "W_colptr": pattern.W[0], "W_rows": pattern.W[1]}
     lines = [_int_array(f"{name}_{k}", v) for k, v in arrays.items()]
-    field = {k: f"{name}_{k}" for k in arrays}
-    lines.append(
-        f"static const cvfmu_pattern {name}_pattern = {{{pattern.n}, {pattern.m}, "
-        f"{field['M_rowptr']}, {field['M_cols']}, {field['G_rowptr']}, {field['G_cols']}, "
-        f"{len(pattern.blocks)}, {field['block_ptr']}, {field['block_coords']}, "
-        f"{field['W_order']}, {field['W_colptr']}, {field['W_rows']}}};")
+    fields = {"n": pattern.n, "m": pattern.m, "n_blocks": len(pattern.blocks)}
+    fields.update({k: f"{name}_{k}" for k in arrays})
+    lines.append(_initializer(f"static const cvfmu_pattern {name}_pattern", fields))
     return lines
 
 
@@ -202,27 +182,24 @@ def generate_c(model: Model, eq: Equations | None = None) -> str:
                           signature=VALUE_SIGNATURES["residual_values"])]
     dep_u = layout["dependent_speeds"] or [-1]
     dep_q = layout["dependent_coordinates"] or [-1]
-    counts = dict(nq=len(model.q), n=len(model.u), m=eq.G.rows, nh=eq.Phi.rows,
-                  nw=len(model.inputs), np=len(model.parameters), ne=len(model.effects),
-                  nout=len(eq.outputs))
     table = [f"static const int dependent_speeds[] = {{{', '.join(map(str, dep_u))}}};",
              f"static const int dependent_coordinates[] = {{{', '.join(map(str, dep_q))}}};"]
+    fields = dict(name=f"\"{model.name}\"", nq=len(model.q), n=len(model.u), m=eq.G.rows,
+                  nh=eq.Phi.rows, nw=len(model.inputs), np=len(model.parameters),
+                  ne=len(model.effects), nout=len(eq.outputs),
+                  dependent_speeds="dependent_speeds",
+                  dependent_coordinates="dependent_coordinates")
+    fields.update({f: f"model_{f}" for f in SIGNATURES})
+    fields["sparse"] = int(shape.sparse)  # the dense path: no structure, the rest NULL
     if shape.sparse:
         for name, pattern in (("metric", shape.metric), ("violation", shape.violation)):
             table += _pattern_table(name, pattern)
         table += [_int_array("violation_G", shape.violation_G),
                   _int_array("A_rowptr", shape.A[0]), _int_array("A_cols", shape.A[1])]
-        sparse_fields = ["    1,  /* sparse */",
-                         "    &metric_pattern, &violation_pattern, violation_G, A_rowptr, A_cols,",
-                         "    " + ", ".join(f"model_{f}" for f in VALUE_SIGNATURES)]
-    else:
-        sparse_fields = ["    0,  /* sparse: the dense path, no structure */",
-                         "    " + ", ".join(["NULL"] * (5 + len(VALUE_SIGNATURES)))]
-    table += ["", "const cvfmu_model CVFMU_MODEL = {", f"    \"{model.name}\","]
-    table += [f"    {v},  /* {k} */" for k, v in counts.items()]
-    table += ["    dependent_speeds, dependent_coordinates,",
-              "    " + ", ".join(f"model_{f}" for f in SIGNATURES) + ","]
-    table += sparse_fields + ["};"]
+        fields.update(metric_pattern="&metric_pattern", violation_pattern="&violation_pattern",
+                      violation_G="violation_G", A_rowptr="A_rowptr", A_cols="A_cols")
+        fields.update({f: f"model_{f}" for f in VALUE_SIGNATURES})
+    table += ["", _initializer("const cvfmu_model CVFMU_MODEL", fields)]
     header = (f"/* Generated by cvfmu from the symbolic model {model.name!r}: do not edit;\n"
               f" * `cvfmu build --native` writes it again from the model. C99 and libm. */\n"
               f"#include <math.h>\n#include <stddef.h>\n#include <string.h>\n#include \"cvfmu_model.h\"\n\n"
@@ -242,14 +219,16 @@ QUICK_COMPILE = ('#if defined(__GNUC__) && !defined(__clang__)\n'
                  '#pragma GCC optimize("O1")\n#endif\n')
 
 
-STRUCTURE_FILE = Path(__file__).parent.parent / "symbolic" / "structure.py"
+SYMBOLIC = Path(__file__).parent.parent / "symbolic"
+#: the files whose text keys the cached C file besides this one: the structure and the plan
+PRINTED_FROM = [SYMBOLIC / "structure.py", SYMBOLIC / "printing_plan.py"]
 
 
 def generated_c_path(model: Model) -> Path:
     """The cached C source of ``model``, printed now (from the cached derivation) if it is
     not there yet."""
     key = derivation_key(model)
-    c_key = printed_key(key, C_PRINTER_VERSION, [Path(__file__), STRUCTURE_FILE])
+    c_key = printed_key(key, C_PRINTER_VERSION, [Path(__file__), *PRINTED_FROM])
     path = cache_dir() / f"{model.name}_{c_key[:20]}.c"
     if not path.exists():
         write_atomically(path, generate_c(model, derivation(model, key)))

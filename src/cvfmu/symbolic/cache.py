@@ -33,7 +33,7 @@ from .model import Equations, Model
 DERIVATION_VERSION = 1
 #: the files of symbolic/ that print or read a generated module, not the derivation: a change
 #: to them reprints the module from the cached derivation
-PRINTER_FILES = ("codegen.py", "generated.py")
+PRINTER_FILES = ("codegen.py", "printing_plan.py", "generated.py")
 DERIVATION_SUFFIX = ".derivation.pickle"
 
 HERE = Path(__file__).resolve().parent

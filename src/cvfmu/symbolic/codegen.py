@@ -19,6 +19,7 @@ import sympy as sm
 from sympy.printing.pycode import PythonCodePrinter
 
 from .model import Equations, Model
+from .printing_plan import ExactFloats, Naming, plan_function
 from .structure import csr_pattern, csr_values, structure
 
 #: bump when the generated code changes shape: cached modules of other versions are remade
@@ -44,23 +45,15 @@ def _scatter(shape, rows, cols, values):
 '''
 
 
-#: up to this many entries a matrix is printed whole (zeros too) and a function's common
-#: subexpressions found in one pass, as small models always were
-WHOLE = 256
+class _Printer(ExactFloats, PythonCodePrinter):
+    pass
 
 
-def _large(mat) -> bool:
-    return isinstance(mat, sm.SparseMatrix) and mat.rows * mat.cols > WHOLE
-
-
-def _nonzeros(mat) -> dict:
-    dok = mat.todok()
-    return {k: dok[k] for k in sorted(dok)}
-
-
-class _Printer(PythonCodePrinter):
-    def _print_Float(self, expr):  # every digit sympy holds, as Python reads it back
-        return repr(float(expr))
+#: the Python module's names of the plan's temporaries, as it has always printed them
+PYTHON_NAMES = Naming(
+    temporaries=lambda prefix, hoisted, block: (f"_{prefix}{hoisted}_" if block == 0
+                                                else f"_{prefix}{hoisted}b{block}_"),
+    constant=lambda prefix, hoisted: f"_{prefix}{hoisted}")
 
 
 VECTORS = {"qd", "f", "g", "gamma", "Phi"}  # printed as 1-D arrays; "y" as a list
@@ -143,7 +136,7 @@ def _input_effects(eq: Equations, n_inputs: int) -> list:
 
 
 class _Emitter:
-    """Prints one function and its ``_constants``: parameter-only subexpressions hoisted."""
+    """Prints one function of its plan, and its ``_constants``: the plan's constants."""
 
     def __init__(self, n_parameters: int, nq: int, n: int, n_inputs: int, n_effects: int):
         self.parameters = [sm.Symbol(f"_p{i}") for i in range(n_parameters)]
@@ -156,42 +149,23 @@ class _Emitter:
         return self.printer.doprint(e)
 
     def function(self, name, args, results, effects=()):
-        static = []  # (symbol, expression) of the parameters alone, in order
-        known = set(self.parameters)
-        entries = []
-        for _, mat in results:
-            # a list is the sparse path's nonzeros, in order
-            entries += list(_nonzeros(mat).values()) if _large(mat) else list(mat)
-        assignments, reduced = self._cse(entries, "x", static, known)
-        reduced = self._hoist(reduced, "c", static, known)
-        body = [f"    {s} = {self.expr(e)}" for s, e in assignments]
-        values = iter(reduced)
-        targets = {}
-        for label, mat in results:
-            if isinstance(mat, list):  # values, printed as a vector
-                targets[label] = [[next(values)] for _ in mat]
-            elif _large(mat):  # {(i, j): value} of the nonzeros
-                targets[label] = {k: next(values) for k in _nonzeros(mat)}
-            else:
-                targets[label] = [[next(values) for _ in range(mat.cols)]
-                                  for _ in range(mat.rows)]
+        plan = plan_function(results, self.parameters, PYTHON_NAMES, effects)
+        body = [f"    {s} = {self.expr(e)}" for s, e in plan.temporaries]
+        entries = {r.label: r.entries for r in plan.results}
         if effects:  # f's entries become variables that each effect's block adds to
-            f = targets["f"]
-            body += [f"    f_{i} = {self.expr(row[0])}" for i, row in enumerate(f)]
-            targets["f"] = [[sm.Symbol(f"f_{i}")] for i in range(len(f))]
-            for k, forces in effects:
-                block, terms = self._cse(list(forces), f"e{k}_", static, known)
-                terms = self._hoist(terms, f"c{k}_", static, known)
-                lines = [f"        {s} = {self.expr(e)}" for s, e in block]
-                lines += [f"        f_{i} += {self.expr(e)}" for i, e in enumerate(terms)
-                          if e != 0]
+            body += [f"    f_{i} = {self.expr(e)}" for i, e in enumerate(entries["f"])]
+            entries["f"] = [sm.Symbol(f"f_{i}") for i in range(len(entries["f"]))]
+            for block in plan.effects:
+                lines = [f"        {s} = {self.expr(e)}" for s, e in block.temporaries]
+                lines += [f"        f_{i} += {self.expr(e)}" for i, e in block.terms]
                 if lines:
-                    body += [f"    if on[{k}]:"] + lines
-        kept = self.parameters + [s for s, _ in static]
+                    body += [f"    if on[{block.k}]:"] + lines
+        constants = plan.all_constants()
+        kept = self.parameters + [s for s, _ in constants]
         lines = [f"def {name}_constants(p):"]
         if self.parameters:
             lines.append(f"    {self._names(self.parameters)} = p")
-        lines += [f"    {s} = {self.expr(e)}" for s, e in static]
+        lines += [f"    {s} = {self.expr(e)}" for s, e in constants]
         lines += [f"    return ({''.join(f'{s}, ' for s in kept)})", "", "",
                   f"def {name}({args}, k):"]
         if kept:
@@ -203,60 +177,29 @@ class _Emitter:
                 source = f"{a}.tolist()" if a in ("q", "u") else a
                 lines.append(f"    {self._names(self.state[a])} = {source}")
         lines += body
-        for label, mat in results:
-            lines.append(f"    {label} = {self._array(label, mat, targets[label])}")
-        lines.append(f"    return {', '.join(label for label, _ in results)}")
+        for r in plan.results:
+            lines.append(f"    {r.label} = {self._array(r, entries[r.label])}")
+        lines.append(f"    return {', '.join(r.label for r in plan.results)}")
         return "\n".join(lines)
 
-    def _cse(self, entries, prefix, static, known):
-        """(assignments, reduced entries); parameter-only assignments go to ``static``.
-        Past WHOLE entries one pass per block of WHOLE, so that the cost grows with the
-        model, not with its square."""
-        replacements, reduced = [], []
-        for b, start in enumerate(range(0, max(len(entries), 1), WHOLE)):
-            symbols = sm.numbered_symbols(f"_{prefix}{len(static)}_" if b == 0
-                                          else f"_{prefix}{len(static)}b{b}_")
-            r, e = sm.cse(entries[start:start + WHOLE], symbols=symbols, order="none")
-            replacements += r
-            reduced += e
-        assignments = []
-        for s, e in replacements:
-            if e.free_symbols <= known:
-                static.append((s, e))
-                known.add(s)
-            else:
-                assignments.append((s, e))
-        return assignments, reduced
-
-    @staticmethod
-    def _hoist(entries, prefix, static, known):
-        """Entries of the parameters alone become constants too (a constant mass matrix)."""
-        out = []
-        for e in entries:
-            if not e.is_number and not e.is_Symbol and e.free_symbols <= known:
-                s = sm.Symbol(f"_{prefix}{len(static)}")
-                static.append((s, e))
-                known.add(s)
-                e = s
-            out.append(e)
-        return out
-
-    def _array(self, label, mat, rows) -> str:
-        if isinstance(rows, dict):  # a large sparse matrix: its nonzeros into zeros
-            keys = list(rows)
-            return (f"_scatter(({mat.rows}, {mat.cols}), {[i for i, _ in keys]}, "
-                    f"{[j for _, j in keys]}, [" + ", ".join(self.expr(rows[k]) for k in keys)
+    def _array(self, r, entries) -> str:
+        """One result in its layout: nonzeros scattered into zeros, "y" a list, a vector or a
+        list of values a 1-D array, a matrix a 2-D one."""
+        if r.layout == "nonzeros":
+            return (f"_scatter(({r.rows}, {r.cols}), {[i for i, _ in r.places]}, "
+                    f"{[j for _, j in r.places]}, [" + ", ".join(map(self.expr, entries))
                     + "])")
-        if label == "y":
-            return "[" + ", ".join(self.expr(r[0]) for r in rows) + "]"
-        if label in VECTORS or isinstance(mat, list):
-            if not rows:
+        if r.label == "y":
+            return "[" + ", ".join(map(self.expr, entries)) + "]"
+        if r.label in VECTORS or r.layout == "values":
+            if not entries:
                 return "np.zeros(0)"
-            return "np.array([" + ", ".join(self.expr(r[0]) for r in rows) + "], dtype=float)"
-        if mat.rows == 0 or mat.cols == 0:
-            return f"np.zeros(({mat.rows}, {mat.cols}))"
+            return "np.array([" + ", ".join(map(self.expr, entries)) + "], dtype=float)"
+        if r.rows == 0 or r.cols == 0:
+            return f"np.zeros(({r.rows}, {r.cols}))"
         return "np.array([" + ", ".join(
-            "[" + ", ".join(self.expr(e) for e in r) + "]" for r in rows) + "], dtype=float)"
+            "[" + ", ".join(map(self.expr, entries[i * r.cols:(i + 1) * r.cols])) + "]"
+            for i in range(r.rows)) + "], dtype=float)"
 
     @staticmethod
     def _names(symbols) -> str:
