@@ -147,8 +147,11 @@ def _pattern_table(name: str, pattern) -> list[str]:
               "block_coords": np.concatenate(pattern.blocks) if pattern.blocks else [],
               "W_order": pattern.order, "W_colptr": pattern.W[0], "W_rows": pattern.W[1]}
     lines = [_int_array(f"{name}_{k}", v) for k, v in arrays.items()]
-    fields = {"n": pattern.n, "m": pattern.m, "n_blocks": len(pattern.blocks)}
-    fields.update({k: f"{name}_{k}" for k in arrays})
+    fields = {"n": pattern.n, "m": pattern.m}  # in the header's order
+    for k in arrays:
+        if k == "block_ptr":
+            fields["n_blocks"] = len(pattern.blocks)
+        fields[k] = f"{name}_{k}"
     lines.append(_initializer(f"static const cvfmu_pattern {name}_pattern", fields))
     return lines
 

@@ -1,10 +1,11 @@
 """Print a derived model as a Python module that needs only numpy and math to run.
 
 Each function of :class:`cvfmu.symbolic.generated.GeneratedMechanism`'s interface is
-printed once, with common subexpressions eliminated (``sympy.cse``) over all the entries it
-returns. Subexpressions of the parameters alone are hoisted into ``<function>_constants(p)``,
-which the mechanism evaluates once per parameter set, so a step computes only what moves.
-An effect's forces sit in an ``if on[k]:`` block of their own: off, they are not evaluated.
+printed once, from its plan (:mod:`.printing_plan`, shared with the C printer): common
+subexpressions eliminated (``sympy.cse``) over all the entries it returns, and the plan's
+constants, of the parameters alone, hoisted into ``<function>_constants(p)``, which the
+mechanism evaluates once per parameter set, so a step computes only what moves. An
+effect's forces sit in an ``if on[k]:`` block of their own: off, they are not evaluated.
 
 A model on the sparse path (:attr:`.structure.Structure.sparse`, as for the native runtime)
 returns M, G, A and Phi_q as their nonzeros in the CSR order of their patterns, and its
