@@ -21,7 +21,7 @@ always printed (its numbers stay bit for bit).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import sympy as sm
@@ -49,7 +49,7 @@ class Result:
     rows: int
     cols: int
     places: list           # per entry: (row, column); (index, 0) for values
-    entries: list = field(default_factory=list)   # the reduced expressions, in place order
+    entries: list          # per entry its expression (reduced, in the plan)
 
 
 @dataclass
@@ -63,6 +63,7 @@ class EffectBlock:
 
 @dataclass
 class FunctionPlan:
+    """One function: computed in this order, each name before its first use."""
     constants: list        # (symbol, expression) of the parameters alone, in order
     temporaries: list      # (symbol, expression): the rest of the common subexpressions
     results: list          # Result
