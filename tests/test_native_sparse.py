@@ -127,7 +127,7 @@ def test_native_nfourbar_follows_the_reduction(nfourbar_fmus, N):
     assert np.max(np.abs(r["energy"] - r["energy"][0])) < 1e-8
     with zipfile.ZipFile(fmu) as archive:
         source = archive.read("sources/model.c").decode()
-    assert ("1,  /* sparse */" in source) == (4 * N + 1 >= SPARSE_MIN_SPEEDS)
+    assert (".sparse = 1," in source) == (4 * N + 1 >= SPARSE_MIN_SPEEDS)
 
 
 def test_python_fmu_on_the_sparse_path_follows_the_reduction(nfourbar_fmus):
