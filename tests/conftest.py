@@ -86,21 +86,27 @@ def built_once(tmp_path_factory, name: str, build) -> Path:
     return folder
 
 
+#: the built-in FMUs are built in a process of their own: a Python FMU that ran in this one
+#: has put its own copy of pythonfmu (which carries no binaries) on sys.path
+BUILD_ALL = "import sys; from cvfmu.fmi.build import build_all; build_all(sys.argv[1], int(sys.argv[2]))"
+
+
+def _build_all(folder: Path, fmi_version: int) -> None:
+    subprocess.run([sys.executable, "-c", BUILD_ALL, str(folder), str(fmi_version)], check=True,
+                   capture_output=True)
+
+
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory):
     """The built-in FMUs built into a fresh folder, by name (FourBar, Tricycle...)."""
-    from cvfmu.fmi.build import build_all
-
-    folder = built_once(tmp_path_factory, "fmus", build_all)
+    folder = built_once(tmp_path_factory, "fmus", lambda dest: _build_all(dest, 2))
     return {p.stem: p for p in folder.glob("*.fmu")}
 
 
 @pytest.fixture(scope="session")
 def fmus3(tmp_path_factory):
     """The built-in FMUs as FMI 3.0 builds, by name."""
-    from cvfmu.fmi.build import build_all
-
-    folder = built_once(tmp_path_factory, "fmi3", lambda dest: build_all(dest, fmi_version=3))
+    folder = built_once(tmp_path_factory, "fmi3", lambda dest: _build_all(dest, 3))
     return {p.stem: p for p in folder.glob("*.fmu")}
 
 

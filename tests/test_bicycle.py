@@ -3,12 +3,16 @@ an independent geometric calculation, its lean and steer eigenvalues measured fr
 perturbations of the nonlinear FMU meet the closed-form linearization of the benchmark bicycle
 paper (Proc. R. Soc. A 463 (2007)), its self-stable speed range is bracketed where the paper
 puts it, and an IFToMM manoeuvre holds its energy."""
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
+from conftest import built_once
 from tests.references import bicycle as ref
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -21,13 +25,15 @@ HORIZON = 0.4    # [s]: the weave's phase omega T stays below pi up to 6.3 m/s (
 
 @pytest.fixture(scope="module")
 def bicycle_fmu(tmp_path_factory):
-    """Bicycle.fmu built from the model file with a fresh cache (a first derivation)."""
-    from cvfmu.fmi.build import build_model_fmu
+    """Bicycle.fmu built from the model file with a fresh cache (a first derivation), once
+    per test run."""
+    def build(folder):  # by the command line, as a user builds it
+        subprocess.run([sys.executable, "-m", "cvfmu.cli", "build",
+                        str(ROOT / "models" / "benchmarks" / "bicycle.py"), "--dest",
+                        str(folder / "fmu")], check=True, capture_output=True,
+                       env={**os.environ, "CVFMU_CACHE": str(folder / "cache")})
 
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setenv("CVFMU_CACHE", str(tmp_path_factory.mktemp("bicycle_cache")))
-        return str(build_model_fmu(ROOT / "models" / "benchmarks" / "bicycle.py",
-                                   tmp_path_factory.mktemp("bicycle_fmu")))
+    return str(built_once(tmp_path_factory, "bicycle", build) / "fmu" / "Bicycle.fmu")
 
 
 def _final_state(fmu, v, start):

@@ -17,6 +17,7 @@ import pytest
 import sympy as sm
 from fmpy import simulate_fmu
 
+from conftest import built_once
 from tests.references import nfourbar as reference_nfourbar
 from cvfmu.symbolic.structure import SPARSE_MIN_SPEEDS, factor_size, structure
 
@@ -91,26 +92,27 @@ def structure_in_order(metric, order):
 @pytest.fixture(scope="session")
 def nfourbar_fmus(tmp_path_factory, native_toolchain):
     """NFourBar native FMUs of SIZES (and the Python FMU of the largest), built by the
-    command line from a model file each, once per test process, with one fresh cache."""
-    folder = tmp_path_factory.mktemp("nfourbar_sparse")
-    env = {**__import__("os").environ, "CVFMU_CACHE": str(folder / "cache")}
-    built = {}
-    for N in SIZES:
-        model_file = folder / f"nfourbar_{N}.py"
-        model_file.write_text(
-            "import importlib.util\n"
-            f"spec = importlib.util.spec_from_file_location('nfourbar_maker', {str(MAKER)!r})\n"
-            "maker = importlib.util.module_from_spec(spec)\n"
-            "spec.loader.exec_module(maker)\n"
-            f"model = maker.nfourbar({N})\n")
-        dest = folder / f"N{N}"
-        subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", "--native", str(model_file),
-                        "--dest", str(dest)], check=True, env=env, capture_output=True)
-        built[N] = dest / "NFourBar.fmu"
-    subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", str(model_file), "--dest",
-                    str(folder / "python")], check=True, env=env, capture_output=True)
-    built["python"] = folder / "python" / "NFourBar.fmu"
-    return built
+    command line from a model file each, once per test run (whatever the number of workers),
+    with one fresh cache."""
+    def build(folder):
+        env = {**__import__("os").environ, "CVFMU_CACHE": str(folder / "cache")}
+        for N in SIZES:
+            model_file = folder / f"nfourbar_{N}.py"
+            model_file.write_text(
+                "import importlib.util\n"
+                f"spec = importlib.util.spec_from_file_location('nfourbar_maker', {str(MAKER)!r})\n"
+                "maker = importlib.util.module_from_spec(spec)\n"
+                "spec.loader.exec_module(maker)\n"
+                f"model = maker.nfourbar({N})\n")
+            subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", "--native",
+                            str(model_file), "--dest", str(folder / f"N{N}")], check=True,
+                           env=env, capture_output=True)
+        subprocess.run([sys.executable, "-m", "cvfmu.cli", "build", str(model_file), "--dest",
+                        str(folder / "python")], check=True, env=env, capture_output=True)
+
+    folder = built_once(tmp_path_factory, "nfourbar_sparse", build)
+    return {**{N: folder / f"N{N}" / "NFourBar.fmu" for N in SIZES},
+            "python": folder / "python" / "NFourBar.fmu"}
 
 
 @pytest.mark.parametrize("N", SIZES)

@@ -204,3 +204,28 @@ def test_two_builds_of_one_fmu_in_one_chain(builds, tmp_path, engine):
     assert result.status == "ok"
     assert np.allclose(result["checkout.f1"], 0.6, atol=1e-9)
     assert np.allclose(result["changed.f1"], 1.6, atol=1e-9)
+
+
+BUILD_AFTER_RUN = """
+import sys, zipfile, fmpy
+fmpy.simulate_fmu(sys.argv[1], stop_time=0.1)  # puts the FMU's own pythonfmu on sys.path
+from cvfmu.errors import CvfmuError
+from cvfmu.fmi.build import BUILT_IN, build_unit
+name, (kind, target, experiment) = next(iter(BUILT_IN.items()))
+try:
+    fmu = build_unit(name, kind, target, experiment, sys.argv[2])
+    print([n for n in zipfile.ZipFile(fmu).namelist() if n.startswith("binaries/")])
+except CvfmuError as exc:
+    print(str(exc))
+"""
+
+
+def test_a_build_after_a_python_fmu_ran_in_the_process_is_refused_not_left_without_binaries(
+        fmus, tmp_path):
+    """A Python FMU carries pythonfmu without its binaries and puts that copy first on
+    sys.path; a build from it made an FMU without binaries/, which no host can load. It is
+    refused, saying why and what to do."""
+    said = _run(BUILD_AFTER_RUN, str(fmus["FourBar"]), str(tmp_path / "out"))
+    assert said.startswith("cannot build an FMU in this process: pythonfmu was imported from")
+    assert "build in a fresh process" in said
+    assert not (tmp_path / "out" / "FourBar.fmu").exists()

@@ -13,12 +13,14 @@ from __future__ import annotations
 
 import hashlib
 import shutil
+import sys
 import tempfile
 import zipfile
 from pathlib import Path
 
 from pythonfmu import FmuBuilder
 
+from ..errors import CvfmuError
 from ..mechanisms import mechanism_class
 from ..partners import partner_class
 from . import description, interface
@@ -88,6 +90,21 @@ def clean_package(folder, name: str) -> Path:
     return package
 
 
+def require_exporter_binaries(builder, exporter: str) -> None:
+    """Refuse to build from a copy of the exporter without its binaries.
+
+    pythonfmu (pythonfmu3) copies the binaries beside its own module into every FMU it builds.
+    A Python FMU run in this process puts its copy of the exporter, which carries no binaries,
+    first on sys.path: an FMU built from that copy would load in no host.
+    """
+    home = Path(sys.modules[builder.__module__].__file__).parent
+    if not any((home / "resources" / "binaries").rglob("*export*")):
+        raise CvfmuError(
+            f"cannot build an FMU in this process: {exporter} was imported from {home}, a copy "
+            f"without its binaries (a Python FMU that ran in this process carries it); build "
+            f"in a fresh process (cvfmu build, or python -c \"from cvfmu.fmi.build import ...\")")
+
+
 def build_unit(name: str, kind: str, target, experiment, dest: Path, fmi_version: int = 2,
                what: str = "", generated: Path | None = None,
                model_file: str | None = None) -> Path:
@@ -122,6 +139,7 @@ def build_unit(name: str, kind: str, target, experiment, dest: Path, fmi_version
         if generated is not None:
             files.append(Path(shutil.copyfile(generated, Path(tmp) / generated.name)))
         if fmi_version == 2:
+            require_exporter_binaries(FmuBuilder, "pythonfmu")
             fmu = Path(FmuBuilder.build_FMU(script, dest=dest, project_files=files,
                                             **CAPABILITIES))
             description.rewrite(fmu, lambda root: description.python_fmi2_description(
@@ -130,6 +148,7 @@ def build_unit(name: str, kind: str, target, experiment, dest: Path, fmi_version
             from ..extras import require
 
             Fmu3Builder = require("pythonfmu3", "fmi3", "cvfmu build --fmi 3").FmuBuilder
+            require_exporter_binaries(Fmu3Builder, "pythonfmu3")
             fmu = Path(Fmu3Builder.build_FMU(script, dest=dest, project_files=files,
                                              **CAPABILITIES3))
             description.rewrite(fmu, lambda root: description.complete_fmi3(root, table))
