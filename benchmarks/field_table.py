@@ -13,7 +13,7 @@ reference from tests/references/:
 * NFourBar (A02, N = 40): the largest error of B0 over 20 s against the branch's reduction;
 * Bricard (A04): the joint point P3 against the same mechanism with its redundant row left
   out, at rtol 1e-12 (no published history exists);
-* Bicycle: no trajectory reference (its eigenvalues are checked in tests/test_bicycle.py).
+* Bicycle: no trajectory reference (its eigenvalues are checked in tests/symbolic/test_bicycle.py).
 
 Writes results/benchmarks/field.md and field.csv and prints the table.
 
@@ -94,7 +94,7 @@ def bricard(r, params):
 
 
 def bicycle(r, params):
-    return "(eigenvalues: tests/test_bicycle.py)"
+    return "(eigenvalues: tests/symbolic/test_bicycle.py)"
 
 
 ACCURACY = {"andrews": andrews, "caraxis": caraxis, "pendulum": pendulum,

@@ -136,7 +136,7 @@ def windows_under_wine(fmu, tmp):
 def hosts(two, three, tmp):
     """The four-bar PI chain (scenarios/chains/fourbar_pi) in ecos with the FMI 3.0 FourBar and
     as fmucontainer's container in fmpy, against the FMI 2.0 chain in cvfmu's fmpy master (as
-    tests/test_hosts.py builds them; the ecos chains without the q, u start bindings, which
+    tests/native/test_hosts.py builds them; the ecos chains without the q, u start bindings, which
     FMI 3.0's arrays q_0, u_0 cannot take)."""
     import dataclasses
     import re

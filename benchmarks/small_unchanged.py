@@ -18,7 +18,7 @@ an empty derivation cache each) from the model files of this checkout:
    * Bricard's mechanism with its redundant row (models/benchmarks/bricard.py, 2 s, its
      defaults): native and Python;
    * the benchmark bicycle's lean and steer eigenvalues at 5 m/s, measured from perturbations
-     of the Python FMU as tests/test_bicycle.py measures them.
+     of the Python FMU as tests/symbolic/test_bicycle.py measures them.
 2. Cost: the paper's four-bar over 1000 s with the setting of benchmarks/native_speed.py
    (DOP853, rtol 1e-9, atol 1e-11, project_positions, 10 s communication step), native and
    Python FMU, the two versions run in turn (A B, B A, ...: benchmarks.timing.side_by_side)
@@ -110,7 +110,7 @@ def answers(base: dict, this: dict) -> list[tuple[str, float, str]]:
     import fmpy
 
     from tests.references import nfourbar as reference_nfourbar
-    from tests.test_bicycle import measured_modes
+    from tests.symbolic.test_bicycle import measured_modes
 
     rows = []
     for kind in ("python", "native"):

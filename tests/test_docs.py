@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+from tests.paths import ROOT
+
 DOCS = ROOT / "docs"
 PAGES_WITH_EXAMPLES = sorted(p.name for p in DOCS.glob("*.md") if ">>>" in p.read_text())
 DOCTEST_FLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE

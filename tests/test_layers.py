@@ -6,7 +6,9 @@ from pathlib import Path
 
 import pytest
 
-PACKAGE = Path(__file__).resolve().parents[1] / "src" / "cvfmu"
+from tests.paths import ROOT
+
+PACKAGE = ROOT / "src" / "cvfmu"
 
 #: the layers, lowest first: a module may import from its own layer and the ones below
 LAYERS = [

@@ -18,7 +18,8 @@ import pytest
 from fmpy import simulate_fmu
 from scipy.special import ellipk
 
-ROOT = Path(__file__).resolve().parent.parent
+from tests.paths import ROOT
+
 pytestmark = [pytest.mark.integration, pytest.mark.wheel]
 
 

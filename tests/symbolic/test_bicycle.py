@@ -10,8 +10,8 @@ import pytest
 from fmpy import simulate_fmu
 
 from tests.references import bicycle as ref
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 LEAN_STEER = ["roll", "steer", "roll_rate", "steer_rate"]
 PERTURBED = ["q4_0", "q6_0", "u4_0", "u6_0"]  # the start values of those four states
 TIGHT = {"integrator": "DOP853", "rtol": 1e-10, "atol": 1e-14, "method": "reimpose"}

@@ -3,7 +3,6 @@ independent one: Andrews' squeezer and the car axis (the Bari/CWI test set), the
 mechanism (IFToMM A04, a constraint redundant everywhere). The pendulum (A01) and the N
 four-bar (A02) are in test_symbolic.py, the benchmark bicycle in test_bicycle.py."""
 import importlib.util
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,8 +11,8 @@ from fmpy import simulate_fmu
 from tests.references import andrews
 from tests.references import caraxis as reference_caraxis
 from cvfmu.fmi.build import build_model_fmu
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 TIGHT = {"integrator": "DOP853", "rtol": 1e-12, "atol": 1e-14}
 ANDREWS_Q = ["beta", "Theta", "gamma", "Phi", "delta", "Omega", "epsilon"]
 

@@ -3,14 +3,15 @@ from a changed copy of the package, loaded in either order and alive side by sid
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from tests.paths import ROOT
+
 
 pytestmark = pytest.mark.integration
-SRC = Path(__file__).resolve().parent.parent / "src" / "cvfmu"
+SRC = ROOT / "src" / "cvfmu"
 F1 = 'out["f1"] = float(self.lengths @ np.cos(q))'
 
 RUN_ALL = """

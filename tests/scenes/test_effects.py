@@ -1,7 +1,6 @@
 """Only the effects a scene calls for: effects off cost nothing and change nothing, effects on
 change the result by what a derivation predicts."""
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -9,9 +8,10 @@ import pytest
 import cvfmu
 from cvfmu.cli import main
 from conftest import run_scene as _run_scene
+from tests.paths import ROOT
 
 pytestmark = pytest.mark.integration
-EFFECTS = Path(__file__).resolve().parent.parent / "scenarios" / "effects"
+EFFECTS = ROOT / "scenarios" / "effects"
 
 
 def run_scene(name, fmus, tmp_path):

@@ -223,7 +223,7 @@ def test_a_chain_component_tuned_against_a_chain_signal(fmus, tmp_path, capsys):
     import xml.etree.ElementTree as ET
 
     from cvfmu.chains import engines, ssp as chains
-    from test_chains import make_chain
+    from tests.chains.test_chains import make_chain
 
     path = make_chain(fmus, tmp_path, "fourbar_pi")
     args = ["tune", str(path), "--component", "fourbar", "--compare", "controller.error",
@@ -269,7 +269,7 @@ def test_a_chain_component_tuned_against_a_chain_signal(fmus, tmp_path, capsys):
 
 def test_a_chain_tuning_with_bad_input_is_refused_before_anything_runs(fmus, tmp_path,
                                                                          capsys):
-    from test_chains import make_chain
+    from tests.chains.test_chains import make_chain
 
     path = make_chain(fmus, tmp_path, "fourbar_pi")
     results = tmp_path / "r"

@@ -14,9 +14,9 @@ from fmpy import simulate_fmu
 
 from cvfmu.chains import engines, ssp as chains
 from cvfmu.errors import EngineError
+from tests.paths import ROOT
 
 pytestmark = pytest.mark.integration
-ROOT = Path(__file__).resolve().parent.parent
 CHAIN = ROOT / "scenarios" / "chains" / "fourbar_pi"
 
 

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from cvfmu.fmi.host_env import c_host_environment
+from tests.paths import TESTS
 
-SOURCE = Path(__file__).resolve().parent / "c_host" / "fmi2_host.c"
+SOURCE = TESTS / "c_host" / "fmi2_host.c"
 NAMES = ["q1", "q2", "q3", "u1", "u2", "u3", "V2", "V3", "KE", "max_abs_V"]
 STEP, N, TORQUE = 0.05, 100, 0.02
 

@@ -12,8 +12,8 @@ import pytest
 
 from cvfmu.chains import ssp as chains, engines
 from cvfmu.partners import PathDriver, SpeedController
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 SOURCES = ROOT / "scenarios" / "chains"
 EPS = np.finfo(float).eps
 ENGINES = engines.ENGINES

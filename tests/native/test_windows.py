@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from test_c_host import SOURCE
+from tests.fmi.test_c_host import SOURCE
 
 pytestmark = pytest.mark.integration
 MINGW = "x86_64-w64-mingw32-gcc"

@@ -1,15 +1,15 @@
 """The hard cases of scenarios/hard/, each run through fmpy against the bound it states."""
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from cvfmu.scenes import scenario
 from conftest import EPS, run_scene as _run_scene
+from tests.paths import ROOT
 
 pytestmark = pytest.mark.integration
-HARD = Path(__file__).resolve().parent.parent / "scenarios" / "hard"
+HARD = ROOT / "scenarios" / "hard"
 
 
 def run_scene(name, fmus, tmp_path, **changes):

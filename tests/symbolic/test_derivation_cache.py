@@ -12,7 +12,6 @@ import os
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
@@ -20,8 +19,8 @@ from cvfmu.native import ccode
 from cvfmu.native.build import compiler
 from cvfmu.symbolic import cache, compile_model, load_model_file
 from cvfmu.symbolic.model import Model
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 FOURBAR = ROOT / "models" / "fourbar.py"
 
 

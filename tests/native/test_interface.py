@@ -17,8 +17,9 @@ from cvfmu.engine.simulation import all_options
 from cvfmu.fmi import annotation, interface
 from cvfmu.mechanisms import MECHANISMS
 from cvfmu.partners import PARTNERS
+from tests.paths import ROOT
 
-DOCS = Path(__file__).resolve().parents[1] / "docs"
+DOCS = ROOT / "docs"
 FMI2_TYPES = {float: "Real", int: "Integer", bool: "Boolean", str: "String"}
 
 

@@ -4,16 +4,11 @@ which stands in for pythonfmu3's np.reshape(newshape=...) one that numpy 2.4 bre
 import math
 import subprocess
 import sys
-from pathlib import Path
 
 import fmpy
 import numpy as np
 import pytest
 from fmpy.fmi3 import FMU3Slave
-
-
-ROOT = Path(__file__).resolve().parent.parent
-
 
 
 # (model, FMI 2 start values, FMI 3 start values, inputs, stop time, step)
@@ -154,7 +149,7 @@ def test_pythonfmu3s_default_array_setter_needs_the_workaround():
 
 def test_a_chain_of_fmi3_fmus_is_refused_naming_each_component(fmus3, tmp_path):
     from cvfmu.chains import ssp as chains
-    from test_chains import make_chain
+    from tests.chains.test_chains import make_chain
 
     ssp = make_chain(fmus3, tmp_path, "fourbar_pi")
     with pytest.raises(chains.ChainError) as info:

@@ -5,7 +5,6 @@ in FMI 2.0, and model descriptions that fmpy and an independent checker both fin
 import shutil
 import zipfile
 from html.parser import HTMLParser
-from pathlib import Path
 from xml.etree import ElementTree
 
 import pytest
@@ -18,7 +17,6 @@ from cvfmu.engine.integrators import INTEGRATORS
 from cvfmu.engine.methods import METHODS
 from cvfmu.native.build import NATIVE_INTEGRATORS, NATIVE_METHODS, compiler
 
-ROOT = Path(__file__).resolve().parent.parent
 HAVE_TOOLS = bool(compiler() and shutil.which("cmake"))
 VOID = {"meta", "br", "hr", "img", "link", "input", "col", "area", "base", "wbr", "source"}
 

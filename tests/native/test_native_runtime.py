@@ -10,7 +10,6 @@ exactly (the same accepted and rejected steps, the same extra evaluations).
 import math
 import shutil
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,8 +17,9 @@ import pytest
 import cvfmu
 from cvfmu.errors import ParameterError
 from cvfmu.symbolic import compile_model
+from tests.paths import ROOT, TESTS
 
-HARNESS = Path(__file__).resolve().parent / "native_harness"
+HARNESS = TESTS / "native_harness"
 sys.path.insert(0, str(HARNESS))
 import native  # noqa: E402
 
@@ -40,7 +40,7 @@ def pendulum_lib(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def pendulum_cls():
-    return compile_model(Path(__file__).resolve().parents[1] / "models" / "benchmarks"
+    return compile_model(ROOT / "models" / "benchmarks"
                          / "pendulum.py")[0]
 
 

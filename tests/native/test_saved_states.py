@@ -19,7 +19,6 @@ import re
 import struct
 import zlib
 from collections import Counter
-from pathlib import Path
 
 import pytest
 from fmpy.fmi1 import FMICallException
@@ -29,7 +28,6 @@ from cvfmu.fmi.fmi2 import decode_state, encode_state
 from fmu_host import Host
 from test_fmu_documentation import HAVE_TOOLS
 
-ROOT = Path(__file__).resolve().parent.parent
 N_FLIPS = 1000
 OUTPUTS = ["q1", "q2", "q3", "u1", "u2", "u3", "KE", "n_steps", "n_rhs"]
 #: what a restored run is compared on: a restored run restarts its integrator, which

@@ -15,8 +15,8 @@ from fmpy.validation import validate_fmu
 
 from conftest import NATIVE_MODELS
 from cvfmu.native.build import compiler
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 MODELS = ROOT / "models"
 HAVE_TOOLS = bool(compiler() and shutil.which("cmake"))  # what cvfmu build --native needs
 pytestmark = [pytest.mark.integration,
@@ -48,7 +48,7 @@ CASES = [  # name, stop time, communication step, start values, outputs compared
 
 # RK23, a third-order pair, takes 10^5 steps over the slider-crank's and the tricycle's runs
 # (a minute each): it is held step for step on the pendulum and the four-bar, and on every
-# method through the harness (tests/test_native_runtime.py)
+# method through the harness (tests/native/test_native_runtime.py)
 SLOW_FOR_RK23 = ("SliderCrank", "TricycleSym")
 STEP_FOR_STEP = [(*case, integrator) for integrator in ("kutta_merson", "DOP853", "RK23")
                  for case in CASES if not (integrator == "RK23" and case[0] in SLOW_FOR_RK23)]
@@ -241,7 +241,7 @@ def test_the_c_host_runs_the_native_fourbar_without_preloading_python(native, tm
     """No LD_PRELOAD, no Python in the environment: the binary needs libc and libm only."""
     import os
 
-    from test_c_host import NAMES, N, STEP, TORQUE, SOURCE
+    from tests.fmi.test_c_host import NAMES, N, STEP, TORQUE, SOURCE
 
     headers = Path(fmpy.__file__).parent / "c-code"
     compiler = shutil.which("cc") or shutil.which("gcc")

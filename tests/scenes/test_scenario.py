@@ -136,9 +136,9 @@ def test_missing_fmu_file_is_named(tmp_path, capsys):
 
 
 def test_paper_scenarios_validate(fmus, capsys):
-    from pathlib import Path
+    from tests.paths import ROOT
 
-    scenarios = sorted((Path(__file__).parent.parent / "scenarios" / "paper").glob("*.toml"))
+    scenarios = sorted((ROOT / "scenarios" / "paper").glob("*.toml"))
     assert scenarios
     fmu_dir = str(next(iter(fmus.values())).parent)
     assert main(["validate", *map(str, scenarios), "--fmus", fmu_dir]) == 0

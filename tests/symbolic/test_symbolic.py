@@ -4,7 +4,6 @@ import re
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,8 +19,8 @@ from cvfmu.mechanisms import FourBar, Tricycle
 from cvfmu.engine.simulation import make_parameters
 from cvfmu.symbolic import Model, ModelError, Output, Parameter, compile_model, load_model_file
 from cvfmu.symbolic.cache import generated_path
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parent.parent
 MODELS = ROOT / "models"
 CRANK = dict(theta0=0.3, omega0=10.0, r=0.1, l=0.4, m1=1.0, m2=2.0, m3=0.5)
 TIGHT = {"integrator": "DOP853", "rtol": 1e-12, "atol": 1e-14}

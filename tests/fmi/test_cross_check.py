@@ -2,7 +2,6 @@
 session's FMUs); fmpy's own checker of vendor repositories validates them and a run by the
 rules reproduces the references."""
 import math
-from pathlib import Path
 
 import fmpy
 import numpy as np
@@ -12,7 +11,6 @@ from fmpy.util import read_csv, read_ref_opt_file, validate_result
 
 from cvfmu import __version__
 
-ROOT = Path(__file__).resolve().parent.parent
 MODELS = ["Beam", "FourBar", "PathDriver", "SpeedController", "Tricycle"]
 
 

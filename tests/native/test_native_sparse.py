@@ -10,7 +10,6 @@ import importlib.util
 import subprocess
 import sys
 import zipfile
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,8 +18,9 @@ from fmpy import simulate_fmu
 
 from tests.references import nfourbar as reference_nfourbar
 from cvfmu.symbolic.structure import SPARSE_MIN_SPEEDS, factor_size, structure
+from tests.paths import ROOT
 
-MAKER = Path(__file__).resolve().parent.parent / "models" / "benchmarks" / "nfourbar.py"
+MAKER = ROOT / "models" / "benchmarks" / "nfourbar.py"
 #: the sizes built as native FMUs: two on the dense path (the hard cases' sizes) and one past
 #: SPARSE_MIN_SPEEDS (4 N + 1 = 37 speeds) on the sparse path
 SIZES = (2, 5, 9)

@@ -7,7 +7,6 @@ the sparse path (A02 with N = 9) are in test_native_sparse.py, beside the native
 """
 import hashlib
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,8 +16,7 @@ from cvfmu.engine.methods import MassMetric, mass_metric
 from cvfmu.engine.sparse_metric import MetricStructure, SparseMassMetric, SparseMatrix
 from cvfmu.symbolic.codegen import metric_data
 from cvfmu.symbolic.structure import metric_pattern
-
-ROOT = Path(__file__).resolve().parent.parent
+from tests.paths import ROOT
 
 
 def random_metric(seed, sizes=(1, 1, 3, 2, 1, 6, 3, 3, 1, 2) * 3, m=28, per_row=4):
