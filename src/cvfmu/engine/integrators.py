@@ -14,7 +14,7 @@ cached data that depend on y are refreshed, so the next step starts from the new
 
 LSODA is driven through scipy's public API only. The others still build on scipy's private
 ``integrate/_ivp`` internals (the Runge-Kutta base class and its step-control constants, the
-cached f and h_abs, BDF's differences D); tests/test_integrators.py fails where they change.
+cached f and h_abs, BDF's differences D); tests/engine/test_integrators.py fails where they change.
 """
 from __future__ import annotations
 

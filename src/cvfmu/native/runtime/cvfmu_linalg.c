@@ -46,7 +46,7 @@ void cvfmu_chol_solve(int n, const double *r, int nrhs, double *b)
 {
     /* R^T Y = B, then R X = Y; each a column-by-column elimination that multiplies by the
      * reciprocal pivot, as the BLAS trsm kernels behind scipy's dpotrs do on x86-64
-     * (bit-equal for n <= 2, checked in tests/test_native_runtime.py) */
+     * (bit-equal for n <= 2, checked in tests/native/test_native_runtime.py) */
     for (int c = 0; c < nrhs; ++c) {
         for (int i = 0; i < n; ++i) {
             double bi = b[i * nrhs + c] * (1.0 / r[i * n + i]);
