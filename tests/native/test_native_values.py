@@ -9,18 +9,15 @@ cvfmu.engine.simulation.COUNTERS; `h`, the integrator's next step size, which bo
 keep): the Python FMU's core and a native FMU built while they are declared both have them.
 """
 import dataclasses
-import sys
-from pathlib import Path
 
 import pytest
 
+from tests.paths import ROOT
 from cvfmu.engine import methods, simulation
 from cvfmu.engine.options import Option
 from cvfmu.fmi import core
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from fmu_host import Host  # noqa: E402
+from fmu_host import Host
 
 PENDULUM = ROOT / "models" / "benchmarks" / "pendulum.py"
 THROWAWAY = Option("throwaway", float, 0.5, "an option of no effect, declared by the test",

@@ -3,15 +3,14 @@ what moves and each result's layout are decided once; the Python module and the 
 only name and spell them. The C tables initialize cvfmu_model.h's structs field by name."""
 import importlib.util
 import re
-from pathlib import Path
 
 import sympy as sm
 
+from tests.paths import ROOT
 from cvfmu.native.ccode import C_NAMES, generate_c
 from cvfmu.symbolic.codegen import PYTHON_NAMES
 from cvfmu.symbolic.printing_plan import WHOLE, plan_function
 
-ROOT = Path(__file__).resolve().parent.parent
 HEADER = ROOT / "src" / "cvfmu" / "native" / "runtime" / "cvfmu_model.h"
 p0, p1, q0, q1 = sm.symbols("_p0 _p1 _q0 _q1")
 PARAMETERS = [p0, p1]
