@@ -14,6 +14,7 @@ import os
 from ..fmi.fmpy_logging import default_logger_restored
 from .effects import effect_values, fmu_effects
 from .inputs import signal_table
+from .paths import shorten, too_long
 from .schema import COUNTERS, Key
 
 PYTHON_TYPES = {"Real": (int, float), "Integer": int, "Boolean": bool, "String": str}
@@ -52,6 +53,20 @@ def description_problems(s, common=None, own_checks=None) -> list[tuple[str | No
                 problems.append((v.name, f"{s.path}: variant '{v.name}': {exc} "
                                          f"({s.fmu.name})"))
     return problems + [(None, line) for line in names.input_problems()]
+
+
+def held_names(fmu) -> dict[str, set[str]]:
+    """The names the scene's tables hold that its FMU gives (:data:`.schema.HELD_NAMES`):
+    its parameters, its inputs, what can be recorded; none without a readable FMU."""
+    if fmu is None or not fmu.is_file():
+        return {}
+    from fmpy import read_model_description
+
+    variables = read_model_description(str(fmu)).modelVariables
+    of = lambda *causalities: {v.name for v in variables  # noqa: E731
+                               if v.causality in causalities}
+    return {"parameter": of("parameter"), "input": of("input"),
+            "recorded": of("output", "input") | set(COUNTERS)}
 
 
 class _Names:
@@ -122,6 +137,11 @@ class _Names:
             problem = self.not_a("input", "inputs", name)
             if problem:
                 problems.append(problem)
+                continue
+            long_path = isinstance(spec, str) and too_long(self.s.path.parent / spec)
+            if long_path:
+                problems.append(f"{self.where}: inputs: input `{name}` = {shorten(spec)}: no "
+                                f"CSV file can be named so: {long_path}")
                 continue
             try:  # a constant is held to the stop time: any will do where it is unusable
                 signal_table(name, spec, self.s.stop_time or 1.0, self.s.path.parent)

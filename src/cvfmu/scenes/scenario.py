@@ -47,8 +47,9 @@ import numpy as np
 
 from ..errors import ScenarioError
 from ..fmi import annotation
-from .fmu_checks import description_problems, start_problems
-from .schema import CHECK, PLOT, SCENE, VARIANT
+from .fmu_checks import description_problems, held_names, start_problems
+from .paths import shorten, too_long
+from .schema import CHECK, PLOT, SCENE, VARIANT, misplaced, point_count_problem
 from .targets import tune_problems
 
 
@@ -162,24 +163,39 @@ def examine(path: Path | str, fmu_dir: Path | str = "fmus") -> Examined:
     FMU's own checks."""
     path = Path(path)
     where = str(path)
-    if not path.is_file():
-        return Examined(None, [(None, f"{where}: no such scenario file")])
+    long_path = too_long(path)
+    if long_path or not path.is_file():
+        return Examined(None, [(None, f"{where}: " + (
+            f"no scenario file can be named so: {long_path}" if long_path else
+            "no such scenario file"))])
     try:
         raw = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         return Examined(None, [(None, f"{where}: not valid TOML: {exc}")])
     found: list[tuple[str | None, str]] = []
     scene = lambda lines: found.extend((None, line) for line in lines)  # noqa: E731
+    fmu_found = []  # said after the keys' problems
+    fmu = _find_fmu(where, SCENE.usable(raw), path, Path(fmu_dir), fmu_found)
+    # the scene's own keys written inside a table are taken out of it, said once
+    misplaced_lines, raw = misplaced(where, raw, held_names(fmu))
+    scene(misplaced_lines)
     scene(SCENE.problems(where, raw))
+    found += fmu_found
     good = SCENE.usable(raw)  # what the checks below may use
-    fmu = _find_fmu(where, good, path, Path(fmu_dir), found)
     stop_time, step = (float(good[k]) if k in good else None for k in ("stop_time", "step"))
     if step is not None and stop_time is not None and step > stop_time:
         scene([f"{where}: key `step` = {step!r} must not exceed stop_time = {stop_time!r}"])
+    elif step is not None and stop_time is not None:
+        scene(filter(None, [point_count_problem(where, "step", step, stop_time)]))
     outputs = [name for name in good.get("outputs", []) if isinstance(name, str)]
     scene(f"{where}: outputs: {name!r} must be the name of an output (a string)"
           for name in good.get("outputs", []) if not isinstance(name, str))
     variants, own_checks = _variants(where, good, found)
+    if "paper" in good:  # its keys are the variants' names, known only now
+        paper_lines, kept = misplaced(where, {"paper": good["paper"]},
+                                      {"variant": {v.name for v in variants}})
+        scene(paper_lines)
+        good["paper"] = kept["paper"]
     plot_problems, plots = [], []
     for here, entry in PLOT.entries(f"{where}: plots", good.get("plots", []), plot_problems):
         entry = PLOT.usable(entry)
@@ -221,7 +237,14 @@ def _find_fmu(where: str, good: dict, path: Path, fmu_dir: Path, found: list) ->
     if "fmu" not in good:
         return None
     candidates = fmu_candidates(good["fmu"], path, fmu_dir)
-    fmu = next((c for c in candidates if c.is_file()), candidates[0])
+    long_paths = [too_long(c) for c in candidates]  # places the file system refuses
+    fmu = next((c for c, long in zip(candidates, long_paths) if not long and c.is_file()),
+               None)
+    if fmu is None and any(long_paths):
+        found.append((None, f"{where}: key `fmu` = {shorten(good['fmu'])}: no FMU can be "
+                            f"named so: {next(filter(None, long_paths))}"))
+        return None
+    fmu = fmu or candidates[0]
     if not fmu.is_file():
         found.append((None, f"{where}: key `fmu` = {good['fmu']!r}: no FMU at "
                             f"{' or '.join(map(str, candidates))} (build it with `cvfmu "

@@ -54,6 +54,7 @@ from . import runner
 from . import scenario as scenarios
 from ..errors import ScenarioError
 from .measures import METRICS, TableRow
+from .schema import point_count_problem
 
 def _default(value):
     return dataclasses.field(default_factory=lambda: copy.deepcopy(value))
@@ -105,6 +106,8 @@ def study_spec(s: scenarios.Scenario, raw: dict) -> StudySpec:
                                  and 0 < step <= s.stop_time):
         problems.append(f"{where}: key `step` = {step!r} must be a communication step in s, "
                         f"positive and at most stop_time = {s.stop_time!r}")
+    elif step is not None:
+        problems += filter(None, [point_count_problem(where, "step", step, s.stop_time)])
     if spec["compare"] is None:
         spec["compare"] = [n for n in s.outputs if n.startswith(("q", "u", "x"))][:3]
     missing = [n for n in spec["compare"] if n not in s.outputs]
