@@ -222,7 +222,7 @@ def _tune(args) -> int:
              "rtols": _numbers(args.rtols)}
     for path in args.scenarios:
         options = dict(cost_kind=args.cost, repeats=args.repeats, workers=args.workers,
-                       scheduler=args.scheduler, space=space)
+                       scheduler=args.scheduler, space=space, progress=not args.quiet)
         try:
             if str(path).endswith(".ssp"):
                 from .chains import tune as chain_tune
@@ -289,7 +289,8 @@ class Command:
 
 FMUS = arg("--fmus", default="fmus", help="folder of built FMUs (default fmus; fmus/native for "
            "the native ones)")
-QUIET = arg("--quiet", action="store_true", help="no progress bar")
+QUIET = arg("--quiet", action="store_true", help="no progress (a bar on a terminal, else a "
+            "line per finished run)")
 SCENES_OR_CHAINS = arg("scenarios", nargs="+", help="TOML scenario files, or .ssp chains")
 
 
@@ -373,7 +374,8 @@ COMMANDS = (
         arg("--stop", type=float, default=None, help="for a chain: the stop time (default: "
             "the .ssp's)"),
         arg("--step", type=float, default=None, help="for a chain: the communication step "
-            "(default: the .ssp's)"))),
+            "(default: the .ssp's)"),
+        QUIET)),
     Command("host-env", "print the environment a C/C++ host needs to load cvfmu's FMUs "
             "(eval \"$(cvfmu host-env)\")", _host_env),
     Command("report", "write results/report.md from the run summaries", _report, (

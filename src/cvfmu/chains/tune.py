@@ -172,7 +172,8 @@ def run_chain_tune(path: Path | str, component: str, targets: list[str] | None,
                    results: Path | str = "results", compare: list[str] | None = None,
                    cost_kind: str = "rhs", repeats: int = 3, workers: int | None = None,
                    scheduler: str | None = None, space: dict | None = None,
-                   stop: float | None = None, step: float | None = None) -> dict:
+                   stop: float | None = None, step: float | None = None,
+                   progress: bool = True) -> dict:
     """Search, pick and prove the component's setting; the outputs (as a scene's tuning's)
     in ``results/tune/<chain>-<component>/``, with the pick as SSV parameter values."""
     tune.check_cost(cost_kind, repeats)
@@ -182,7 +183,7 @@ def run_chain_tune(path: Path | str, component: str, targets: list[str] | None,
     chain.workdir.cleanup()
     summary = tune.tune_space(name, maker(Path(path), component, compare, h, stop), table,
                               Path(results), cost_kind, repeats, workers, scheduler,
-                              runner=sys.modules[__name__])
+                              runner=sys.modules[__name__], progress=progress)
     summary.update(chain=str(path), component=component, compare=compare, step=h,
                    stop_time=stop)
     out = Path(results) / "tune" / name

@@ -18,6 +18,7 @@ from ..fmi.fmpy_logging import default_logger_restored
 from .effects import effect_values, fmu_effects
 from .fmu_checks import log_read_here
 from .inputs import input_table, signal_table
+from .progress import Progress
 from .scenario import Scenario, Variant
 from .schema import COUNTERS, EVENT_OUTPUTS
 
@@ -174,17 +175,23 @@ def run(s: Scenario, results: Path | str = "results", progress: bool = True,
                "stop_time": s.stop_time, "step": s.step, "paper": s.paper,
                "invariants": s.invariants, "variants": []}
     runs = {}
-    for variant in s.variants:
-        if variant.name in refused:
-            summary["variants"].append(_refused_entry(s, variant, refused[variant.name]))
-            (out / "summary.json").write_text(json.dumps(summary, indent=2))
-            continue
-        result, entry = run_variant(s, variant, progress)
-        if result is not None:
-            write_csv(result, out / f"{variant.name}.csv")
-            runs[variant.name] = result
-        summary["variants"].append(entry)
-        (out / "summary.json").write_text(json.dumps(summary, indent=2))  # kept if later fail
+    # the variants' progress where there are several (each run's own bar is over its time)
+    with Progress(f"run {s.name}", len(s.variants), unit="variant",
+                  enabled=progress and len(s.variants) > 1) as shown:
+        for variant in s.variants:
+            if variant.name in refused:
+                summary["variants"].append(_refused_entry(s, variant, refused[variant.name]))
+                (out / "summary.json").write_text(json.dumps(summary, indent=2))
+                shown.finished(variant.name, "not run (refused)")
+                continue
+            shown.running(variant.name)
+            result, entry = run_variant(s, variant, progress)
+            if result is not None:
+                write_csv(result, out / f"{variant.name}.csv")
+                runs[variant.name] = result
+            summary["variants"].append(entry)
+            (out / "summary.json").write_text(json.dumps(summary, indent=2))  # kept if later
+            shown.finished(variant.name, f"{entry['status']} (CPU {entry['cpu_time']:.2f} s)")
     from ..extras import MissingExtra
 
     try:

@@ -54,6 +54,7 @@ from . import runner
 from . import scenario as scenarios
 from ..errors import ScenarioError
 from .measures import METRICS, TableRow
+from .progress import Progress
 from .schema import point_count_problem
 
 def _default(value):
@@ -372,9 +373,8 @@ def _mescd(result, ref, row) -> float:
 def run_study(path: Path | str, results: Path | str = "results", fmu_dir="fmus",
               workers: int | None = None, scheduler: str | None = None,
               progress: bool = True) -> list[dict]:
-    """Run (or resume) a study; write its rows, CSV, Markdown table and diagrams."""
-    from tqdm import tqdm
-
+    """Run (or resume) a study; write its rows, CSV, Markdown table and diagrams; with
+    ``progress``, say each point as it finishes (:mod:`.progress`)."""
     s, spec = load(path, fmu_dir)
     out = Path(results) / "study" / s.name
     runs = out / "runs"
@@ -385,15 +385,34 @@ def run_study(path: Path | str, results: Path | str = "results", fmu_dir="fmus",
         print(f"study {s.name}: warning: method baumgarte has {note} (every alpha, beta is "
               f"0: Baumgarte's terms vanish); give it gains in a variant named 'baumgarte'",
               file=sys.stderr)
-    bar = tqdm(total=len(rows), desc=f"study {s.name}", unit="run",
-               disable=None if progress else True)
     with Points(runs, cache, workers, scheduler) as pool:
-        bar.update(len(rows) - len(pool.todo(rows)))
-        finished = pool.run(rows, done=lambda _: bar.update(1))
-    bar.close()
+        kept = len(rows) - len(pool.todo(rows))
+        with Progress(f"study {s.name}", len(rows), done=kept, enabled=progress) as shown:
+            if kept:
+                shown.say(f"{kept} of {len(rows)} points kept from before (runs/)")
+            if kept < len(rows):
+                ref = spec.reference
+                shown.say(f"{len(rows) - kept} points to run, the reference first "
+                          f"({ref.get('method')}/{ref.get('integrator')}/rtol "
+                          f"{ref.get('rtol'):g}, kept for the next study)")
+            finished = pool.run(rows, done=lambda row: shown.finished(point_label(row),
+                                                                      outcome(row)))
     finished = [{**f, "note": r.get("note", "")} for f, r in zip(finished, rows)]
     write_outputs(finished, out, s.name)
     return finished
+
+
+def point_label(row: Mapping) -> str:
+    """A point by what sets it apart: ``reimpose/DOP853/rtol 1e-07``."""
+    v = row["start_values"]
+    return f"{v.get('method')}/{v.get('integrator')}/rtol {v.get('rtol'):g}"
+
+
+def outcome(row: Mapping) -> str:
+    """How a finished point ended, in a few words: ``ok (CPU 0.41 s)``, ``failed: ...``."""
+    if row.get("status") == "ok":
+        return f"ok (CPU {row.get('cpu_time', math.nan):.2f} s)"
+    return f"failed: {str(row.get('message', ''))[:80]}"
 
 
 class Points:

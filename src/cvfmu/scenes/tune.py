@@ -34,6 +34,7 @@ from . import scenario as scenarios
 from . import study
 from . import targets as targeting
 from .measures import measure_names
+from .progress import Progress
 from .schema import TUNE
 from ..errors import ScenarioError
 
@@ -114,16 +115,21 @@ def _rtol(x: float) -> float:
     return float(f"{10.0 ** -x:.3g}")
 
 
-def search(make_row, tune, method, integrator, pool: study.Points) -> Search:
+def search(make_row, tune, method, integrator, pool: study.Points,
+           shown: Progress | None = None) -> Search:
     """The loosest rtol of the range at which this method x integrator meets every target,
     bracketed to the tune spec's resolution (in decades); ``make_row(method, integrator,
-    rtol)`` is the row of one run (a study point, or a chain's)."""
+    rtol)`` is the row of one run (a study point, or a chain's); ``shown`` the progress
+    each run is said to."""
     found = Search(method, integrator)
     targets = tune["targets"]
+    shown = shown or Progress("", enabled=False)
 
     def run(x: float) -> dict:
         rtol = _rtol(x)
-        row = pool.run([make_row(method, integrator, rtol)])[0]
+        row = make_row(method, integrator, rtol)
+        shown.running(study.point_label(row))
+        row = pool.run([row], done=_said(shown))[0]
         found.tried[-math.log10(rtol)] = row
         return row
 
@@ -147,14 +153,20 @@ def search(make_row, tune, method, integrator, pool: study.Points) -> Search:
     return found
 
 
-def cost(make_row, found: Search, kind: str, repeats: int, pool: study.Points) -> float:
+def _said(shown: Progress):
+    """``done(row)`` for :meth:`.study.Points.run`: each finished row said to ``shown``."""
+    return lambda row: shown.finished(study.point_label(row), study.outcome(row))
+
+
+def cost(make_row, found: Search, kind: str, repeats: int, pool: study.Points,
+         shown: Progress | None = None) -> float:
     """The cost of a search's pick: its RHS evaluations, or the median CPU time of
     ``repeats`` runs (the pick and copies of its row that differ in their repeat number)."""
     if kind == "rhs":
         return float(found.pick["n_rhs"])
     base = make_row(found.method, found.integrator, found.pick["start_values"]["rtol"])
     copies = [dict(base, repeat=i, key=study._key([base["key"], i])) for i in range(1, repeats)]
-    again = pool.run(copies) if copies else []
+    again = pool.run(copies, done=_said(shown) if shown else None) if copies else []
     return statistics.median([found.pick["cpu_time"]] + [r["cpu_time"] for r in again])
 
 
@@ -185,32 +197,42 @@ def check_cost(cost_kind: str, repeats: int) -> None:
 def run_tune(path: Path | str, results: Path | str = "results", fmu_dir="fmus",
              targets: list[str] | None = None, cost_kind: str = "rhs", repeats: int = 3,
              workers: int | None = None, scheduler: str | None = None,
-             space: dict | None = None) -> dict:
+             space: dict | None = None, progress: bool = True) -> dict:
     """Search, pick, prove; write the table, the TOML snippet, the start values and the
-    figure to ``results/tune/<scene>/``; return what was found (see ``tune.json``)."""
+    figure to ``results/tune/<scene>/``; return what was found (see ``tune.json``); with
+    ``progress``, say what it tries and each run as it finishes (:mod:`.progress`)."""
     check_cost(cost_kind, repeats)
     s, spec, tune = load(path, fmu_dir, targets, space)
     return tune_space(s.name, lambda m, i, r: study.point(s, spec, m, i, r), tune,
-                      Path(results), cost_kind, repeats, workers, scheduler)
+                      Path(results), cost_kind, repeats, workers, scheduler,
+                      progress=progress)
 
 
 def tune_space(name: str, make_row, tune: dict, results: Path, cost_kind: str = "rhs",
                repeats: int = 3, workers: int | None = None, scheduler: str | None = None,
-               runner=None) -> dict:
+               runner=None, progress: bool = True) -> dict:
     """The search over ``tune``'s methods x integrators, its pick proved; the outputs in
     ``results/tune/<name>/``. ``make_row`` and ``runner`` (:class:`.study.Points`) make
     and run one run's row: a scene's study points by default, a chain's otherwise."""
     out = Path(results) / "tune" / name
     combos = [(m, i) for m in tune["methods"] for i in tune["integrators"]]
-    with study.Points(out / "runs", Path(results) / "study" / "references", workers,
-                      scheduler, runner=runner) as pool:
+    shown = Progress(f"tune {name}", unit="run", enabled=progress)
+    shown.say(_plan(combos, tune))  # said at once: the first run may take minutes
+    with shown, study.Points(out / "runs", Path(results) / "study" / "references", workers,
+                             scheduler, runner=runner) as pool:
         with ThreadPoolExecutor(max_workers=len(combos)) as threads:
-            searches = list(threads.map(lambda c: search(make_row, tune, *c, pool), combos))
-        for found in searches:
-            if found.pick is not None:
-                found.cost = cost(make_row, found, cost_kind, repeats, pool)
-    reached = [f for f in searches if f.pick is not None]
-    best = min(reached, key=lambda f: f.cost) if reached else None
+            searches = list(threads.map(lambda c: search(make_row, tune, *c, pool, shown),
+                                        combos))
+        reached = [f for f in searches if f.pick is not None]
+        if reached and cost_kind == "cpu" and repeats > 1:
+            shown.say(f"timing {len(reached)} picks: the median CPU time of {repeats} runs "
+                      f"each")
+        for found in reached:
+            found.cost = cost(make_row, found, cost_kind, repeats, pool, shown)
+        best = min(reached, key=lambda f: f.cost) if reached else None
+        if best is not None:
+            shown.say(f"pick {best.name}/rtol {best.pick['start_values']['rtol']:g}: proving "
+                      f"it in a fresh process")
     summary = {"scene": name, "targets": [t.describe() for t in tune["targets"]],
                "cost": cost_kind, "cost_label": COSTS[cost_kind], "repeats": repeats,
                "runs": sum(len(f.tried) for f in searches),
@@ -224,6 +246,16 @@ def tune_space(name: str, make_row, tune: dict, results: Path, cost_kind: str = 
         write_pick(best.pick, out, name, summary)
     write_outputs(searches, summary, tune["targets"], out)
     return summary
+
+
+def _plan(combos: list[tuple[str, str]], tune: dict) -> str:
+    """What a tuning is about to try, in one line: the searches and their first runs."""
+    loose, tight = tune["rtols"]
+    first = ", ".join(f"{m}/{i}/rtol {loose:g}" for m, i in combos[:3])
+    return (f"{len(combos)} searches side by side ({', '.join(tune['methods'])} x "
+            f"{', '.join(tune['integrators'])}), each from rtol {loose:g} toward {tight:g} "
+            f"for {', '.join(t.describe() for t in tune['targets'])}; trying {first}"
+            + (", ..." if len(combos) > 3 else "") + " (the reference run first, where none is kept)")
 
 
 def _search_entry(f: Search, tune) -> dict:
