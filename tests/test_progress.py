@@ -117,3 +117,11 @@ def test_on_a_terminal_it_is_a_bar_with_the_point_running():
         shown.say("nothing")
         shown.finished("a", "ok")
     assert quiet.getvalue() == ""
+
+
+def test_a_point_is_named_by_what_sets_it_apart_a_timing_copy_by_its_repeat():
+    from cvfmu.scenes.study import point_label
+
+    row = {"start_values": {"method": "reimpose", "integrator": "DOP853", "rtol": 1e-7}}
+    assert point_label(row) == "reimpose/DOP853/rtol 1e-07"
+    assert point_label({**row, "repeat": 2}) == "reimpose/DOP853/rtol 1e-07 repeat 2"

@@ -403,9 +403,11 @@ def run_study(path: Path | str, results: Path | str = "results", fmu_dir="fmus",
 
 
 def point_label(row: Mapping) -> str:
-    """A point by what sets it apart: ``reimpose/DOP853/rtol 1e-07``."""
+    """A point by what sets it apart: ``reimpose/DOP853/rtol 1e-07`` (a tuning's timing
+    copies of a pick add ``repeat 1``...)."""
     v = row["start_values"]
-    return f"{v.get('method')}/{v.get('integrator')}/rtol {v.get('rtol'):g}"
+    repeat = f" repeat {row['repeat']}" if row.get("repeat") else ""
+    return f"{v.get('method')}/{v.get('integrator')}/rtol {v.get('rtol'):g}{repeat}"
 
 
 def outcome(row: Mapping) -> str:
