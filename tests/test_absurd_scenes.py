@@ -179,3 +179,11 @@ def test_the_guide_says_the_limit():
 
     guide = (Path(__file__).resolve().parent.parent / "docs" / "scenarios.md").read_text()
     assert f"At most {schema.MAX_POINTS:,} communication points" in guide
+
+
+def test_the_schemas_study_keys_are_the_studys():
+    """[study]'s keys are declared in the schema (what the table holds) and read by
+    cvfmu.scenes.study (their defaults): the two name the same keys."""
+    from cvfmu.scenes import study
+
+    assert set(schema.STUDY.names) == set(study.DEFAULTS)

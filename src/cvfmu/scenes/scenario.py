@@ -160,7 +160,10 @@ def examine(path: Path | str, fmu_dir: Path | str = "fmus") -> Examined:
     """Read a scenario file and find every problem of it in one pass: each key is checked
     on its own (:data:`.schema.SCENE`), a key whose value is unusable is left out of the
     checks that need it (and only of those), and every variant's start goes through the
-    FMU's own checks."""
+    FMU's own checks. A scene's own key written inside one of its tables is said to belong
+    before it (:func:`.schema.misplaced`) and read nowhere else; a run of more communication
+    points than :data:`.schema.MAX_POINTS` and a path too long for the file system
+    (:mod:`.paths`) are refused."""
     path = Path(path)
     where = str(path)
     long_path = too_long(path)
@@ -233,7 +236,8 @@ def examine(path: Path | str, fmu_dir: Path | str = "fmus") -> Examined:
 
 def _find_fmu(where: str, good: dict, path: Path, fmu_dir: Path, found: list) -> Path | None:
     """The scene's FMU file (the first of :func:`fmu_candidates` there is, else the first
-    looked at, with a problem naming every place looked); None without a usable `fmu`."""
+    looked at, with a problem naming every place looked); None without a usable `fmu`, or
+    where it is found nowhere and a place is too long a path for the file system (said)."""
     if "fmu" not in good:
         return None
     candidates = fmu_candidates(good["fmu"], path, fmu_dir)
