@@ -135,6 +135,14 @@ def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[n
     return result, summary
 
 
+def _outcome(entry: dict) -> str:
+    """How a variant's run ended, in a word or two (a run to the end that missed a check is
+    no "ok")."""
+    missed = any(not c["passed"] for c in entry.get("checks", []))
+    return "ran to the end; a check failed" if entry["status"] == "ok" and missed \
+        else entry["status"]
+
+
 def _refused_entry(s: Scenario, variant: Variant, problems: list[str]) -> dict:
     """The summary of a variant that was not run: its scene's check refused it."""
     return {"variant": variant.name, "parameters": {**s.parameters, **variant.parameters},
@@ -191,7 +199,7 @@ def run(s: Scenario, results: Path | str = "results", progress: bool = True,
                 runs[variant.name] = result
             summary["variants"].append(entry)
             (out / "summary.json").write_text(json.dumps(summary, indent=2))  # kept if later
-            shown.finished(variant.name, f"{entry['status']} (CPU {entry['cpu_time']:.2f} s)")
+            shown.finished(variant.name, f"{_outcome(entry)} (CPU {entry['cpu_time']:.2f} s)")
     from ..extras import MissingExtra
 
     try:
