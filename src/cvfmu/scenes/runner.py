@@ -18,6 +18,7 @@ from ..fmi.fmpy_logging import default_logger_restored
 from .effects import effect_values, fmu_effects
 from .fmu_checks import log_read_here
 from .inputs import input_table, signal_table
+from .progress import Progress
 from .scenario import Scenario, Variant
 from .schema import COUNTERS, EVENT_OUTPUTS
 
@@ -134,6 +135,14 @@ def run_variant(s: Scenario, variant: Variant, progress: bool = True) -> tuple[n
     return result, summary
 
 
+def _outcome(entry: dict) -> str:
+    """How a variant's run ended, in a word or two (a run to the end that missed a check is
+    no "ok")."""
+    missed = any(not c["passed"] for c in entry.get("checks", []))
+    return "ran to the end; a check failed" if entry["status"] == "ok" and missed \
+        else entry["status"]
+
+
 def _refused_entry(s: Scenario, variant: Variant, problems: list[str]) -> dict:
     """The summary of a variant that was not run: its scene's check refused it."""
     return {"variant": variant.name, "parameters": {**s.parameters, **variant.parameters},
@@ -174,17 +183,23 @@ def run(s: Scenario, results: Path | str = "results", progress: bool = True,
                "stop_time": s.stop_time, "step": s.step, "paper": s.paper,
                "invariants": s.invariants, "variants": []}
     runs = {}
-    for variant in s.variants:
-        if variant.name in refused:
-            summary["variants"].append(_refused_entry(s, variant, refused[variant.name]))
-            (out / "summary.json").write_text(json.dumps(summary, indent=2))
-            continue
-        result, entry = run_variant(s, variant, progress)
-        if result is not None:
-            write_csv(result, out / f"{variant.name}.csv")
-            runs[variant.name] = result
-        summary["variants"].append(entry)
-        (out / "summary.json").write_text(json.dumps(summary, indent=2))  # kept if later fail
+    # the variants' progress where there are several (each run's own bar is over its time)
+    with Progress(f"run {s.name}", len(s.variants), unit="variant",
+                  enabled=progress and len(s.variants) > 1) as shown:
+        for variant in s.variants:
+            if variant.name in refused:
+                summary["variants"].append(_refused_entry(s, variant, refused[variant.name]))
+                (out / "summary.json").write_text(json.dumps(summary, indent=2))
+                shown.finished(variant.name, "not run (refused)")
+                continue
+            shown.running(variant.name)
+            result, entry = run_variant(s, variant, progress)
+            if result is not None:
+                write_csv(result, out / f"{variant.name}.csv")
+                runs[variant.name] = result
+            summary["variants"].append(entry)
+            (out / "summary.json").write_text(json.dumps(summary, indent=2))  # kept if later
+            shown.finished(variant.name, f"{_outcome(entry)} (CPU {entry['cpu_time']:.2f} s)")
     from ..extras import MissingExtra
 
     try:

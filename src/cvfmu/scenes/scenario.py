@@ -47,8 +47,9 @@ import numpy as np
 
 from ..errors import ScenarioError
 from ..fmi import annotation
-from .fmu_checks import description_problems, start_problems
-from .schema import CHECK, PLOT, SCENE, VARIANT
+from .fmu_checks import description_problems, held_names, start_problems
+from .paths import shorten, too_long
+from .schema import CHECK, PLOT, SCENE, VARIANT, misplaced, point_count_problem
 from .targets import tune_problems
 
 
@@ -159,27 +160,45 @@ def examine(path: Path | str, fmu_dir: Path | str = "fmus") -> Examined:
     """Read a scenario file and find every problem of it in one pass: each key is checked
     on its own (:data:`.schema.SCENE`), a key whose value is unusable is left out of the
     checks that need it (and only of those), and every variant's start goes through the
-    FMU's own checks."""
+    FMU's own checks. A scene's own key written inside one of its tables is said to belong
+    before it (:func:`.schema.misplaced`) and read nowhere else; a run of more communication
+    points than :data:`.schema.MAX_POINTS` and a path too long for the file system
+    (:mod:`.paths`) are refused."""
     path = Path(path)
     where = str(path)
-    if not path.is_file():
-        return Examined(None, [(None, f"{where}: no such scenario file")])
+    long_path = too_long(path)
+    if long_path or not path.is_file():
+        return Examined(None, [(None, f"{where}: " + (
+            f"no scenario file can be named so: {long_path}" if long_path else
+            "no such scenario file"))])
     try:
         raw = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         return Examined(None, [(None, f"{where}: not valid TOML: {exc}")])
     found: list[tuple[str | None, str]] = []
     scene = lambda lines: found.extend((None, line) for line in lines)  # noqa: E731
+    fmu_found = []  # said after the keys' problems
+    fmu = _find_fmu(where, SCENE.usable(raw), path, Path(fmu_dir), fmu_found)
+    # the scene's own keys written inside a table are taken out of it, said once
+    misplaced_lines, raw = misplaced(where, raw, held_names(fmu))
+    scene(misplaced_lines)
     scene(SCENE.problems(where, raw))
+    found += fmu_found
     good = SCENE.usable(raw)  # what the checks below may use
-    fmu = _find_fmu(where, good, path, Path(fmu_dir), found)
     stop_time, step = (float(good[k]) if k in good else None for k in ("stop_time", "step"))
     if step is not None and stop_time is not None and step > stop_time:
         scene([f"{where}: key `step` = {step!r} must not exceed stop_time = {stop_time!r}"])
+    elif step is not None and stop_time is not None:
+        scene(filter(None, [point_count_problem(where, "step", step, stop_time)]))
     outputs = [name for name in good.get("outputs", []) if isinstance(name, str)]
     scene(f"{where}: outputs: {name!r} must be the name of an output (a string)"
           for name in good.get("outputs", []) if not isinstance(name, str))
     variants, own_checks = _variants(where, good, found)
+    if "paper" in good:  # its keys are the variants' names, known only now
+        paper_lines, kept = misplaced(where, {"paper": good["paper"]},
+                                      {"variant": {v.name for v in variants}})
+        scene(paper_lines)
+        good["paper"] = kept["paper"]
     plot_problems, plots = [], []
     for here, entry in PLOT.entries(f"{where}: plots", good.get("plots", []), plot_problems):
         entry = PLOT.usable(entry)
@@ -217,11 +236,19 @@ def examine(path: Path | str, fmu_dir: Path | str = "fmus") -> Examined:
 
 def _find_fmu(where: str, good: dict, path: Path, fmu_dir: Path, found: list) -> Path | None:
     """The scene's FMU file (the first of :func:`fmu_candidates` there is, else the first
-    looked at, with a problem naming every place looked); None without a usable `fmu`."""
+    looked at, with a problem naming every place looked); None without a usable `fmu`, or
+    where it is found nowhere and a place is too long a path for the file system (said)."""
     if "fmu" not in good:
         return None
     candidates = fmu_candidates(good["fmu"], path, fmu_dir)
-    fmu = next((c for c in candidates if c.is_file()), candidates[0])
+    long_paths = [too_long(c) for c in candidates]  # places the file system refuses
+    fmu = next((c for c, long in zip(candidates, long_paths) if not long and c.is_file()),
+               None)
+    if fmu is None and any(long_paths):
+        found.append((None, f"{where}: key `fmu` = {shorten(good['fmu'])}: no FMU can be "
+                            f"named so: {next(filter(None, long_paths))}"))
+        return None
+    fmu = fmu or candidates[0]
     if not fmu.is_file():
         found.append((None, f"{where}: key `fmu` = {good['fmu']!r}: no FMU at "
                             f"{' or '.join(map(str, candidates))} (build it with `cvfmu "
