@@ -9,6 +9,7 @@ import sys
 import pytest
 
 from cvfmu.scenes import schema
+from tests.paths import ROOT
 
 pytestmark = pytest.mark.integration
 
@@ -175,9 +176,8 @@ def test_a_parameter_named_like_a_scene_key_is_no_misplaced_key(fmus, tmp_path):
 
 
 def test_the_guide_says_the_limit():
-    from pathlib import Path
 
-    guide = (Path(__file__).resolve().parent.parent / "docs" / "scenarios.md").read_text()
+    guide = (ROOT / "docs" / "scenarios.md").read_text()
     assert f"At most {schema.MAX_POINTS:,} communication points" in guide
 
 
