@@ -73,17 +73,7 @@ class UnitCore:
             return None
         if variable.causality == PARAMETER:
             return lambda value, v=variable: self._set_parameter(v, value)
-        name = variable.name
-
-        def set_input(value):
-            refusal = variable.refusal(value)
-            if refusal is not None:
-                self.input_errors[name] = refusal
-                self.log("error", refusal)
-                return
-            self.input_errors.pop(name, None)
-            self.values[name] = value
-        return set_input
+        return lambda value, v=variable: self._keep_unless_refused(v, value, self.input_errors)
 
     def _set_parameter(self, variable: Variable, value):
         """Parameters are fixed (FMI 2.0): after initialization a new value is refused, not
@@ -96,13 +86,18 @@ class UnitCore:
                                   f"before initialization ends; {value!r} refused, it stays "
                                   f"{self.values[name]!r}")
             return
+        self._keep_unless_refused(variable, value, self.refused_parameters)
+
+    def _keep_unless_refused(self, variable: Variable, value, refusals: dict[str, str]):
+        """Keep ``value`` of ``variable``, or log the refusal its declaration gives and note
+        it in ``refusals`` (by name) until a good value comes."""
         refusal = variable.refusal(value)
         if refusal is not None:
-            self.refused_parameters[name] = refusal
+            refusals[variable.name] = refusal
             self.log("error", refusal)
             return
-        self.refused_parameters.pop(name, None)
-        self.values[name] = value
+        refusals.pop(variable.name, None)
+        self.values[variable.name] = value
 
     def _parameters(self, parameters_class):
         """The parameter dataclass filled from the FMU's parameter values."""

@@ -52,10 +52,28 @@ def _balance_entry_module_refcount(cls: type) -> None:
 
 
 class CoreCalls:
-    """The calls pythonfmu and pythonfmu3 both make, under the same names, handed to the
-    binding's core; and the core's messages, logged with the binding's statuses."""
+    """What the FMI 2.0 and FMI 3.0 bindings share: the core made once the exporter's own
+    ``__init__`` has run (:meth:`_attach_core`), the calls pythonfmu and pythonfmu3 both
+    make, under the same names, handed to that core, and the core's messages, logged with
+    the binding's statuses."""
 
+    author = "cvfmu"
+    license = "BSD-3-Clause"
     STATUSES: dict = {}
+    BINARIES = ""  # the FMI version's name of the folder of the Linux binaries
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        _balance_entry_module_refcount(cls)
+
+    def make_core(self, model_name, log):
+        raise NotImplementedError  # MechanismCalls and PartnerCalls say which core
+
+    def _attach_core(self):
+        if self.resources:
+            _reset_interpreter_state_at_exit(self.resources, self.modelName, self.BINARIES)
+        self.core = self.make_core(self.modelName, self._log)
+        self.description = self.core.description
 
     def _log(self, level, message):
         self.log(message, self.STATUSES[level])
@@ -230,7 +248,7 @@ _FINALIZED_AT_EXIT: set[str] = set()  # FMU libraries whose interpreter state is
 
 
 def _reset_interpreter_state_at_exit(resources: str, model_identifier: str,
-                                     platform: str = "linux64") -> None:
+                                     platform: str) -> None:
     """In a Python host, reset pythonfmu's interpreter state from Python's atexit.
 
     pythonfmu 0.7.0 (and pythonfmu3 0.3.4 alike; ``platform``: the FMI version's name of the
@@ -257,20 +275,12 @@ def _reset_interpreter_state_at_exit(resources: str, model_identifier: str,
 class Fmi2Binding(CoreCalls, Fmi2Slave):
     """Registers a core's variable table through pythonfmu and hands it the FMI calls."""
 
-    author = "cvfmu"
-    license = "BSD-3-Clause"
     STATUSES = STATUSES
-
-    def __init_subclass__(cls, **kwargs):
-        super().__init_subclass__(**kwargs)
-        _balance_entry_module_refcount(cls)
+    BINARIES = "linux64"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        if self.resources:
-            _reset_interpreter_state_at_exit(self.resources, self.modelName)
-        self.core = self.make_core(self.modelName, self._log)
-        self.description = self.core.description
+        self._attach_core()
         for v in self.core.interface:
             causality, variability = ROLES[v.causality](v.kind)
             self.register_variable(TYPES[v.kind](
@@ -278,12 +288,11 @@ class Fmi2Binding(CoreCalls, Fmi2Slave):
                 description=v.description, setter=self.core.setter(v),
                 getter=lambda name=v.name: self.core.values[name]))
 
-    def make_core(self, model_name, log):
-        raise NotImplementedError  # MechanismSlave and PartnerSlave say which core
 
-class MechanismSlave(Fmi2Binding):
-    """FMI 2.0 co-simulation slave for the mechanism named by :attr:`mechanism` (a built-in
-    name, a mechanism class, a symbolic model or a model file)."""
+# -- which core: the same for both FMI versions ------------------------------------------------
+class MechanismCalls:
+    """The core of the mechanism named by :attr:`mechanism` (a built-in name, a mechanism
+    class, a symbolic model or a model file)."""
 
     mechanism = ""
 
@@ -291,10 +300,18 @@ class MechanismSlave(Fmi2Binding):
         return MechanismCore(self.mechanism, model_name, log)
 
 
-class PartnerSlave(Fmi2Binding):
-    """FMI 2.0 co-simulation slave for the partner block named by :attr:`partner`."""
+class PartnerCalls:
+    """The core of the partner block named by :attr:`partner`."""
 
     partner = ""
 
     def make_core(self, model_name, log):
         return PartnerCore(self.partner, model_name, log)
+
+
+class MechanismSlave(MechanismCalls, Fmi2Binding):
+    """FMI 2.0 co-simulation slave for the mechanism named by :attr:`mechanism`."""
+
+
+class PartnerSlave(PartnerCalls, Fmi2Binding):
+    """FMI 2.0 co-simulation slave for the partner block named by :attr:`partner`."""

@@ -15,9 +15,8 @@ from pythonfmu3 import (Boolean, Dimension, Fmi3Causality, Fmi3Slave, Fmi3Status
                         Fmi3Variability, Float64, Int32, String, Unit)
 
 from . import fmi3_layout
-from .core import MechanismCore, PartnerCore
 from .interface import BASE_UNITS, INPUT, OUTPUT, PARAMETER
-from .fmi2 import CoreCalls, _balance_entry_module_refcount, _reset_interpreter_state_at_exit
+from .fmi2 import CoreCalls, MechanismCalls, PartnerCalls
 
 TYPES = {float: Float64, int: Int32, bool: Boolean, str: String}
 ROLES = {  # role -> kind -> (causality, variability)
@@ -32,24 +31,16 @@ STATUSES = {"error": Fmi3Status.error, "warning": Fmi3Status.warning}
 class Fmi3Binding(CoreCalls, Fmi3Slave):
     """Registers a core's variable table through pythonfmu3 and hands it the FMI calls."""
 
-    author = "cvfmu"
-    license = "BSD-3-Clause"
     STATUSES = STATUSES
-
-    def __init_subclass__(cls, **kwargs):
-        super().__init_subclass__(**kwargs)
-        _balance_entry_module_refcount(cls)
+    BINARIES = "x86_64-linux"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        if self.resources:
-            _reset_interpreter_state_at_exit(self.resources, self.modelName, "x86_64-linux")
         # pythonfmu3's __init__ sets these on the instance, hiding the entry class's values
         self.author, self.license = type(self).author, type(self).license
         self.default_experiment = getattr(type(self), "default_experiment", None)
-        self.core = core = self.make_core(self.modelName, self._log)
-        self.description = core.description
-        for v in fmi3_layout.variables(core.table):
+        self._attach_core()
+        for v in fmi3_layout.variables(self.core.table):
             if not v.rows:  # the independent variable
                 self.register_variable(Float64(v.name, causality=Fmi3Causality.independent,
                                                variability=Fmi3Variability.continuous,
@@ -58,12 +49,9 @@ class Fmi3Binding(CoreCalls, Fmi3Slave):
             elif v.array:
                 self._register_array(v)
             else:
-                self._register_scalar(core.interface[v.rows[0]])
-        self.register_units([Unit(u, **BASE_UNITS.get(u, {}))
-                             for u in sorted({u for u in core.units.values() if u} | {"s"})])
-
-    def make_core(self, model_name, log):
-        raise NotImplementedError  # MechanismSlave3 and PartnerSlave3 say which core
+                self._register_scalar(self.core.interface[v.rows[0]])
+        self.register_units([Unit(u, **BASE_UNITS.get(u, {})) for u in
+                             sorted({u for u in self.core.units.values() if u} | {"s"})])
 
     def _register_scalar(self, v):
         causality, variability = ROLES[v.causality](v.kind)
@@ -97,19 +85,9 @@ class Fmi3Binding(CoreCalls, Fmi3Slave):
         return set_array
 
 
-class MechanismSlave3(Fmi3Binding):
+class MechanismSlave3(MechanismCalls, Fmi3Binding):
     """FMI 3.0 co-simulation slave for the mechanism named by :attr:`mechanism`."""
 
-    mechanism = ""
 
-    def make_core(self, model_name, log):
-        return MechanismCore(self.mechanism, model_name, log)
-
-
-class PartnerSlave3(Fmi3Binding):
+class PartnerSlave3(PartnerCalls, Fmi3Binding):
     """FMI 3.0 co-simulation slave for the partner block named by :attr:`partner`."""
-
-    partner = ""
-
-    def make_core(self, model_name, log):
-        return PartnerCore(self.partner, model_name, log)
