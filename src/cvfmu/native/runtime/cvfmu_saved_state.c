@@ -16,12 +16,12 @@ void cvfmu_sim_get_state(const cvfmu_sim *s, double *st)
     st[0] = s->ny;
     st[1] = s->nw;
     st[2] = s->t;
-    st[3] = s->h;
-    st[4] = (double)s->n_steps;
-    st[5] = (double)s->n_rhs;
-    st[6] = s->max_abs_V;
-    st[7] = s->max_residual;
-    st[8] = s->projection_energy;
+    st[3] = s->counters.h;
+    st[4] = (double)s->counters.n_steps;
+    st[5] = (double)s->counters.n_rhs;
+    st[6] = s->counters.max_abs_V;
+    st[7] = s->counters.max_residual;
+    st[8] = s->counters.projection_energy;
     memcpy(st + STATE_HEAD, s->y, sizeof(double) * (size_t)s->ny);
     memcpy(st + STATE_HEAD + s->ny, s->w, sizeof(double) * (size_t)s->nw);
 }
@@ -34,12 +34,12 @@ cvfmu_status cvfmu_sim_set_state(cvfmu_sim *s, const double *st, size_t size)
         return CVFMU_ERROR;
     }
     s->t = st[2];
-    s->h = st[3];
-    s->n_steps = (long)st[4];
-    s->n_rhs = (long)st[5];
-    s->max_abs_V = st[6];
-    s->max_residual = st[7];
-    s->projection_energy = st[8];
+    s->counters.h = st[3];
+    s->counters.n_steps = (long)st[4];
+    s->counters.n_rhs = (long)st[5];
+    s->counters.max_abs_V = st[6];
+    s->counters.max_residual = st[7];
+    s->counters.projection_energy = st[8];
     memcpy(s->y, st + STATE_HEAD, sizeof(double) * (size_t)s->ny);
     memcpy(s->w, st + STATE_HEAD + s->ny, sizeof(double) * (size_t)s->nw);
     s->has_solver = 0;  /* the integrator restarts from t, y and h at the next advance */

@@ -17,7 +17,7 @@
 cvfmu_status cvfmu_sim_rhs(void *sim, double t, const double *y, double *ydot)
 {
     cvfmu_sim *s = sim;
-    s->n_rhs++;
+    s->counters.n_rhs++;
     return cvfmu_method_rhs(s, t, y, ydot);
 }
 
@@ -34,16 +34,16 @@ cvfmu_status cvfmu_sim_post_step(void *sim, double t, const double *y, double *o
             return CVFMU_ERROR;
         y_new = out;
         *moved = 1;
-        s->projection_energy += s->energy_change;
+        s->counters.projection_energy += s->energy_change;
     }
     if (s->track && s->m) {
         cvfmu_violation_and_residual(s, t, y_new, y_new + s->nq, s->V_track,
                                      s->residual_track);
         double v = cvfmu_max_abs(s->V_track, s->m), r = cvfmu_max_abs(s->residual_track, s->m);
-        if (v > s->max_abs_V || isnan(v))
-            s->max_abs_V = v;
-        if (r > s->max_residual || isnan(r))
-            s->max_residual = r;
+        if (v > s->counters.max_abs_V || isnan(v))
+            s->counters.max_abs_V = v;
+        if (r > s->counters.max_residual || isnan(r))
+            s->counters.max_residual = r;
     }
     return CVFMU_OK;
 }
@@ -92,9 +92,7 @@ cvfmu_status cvfmu_sim_init(cvfmu_sim *s, const double *p, const int *on, const 
     if (cvfmu_check_start(s, s->y) != CVFMU_OK)
         return CVFMU_ERROR;
     s->t = t0;
-    s->h = 0.0;
-    s->n_steps = s->n_rhs = 0;
-    s->max_abs_V = s->max_residual = s->projection_energy = 0.0;
+    s->counters = (cvfmu_counters){0};
     s->has_solver = 0;
     s->inputs_changed = 0;
     if (s->method->reset)
@@ -113,7 +111,7 @@ static cvfmu_status take_new_inputs(cvfmu_sim *s)
     size_t bytes = sizeof(double) * (size_t)s->ny;
     /* Simulation._complete_start: inputs set after initialization, before the first step,
      * belong to the start */
-    if (s->n_steps == 0 && s->consistent) {
+    if (s->counters.n_steps == 0 && s->consistent) {
         if (cvfmu_consistent_start(s, s->y, s->y + s->nq) != CVFMU_OK)
             return CVFMU_ERROR;
         if (s->has_solver)
@@ -122,13 +120,13 @@ static cvfmu_status take_new_inputs(cvfmu_sim *s)
     /* Simulation._impose_now: an input the constraints depend on (a steering angle) moved
      * the manifold at this instant; imposing here keeps the motion from depending on where
      * the integrator's first step ends; inputs set before the first step are the start's */
-    if (s->n_steps > 0 && s->method->post_step) {
+    if (s->counters.n_steps > 0 && s->method->post_step) {
         if (s->method->post_step(s, s->t, s->y, s->y_imposed) != CVFMU_OK)
             return CVFMU_ERROR;
         memcpy(s->y, s->y_imposed, bytes);
         if (s->has_solver)
             memcpy(s->rk.y, s->y, bytes);
-        s->projection_energy += s->energy_change;
+        s->counters.projection_energy += s->energy_change;
     }
     return CVFMU_OK;
 }
@@ -138,7 +136,7 @@ static cvfmu_status take_new_inputs(cvfmu_sim *s)
 static cvfmu_status solver_towards(cvfmu_sim *s, double t_target)
 {
     if (!s->has_solver) {
-        if (cvfmu_rk_start(&s->rk, s->t, s->y, t_target, s->h) != CVFMU_OK)
+        if (cvfmu_rk_start(&s->rk, s->t, s->y, t_target, s->counters.h) != CVFMU_OK)
             return CVFMU_ERROR;
         s->has_solver = 1;
         return CVFMU_OK;
@@ -194,7 +192,7 @@ static cvfmu_status integrate(cvfmu_sim *s, double interval)
                 cvfmu_set_error(s, "non-finite state at t = %.9g s", s->rk.t);
                 return CVFMU_ERROR;
             }
-        s->n_steps++;
+        s->counters.n_steps++;
         s->t = s->rk.t;
         memcpy(s->y, s->rk.y, sizeof(double) * (size_t)s->ny);
     }
@@ -236,7 +234,7 @@ cvfmu_status cvfmu_sim_advance_to(cvfmu_sim *s, double t_target)
     }
     s->t = s->rk.t;
     memcpy(s->y, s->rk.y, sizeof(double) * (size_t)s->ny);
-    s->h = s->rk.h_abs;
+    s->counters.h = s->rk.h_abs;
     return CVFMU_OK;
 }
 
@@ -282,12 +280,7 @@ void cvfmu_sim_outputs(cvfmu_sim *s, double *y)
 
 void cvfmu_sim_counters(const cvfmu_sim *s, cvfmu_counters *c)
 {
-    c->n_steps = s->n_steps;
-    c->n_rhs = s->n_rhs;
-    c->max_abs_V = s->max_abs_V;
-    c->max_residual = s->max_residual;
-    c->projection_energy = s->projection_energy;
-    c->h = s->h;
+    *c = s->counters;
 }
 
 int cvfmu_sim_note_count(const cvfmu_sim *s) { return s->n_notes; }

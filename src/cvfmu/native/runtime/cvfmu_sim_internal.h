@@ -103,10 +103,9 @@ struct cvfmu_sim {
     int *on;
 
     /* Simulation's own state */
-    double t, h;
+    double t;
     double *y;               /* ny: q, u, the method's own states */
-    long n_steps, n_rhs;
-    double max_abs_V, max_residual, projection_energy;
+    cvfmu_counters counters; /* the step size too: what cvfmu_sim_counters reports */
     int inputs_changed;
     int consistent;          /* the consistent start was asked: again for inputs set before
                               * the first step */
