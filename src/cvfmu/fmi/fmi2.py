@@ -24,13 +24,20 @@ from pythonfmu.variables import Boolean, Integer, Real, String
 from .core import MechanismCore, PartnerCore
 from .interface import INPUT, OUTPUT, PARAMETER
 
+
+def fmi_roles(causality, variability) -> dict:
+    """role -> kind -> (causality, variability) in an exporter's enums: FMI 2.0 and 3.0 give
+    a role the same causality and variability, under the same member names."""
+    return {
+        OUTPUT: lambda kind: (causality.output, variability.continuous if kind is float
+                              else variability.discrete),
+        INPUT: lambda kind: (causality.input, variability.continuous),
+        PARAMETER: lambda kind: (causality.parameter, variability.fixed),
+    }
+
+
 TYPES = {float: Real, int: Integer, bool: Boolean, str: String}
-ROLES = {  # role -> kind -> (causality, variability)
-    OUTPUT: lambda kind: (Fmi2Causality.output, Fmi2Variability.continuous if kind is float
-                          else Fmi2Variability.discrete),
-    INPUT: lambda kind: (Fmi2Causality.input, Fmi2Variability.continuous),
-    PARAMETER: lambda kind: (Fmi2Causality.parameter, Fmi2Variability.fixed),
-}
+ROLES = fmi_roles(Fmi2Causality, Fmi2Variability)
 STATUSES = {"error": Fmi2Status.error, "warning": Fmi2Status.warning}
 
 

@@ -15,16 +15,11 @@ from pythonfmu3 import (Boolean, Dimension, Fmi3Causality, Fmi3Slave, Fmi3Status
                         Fmi3Variability, Float64, Int32, String, Unit)
 
 from . import fmi3_layout
-from .interface import BASE_UNITS, INPUT, OUTPUT, PARAMETER
-from .fmi2 import CoreCalls, MechanismCalls, PartnerCalls
+from .interface import BASE_UNITS, OUTPUT
+from .fmi2 import CoreCalls, MechanismCalls, PartnerCalls, fmi_roles
 
 TYPES = {float: Float64, int: Int32, bool: Boolean, str: String}
-ROLES = {  # role -> kind -> (causality, variability)
-    OUTPUT: lambda kind: (Fmi3Causality.output, Fmi3Variability.continuous if kind is float
-                          else Fmi3Variability.discrete),
-    INPUT: lambda kind: (Fmi3Causality.input, Fmi3Variability.continuous),
-    PARAMETER: lambda kind: (Fmi3Causality.parameter, Fmi3Variability.fixed),
-}
+ROLES = fmi_roles(Fmi3Causality, Fmi3Variability)
 STATUSES = {"error": Fmi3Status.error, "warning": Fmi3Status.warning}
 
 
