@@ -3,10 +3,10 @@
 Each FMU is sealed: it carries its own copy of cvfmu under a package name unique to that
 copy's contents and to the FMU (``cvfmu_<digest>``) and an entry script written for it under
 a module name unique to the script, so FMUs never share code in one host process, whatever
-it loaded before. pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0) packs them; the FMI 2.0
-model description is then completed with what pythonfmu leaves out (units, InitialUnknowns,
-the cvfmu annotation), so that ``fmpy validate`` finds no problems; the FMI 3.0 one with the
-parameters' ranges and the annotation. Last, ``documentation/index.html`` is written from the
+it loaded before. pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0) packs them; the model
+description is then rewritten by cvfmu's one writer (:mod:`cvfmu.fmi.description`) around
+the exporter's header, with what the exporter leaves out (units, ranges, InitialUnknowns,
+the cvfmu annotation), so that ``fmpy validate`` finds no problems. Last, ``documentation/index.html`` is written from the
 final model description (:mod:`cvfmu.fmi.documentation`).
 """
 from __future__ import annotations
@@ -151,7 +151,8 @@ def build_unit(name: str, kind: str, target, experiment, dest: Path, fmi_version
             require_exporter_binaries(Fmu3Builder, "pythonfmu3")
             fmu = Path(Fmu3Builder.build_FMU(script, dest=dest, project_files=files,
                                              **CAPABILITIES3))
-            description.rewrite(fmu, lambda root: description.complete_fmi3(root, table))
+            description.rewrite(fmu, lambda root: description.python_fmi3_description(
+                root, table))
     add_licences(fmu, "pythonfmu" if fmi_version == 2 else "pythonfmu3")
     add_documentation(fmu, model_file=model_file)
     return fmu
