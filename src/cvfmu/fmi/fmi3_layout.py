@@ -1,7 +1,7 @@
 """The variables of an FMI 3.0 FMU, derived once from its interface table
 (:mod:`cvfmu.fmi.interface`) for the Python binding (:mod:`cvfmu.fmi.fmi3`, through
-pythonfmu3) and the native build (:mod:`cvfmu.native.fmi3`, its model description and C
-table) alike.
+pythonfmu3), the one FMI 3.0 description writer (:mod:`cvfmu.fmi.description`) and the
+native C table (:mod:`cvfmu.native.fmi3`) alike.
 
 They are the interface table's variables with three differences FMI 3.0 allows or requires:
 the independent variable ``time`` first; the start values of each group (the coordinates,
