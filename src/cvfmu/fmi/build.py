@@ -6,8 +6,9 @@ a module name unique to the script, so FMUs never share code in one host process
 it loaded before. pythonfmu (FMI 2.0) or pythonfmu3 (FMI 3.0) packs them; the model
 description is then rewritten by cvfmu's one writer (:mod:`cvfmu.fmi.description`) around
 the exporter's header, with what the exporter leaves out (units, ranges, InitialUnknowns,
-the cvfmu annotation), so that ``fmpy validate`` finds no problems. Last, ``documentation/index.html`` is written from the
-final model description (:mod:`cvfmu.fmi.documentation`).
+the cvfmu annotation), so that ``fmpy validate`` finds no problems. Last,
+``documentation/index.html`` is written from the final model description
+(:mod:`cvfmu.fmi.documentation`).
 """
 from __future__ import annotations
 
