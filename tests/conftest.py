@@ -91,7 +91,7 @@ def built_once(tmp_path_factory, name: str, build) -> Path:
 BUILD_ALL = "import sys; from cvfmu.fmi.build import build_all; build_all(sys.argv[1], int(sys.argv[2]))"
 
 
-def _build_all(folder: Path, fmi_version: int) -> None:
+def build_all_in_a_process(folder: Path, fmi_version: int = 2) -> None:
     subprocess.run([sys.executable, "-c", BUILD_ALL, str(folder), str(fmi_version)], check=True,
                    capture_output=True)
 
@@ -99,14 +99,14 @@ def _build_all(folder: Path, fmi_version: int) -> None:
 @pytest.fixture(scope="session")
 def fmus(tmp_path_factory):
     """The built-in FMUs built into a fresh folder, by name (FourBar, Tricycle...)."""
-    folder = built_once(tmp_path_factory, "fmus", lambda dest: _build_all(dest, 2))
+    folder = built_once(tmp_path_factory, "fmus", lambda dest: build_all_in_a_process(dest, 2))
     return {p.stem: p for p in folder.glob("*.fmu")}
 
 
 @pytest.fixture(scope="session")
 def fmus3(tmp_path_factory):
     """The built-in FMUs as FMI 3.0 builds, by name."""
-    folder = built_once(tmp_path_factory, "fmi3", lambda dest: _build_all(dest, 3))
+    folder = built_once(tmp_path_factory, "fmi3", lambda dest: build_all_in_a_process(dest, 3))
     return {p.stem: p for p in folder.glob("*.fmu")}
 
 

@@ -251,14 +251,10 @@ def test_python_and_native_states_are_refused_by_each_other_naming_why(fmus, nat
 
 
 @pytest.fixture(scope="module")
-def fourbar3(tmp_path_factory):
+def fourbar3(fmus3):
     """The built-in FourBar as an FMI 3.0 FMU (pythonfmu3 serializes through the same
     cvfmu methods)."""
-    from cvfmu.fmi.build import BUILT_IN, build_unit
-
-    kind, target, experiment = BUILT_IN["FourBar"]
-    return build_unit("FourBar", kind, target, experiment, tmp_path_factory.mktemp("fmi3"),
-                      fmi_version=3)
+    return fmus3["FourBar"]
 
 
 def test_fmi3_states_refuse_flips_and_restore_their_own(fourbar3):

@@ -176,7 +176,6 @@ def test_a_parameter_named_like_a_scene_key_is_no_misplaced_key(fmus, tmp_path):
 
 
 def test_the_guide_says_the_limit():
-
     guide = (ROOT / "docs" / "scenarios.md").read_text()
     assert f"At most {schema.MAX_POINTS:,} communication points" in guide
 

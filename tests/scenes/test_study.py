@@ -134,7 +134,7 @@ def test_a_rerun_after_the_input_file_or_the_fmu_changed_recomputes(fmus, tmp_pa
     GUID: a changed file or a rebuilt FMU gives the numbers of a fresh results folder."""
     import shutil
 
-    from cvfmu.fmi.build import build_all
+    from conftest import build_all_in_a_process
 
     scene = tmp_path / "tiny.toml"
     scene.write_text(TINY.format(fmu=fmus["FourBar"]))
@@ -148,8 +148,8 @@ def test_a_rerun_after_the_input_file_or_the_fmu_changed_recomputes(fmus, tmp_pa
     for metric in ("n_steps", "n_rhs", "max_abs_V", "reference_error"):
         assert again[0][metric] == fresh[0][metric], metric
     # the same FMU rebuilt (a new GUID): the rows are not taken from the old build's
-    rebuilt = build_all(tmp_path / "rebuilt")[0]
-    shutil.copyfile(rebuilt, tmp_path / "FourBar.fmu")
+    build_all_in_a_process(tmp_path / "rebuilt")
+    shutil.copyfile(tmp_path / "rebuilt" / "FourBar.fmu", tmp_path / "FourBar.fmu")
     scene.write_text(TINY.format(fmu=tmp_path / "FourBar.fmu"))
     keys_before = {r["key"] for r in again}
     after = study.run_study(scene, kept, workers=1, progress=False)
