@@ -99,13 +99,9 @@ def runaway_step_by_step(path):
 def test_the_fmus_refuse_the_runaway_through_fmpy(which, fmus, request):
     path = fmus["FourBar"] if which == "python" else request.getfixturevalue("native_fourbar")
     result, error, log = runaway_through_fmpy(path)
-    if which == "python":
-        # the Python FMU answers fmi2Terminated after the Discard: fmpy ends the result
-        # early, at the last successful time (the start)
-        assert result is not None and result["time"][-1] == 0.0
-    else:
-        # the native FMU has no fmi2Terminated (fmi2GetBooleanStatus: Discard): fmpy raises
-        assert result is None and "discard" in error.lower()
+    # both FMUs answer fmi2Terminated = true after the Discard (fmpy's protocol): fmpy ends
+    # the result early, at the last successful time (the start), and keeps its rows
+    assert error == "" and result is not None and result["time"][-1] == 0.0
     refusals = [m for m in log if "integration steps did not reach it" in m]
     assert len(refusals) == 1, log
     assert_names_the_bound(refusals[0])
@@ -130,3 +126,31 @@ def test_both_fmus_give_the_same_refusal_and_keep_the_state(fmus, native_fourbar
     # their own rounding of a runaway integration
     pattern = r"at t = \S+ s with step size \S+ s"
     assert re.sub(pattern, "", py) == re.sub(pattern, "", c)
+
+
+@pytest.mark.parametrize("which", ["python", "native"])
+def test_max_steps_is_a_variable_of_both_fmus_and_bounds_a_run_through_fmpy(which, fmus,
+                                                                           request):
+    """max_steps and max_steps_per_second are FMU parameters: set to 2 and 1 they refuse a
+    sane communication step of 0.5 s (about 10 accepted steps at rtol 1e-12: 21 over the
+    second), where the defaults take it; fmpy keeps the rows up to the last successful time,
+    and the refusal names the bound set."""
+    from fmpy import read_model_description
+
+    path = fmus["FourBar"] if which == "python" else request.getfixturevalue("native_fourbar")
+    names = {v.name: v for v in read_model_description(str(path)).modelVariables}
+    for name in ("max_steps", "max_steps_per_second"):
+        assert names[name].causality == "parameter" and names[name].type == "Real"
+    assert float(names["max_steps"].start) == MAX_STEPS
+    log = []
+    r = simulate_fmu(str(path), stop_time=1.0, output_interval=0.5,
+                     start_values={"max_steps": 2.0, "max_steps_per_second": 1.0,
+                                   "rtol": 1e-12},
+                     debug_logging=True,  # pythonfmu forwards no message without it
+                     logger=lambda *args: log.append(args[-1].decode(errors="replace")))
+    assert r["time"][-1] < 1.0  # ended early, rows kept
+    refusals = [m for m in log if "integration steps did not reach it" in m]
+    assert refusals and "max_steps = 2.0" in refusals[0], log
+    full = simulate_fmu(str(path), stop_time=1.0, output_interval=0.5,
+                        start_values={"rtol": 1e-12})
+    assert full["time"][-1] == pytest.approx(1.0)

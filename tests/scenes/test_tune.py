@@ -157,13 +157,15 @@ ANGLES = ["beta", "Theta", "gamma", "Phi", "delta", "Omega", "epsilon"]
 
 
 def andrews_error(fmu, start) -> float | None:
-    """max |angle - reference angle| at 0.03 s by fmpy alone; None where the run fails."""
+    """The run to 0.03 s by fmpy alone; None where it fails: the FMU refuses the step (too
+    tight for the integrator), and fmpy either raises or, on fmi2Terminated, ends the result
+    at the last successful time."""
     try:
         r = fmpy.simulate_fmu(str(fmu), stop_time=0.03, output_interval=0.03,
                               start_values=start, output=ANGLES)
-    except Exception:  # the FMU refuses the step: too tight for the integrator
+    except Exception:
         return None
-    return r
+    return r if r["time"][-1] == pytest.approx(0.03) else None
 
 
 def test_a_tightest_rtol_that_fails_steps_back_to_the_first_that_finishes(native_fmu, tmp_path):

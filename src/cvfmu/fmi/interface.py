@@ -148,12 +148,14 @@ def with_choices(v: Variable, choices) -> Variable:
 
 def option_rows() -> list[Variable]:
     """The options every mechanism FMU has, in their FMU order: the method and the methods'
-    own scalar options, the integrator and its options, the outputs."""
+    own scalar options, the integrator and its options, the outputs, the bounds on the work
+    of one step."""
     by_name = {o.name: o for o in SIMULATION_OPTIONS}
     scalars = [o for _, o in method_options().values() if not o.per_constraint]
     return ([_option_row(by_name["method"])] + [_option_row(o) for o in scalars]
             + [_option_row(by_name["integrator"])]
-            + [_option_row(o) for o in INTEGRATOR_OPTIONS] + [_option_row(OUTPUTS_OPTION)])
+            + [_option_row(o) for o in INTEGRATOR_OPTIONS] + [_option_row(OUTPUTS_OPTION)]
+            + [_option_row(by_name[name]) for name in ("max_steps", "max_steps_per_second")])
 
 
 def _signal_rows(signals, causality, kind, group=None) -> list[Variable]:

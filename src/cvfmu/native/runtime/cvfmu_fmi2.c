@@ -231,8 +231,7 @@ fmi2Status fmi2CancelStep(fmi2Component component)
     return fmi2Error;
 }
 
-/* the asynchronous statuses are not supported: fmi2Discard (fmpy asks for fmi2Terminated
- * after a discarded step and stops on this answer) */
+/* the asynchronous statuses are not supported: fmi2Discard */
 fmi2Status fmi2GetStatus(fmi2Component component, const fmi2StatusKind s, fmi2Status *value)
 {
     BEGIN("fmi2GetStatus", STATUS_QUERY);
@@ -259,12 +258,18 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component component, const fmi2StatusKind s,
     return fmi2Discard;
 }
 
+/* fmi2Terminated: true after a refused step, so that a host following the standard (fmpy)
+ * ends the run there and keeps what it has, up to fmi2LastSuccessfulTime; the instance still
+ * takes a retried step, as the state machine allows */
 fmi2Status fmi2GetBooleanStatus(fmi2Component component, const fmi2StatusKind s,
                                 fmi2Boolean *value)
 {
     BEGIN("fmi2GetBooleanStatus", STATUS_QUERY);
-    (void)s; (void)value;
-    return fmi2Discard;
+    NEED(value, "fmi2GetBooleanStatus");
+    if (s != fmi2Terminated)
+        return fmi2Discard;
+    *value = c->state == STATE_STEP_FAILED ? fmi2True : fmi2False;
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetStringStatus(fmi2Component component, const fmi2StatusKind s,
