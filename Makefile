@@ -52,9 +52,10 @@ bench: fmus
 	$(BIN)/python -m pytest -q -n auto --long -m long
 	for name in $(BENCHMARKS); do $(BIN)/python -m benchmarks.$$name || exit 1; done
 
-# the tests spread over the cores (each worker builds the FMUs its tests need)
+# the tests spread over the cores, a test file's tests on one worker (--dist loadscope: its
+# module fixtures run once); the FMUs are built once per run, whatever the workers
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n auto
+	$(BIN)/python -m pytest -q -n auto --dist loadscope
 
 # the user's guide as HTML; a warning fails the build (tests/test_docs.py builds it the same way)
 docs: $(STAMP)

@@ -28,6 +28,17 @@ def cvfmu(*args, timeout=120):
     return done.returncode, done.stdout, done.stderr
 
 
+def cvfmu_here(capsys, *args):
+    """The same command in this process (the parametrized cases: a process each would cost a
+    second apiece): (exit code, stdout, stderr)."""
+    from cvfmu.cli import main
+
+    capsys.readouterr()
+    code = main([str(a) for a in args])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
 def one_line(err: str) -> str:
     assert "Traceback" not in err, err
     lines = err.strip().splitlines()
@@ -149,12 +160,12 @@ def test_every_table_of_the_schema_is_covered_here():
 
 @pytest.mark.parametrize("table", sorted(TABLES))
 def test_a_scene_key_written_inside_any_table_is_said_to_belong_before_it(fmus, tmp_path,
-                                                                          table):
+                                                                          table, capsys):
     heading = schema.SCENE[table].heading
     path = tmp_path / f"{table}.toml"
     path.write_text(SCENE.format(fmu=fmus["FourBar"], stop_time=1.0, step=0.1)
                     + f'{heading}\n{TABLES[table]}\ndescription = "the four-bar"\n')
-    code, _, err = cvfmu("validate", path)
+    code, _, err = cvfmu_here(capsys, "validate", path)
     line = one_line(err)
     assert code == 1
     assert str(path) in line and "key `description` = 'the four-bar'" in line
@@ -162,7 +173,7 @@ def test_a_scene_key_written_inside_any_table_is_said_to_belong_before_it(fmus, 
     # well placed, the same scene is fine
     path.write_text(SCENE.format(fmu=fmus["FourBar"], stop_time=1.0, step=0.1)
                     + f'description = "the four-bar"\n{heading}\n{TABLES[table]}\n')
-    code, out, err = cvfmu("validate", path)
+    code, out, err = cvfmu_here(capsys, "validate", path)
     assert (code, err) == (0, ""), err
 
 
