@@ -37,11 +37,13 @@ def test_the_guide_builds_without_a_warning_and_holds_the_api_reference(tmp_path
 
 
 def test_a_warning_fails_the_guide_build(tmp_path):
-    """The build that `make docs` and the test above run treats a warning as an error."""
+    """The build that `make docs` and the test above run treats a warning as an error: the
+    guide's own configuration over one page that names a page that is not there (the whole
+    guide built again would cost its seconds for the same warning)."""
     source = tmp_path / "docs"
-    shutil.copytree(DOCS, source, ignore=shutil.ignore_patterns("img"))
-    (source / "index.md").write_text((source / "index.md").read_text()
-                                     + "\n```{toctree}\nno_such_page\n```\n")
+    source.mkdir()
+    shutil.copyfile(DOCS / "conf.py", source / "conf.py")
+    (source / "index.md").write_text("# cvfmu\n\n```{toctree}\nno_such_page\n```\n")
     built = sphinx_build(source, tmp_path / "html")
     assert built.returncode != 0
     assert "no_such_page" in built.stderr
