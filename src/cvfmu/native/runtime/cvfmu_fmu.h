@@ -59,8 +59,8 @@ typedef struct cvfmu_fmu {
 } cvfmu_fmu;
 
 /* Data the files of one FMU share and never export: hidden, so that the sources link into a
- * shared library as they are (cc -shared sources/*.c -lm: no -fPIC needed where the compiler
- * makes position-independent executables by default). */
+ * shared library as they are (cc -shared with every .c file of sources/ and -lm: no -fPIC
+ * needed where the compiler makes position-independent executables by default). */
 #if defined(__GNUC__) && !defined(_WIN32) && !defined(__CYGWIN__)
 #define CVFMU_INTERNAL __attribute__((visibility("hidden")))
 #else
