@@ -18,10 +18,15 @@ Variables of a mechanism (FMI names are part of the interface):
 No call raises a Python exception: the exporters turn any exception into a fatal status
 (and pythonfmu 0.7.0 then frees the instance's Python objects twice, which can crash the
 host). Bad input is logged with status Error where it arrives and refused, and the next
-``do_step`` returns Discard naming it; the state stays as it was.
+``do_step`` returns Discard naming it; the state stays as it was. A set call of the host is
+checked whole before any of its values is kept (:meth:`UnitCore.one_call`): one refused value
+and the call changes nothing. A doStep from a time or with a step size that is not a finite
+number is an Error that takes no step and is not a refused one (the exporters cannot return
+Error from a step: it returns OK, with the state as it was).
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 
@@ -63,41 +68,70 @@ class UnitCore:
         self.input_errors: dict[str, str] = {}  # refused input values, by input
         self.refused_parameters: dict[str, str] = {}  # refused parameter values, by name
         self.initialized = False  # exitInitializationMode has been called
+        self._pending: list | None = None  # the values of the set call under way
 
     def setter(self, variable: Variable):
         """The function that sets ``variable`` (None for an output). A value its declaration
         refuses (:attr:`Variable.requirement`) is logged as an Error with the text every
         cvfmu FMU uses, and kept out: a refused parameter refuses every step, a refused input
-        the steps until it is set again to a good value."""
+        the steps until it is set again to a good value. Inside :meth:`one_call` the value
+        waits for the rest of the call."""
         if variable.causality == OUTPUT:
             return None
-        if variable.causality == PARAMETER:
-            return lambda value, v=variable: self._set_parameter(v, value)
-        return lambda value, v=variable: self._keep_unless_refused(v, value, self.input_errors)
+        return lambda value, v=variable: self._set(v, value)
 
-    def _set_parameter(self, variable: Variable, value):
-        """Parameters are fixed (FMI 2.0): after initialization a new value is refused, not
-        half-applied. The exporters cannot return fmi2Error from a setter without crashing
-        the host, so a refusal is an Error in the log and the value stays as it was."""
+    @contextlib.contextmanager
+    def one_call(self):
+        """One set call of the host (the binding wraps the exporter's setReal... in it): the
+        setters only collect their values, and at the end every value is checked before any
+        is kept, so a call with one refused value changes nothing (each refusal logged as
+        it would be alone). A call the exporter breaks off (an exception) keeps nothing."""
+        self._pending = []
+        try:
+            yield
+            pending = self._pending
+        finally:
+            self._pending = None
+        refusals = [(v, value, self._refusal_of(v, value)) for v, value in pending]
+        refused = [r for r in refusals if r[2] is not None]
+        for variable, value, refusal in refused or refusals:
+            self._note(variable, value, refusal)
+
+    def _set(self, variable: Variable, value):
+        if self._pending is not None:
+            self._pending.append((variable, value))
+        else:
+            self._note(variable, value, self._refusal_of(variable, value))
+
+    def _refusal_of(self, variable: Variable, value) -> str | None:
+        """Why ``value`` of ``variable`` is refused now, or None. Parameters are fixed
+        (FMI 2.0): after initialization a new value is refused, not half-applied. The
+        exporters cannot return fmi2Error from a setter without crashing the host, so a
+        refusal is an Error in the log and the value stays as it was."""
         name = variable.name
-        if self.initialized:
+        if variable.causality == PARAMETER and self.initialized:
             if value != self.values[name]:
-                self.log("error", f"{self.model_name}: parameter `{name}` is fixed: set it "
-                                  f"before initialization ends; {value!r} refused, it stays "
-                                  f"{self.values[name]!r}")
-            return
-        self._keep_unless_refused(variable, value, self.refused_parameters)
+                return (f"{self.model_name}: parameter `{name}` is fixed: set it before "
+                        f"initialization ends; {value!r} refused, it stays "
+                        f"{self.values[name]!r}")
+            return None
+        return variable.refusal(value)
 
-    def _keep_unless_refused(self, variable: Variable, value, refusals: dict[str, str]):
-        """Keep ``value`` of ``variable``, or log the refusal its declaration gives and note
-        it in ``refusals`` (by name) until a good value comes."""
-        refusal = variable.refusal(value)
+    def _note(self, variable: Variable, value, refusal: str | None):
+        """Keep ``value`` of ``variable`` where ``refusal`` is None (and it is not a fixed
+        parameter), else log the refusal; a refused value (of a parameter before the run, or
+        of an input) is noted by name until a good value comes and refuses the steps."""
+        fixed = variable.causality == PARAMETER and self.initialized
+        refusals = self.refused_parameters if variable.causality == PARAMETER \
+            else self.input_errors
         if refusal is not None:
-            refusals[variable.name] = refusal
             self.log("error", refusal)
+            if not fixed:
+                refusals[variable.name] = refusal
             return
-        refusals.pop(variable.name, None)
-        self.values[variable.name] = value
+        if not fixed:
+            refusals.pop(variable.name, None)
+            self.values[variable.name] = value
 
     def _parameters(self, parameters_class):
         """The parameter dataclass filled from the FMU's parameter values."""
@@ -122,7 +156,15 @@ class UnitCore:
         return bool(self.refused_parameters)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        """:meth:`step_unit`, counting refusals in the output ``n_refused``."""
+        """:meth:`step_unit`, counting refusals in the output ``n_refused``. A time or a step
+        size that is not a finite number is refused as an argument (an Error): no step is
+        taken and none is counted refused."""
+        for argument, value in (("current communication point", current_time),
+                                ("communication step size", step_size)):
+            if not math.isfinite(value):
+                self.log("error", f"{self.model_name}: doStep: the {argument} must be finite, "
+                                  f"got {value!r}; no step taken, the state is as it was")
+                return True
         if not self.initialized:
             self.log("error", f"{self.model_name}: doStep at t = {current_time:.9g} s before "
                               f"initialization (call exitInitializationMode first); refused")

@@ -93,6 +93,12 @@ class CoreCalls:
     def exit_initialization_mode(self):
         self.core.exit_initialization_mode()
 
+    def _set_values_of_one_call(self, setter, vrs, values):
+        """The exporter's ``setter`` (its set_real...) as one call of the core: every value
+        is checked before any is kept (:meth:`~cvfmu.fmi.core.UnitCore.one_call`)."""
+        with self.core.one_call():
+            getattr(super(CoreCalls, self), setter)(vrs, values)
+
     def do_step(self, current_time, step_size):
         return self.core.do_step(current_time, step_size)
 
@@ -284,6 +290,18 @@ class Fmi2Binding(CoreCalls, Fmi2Slave):
 
     STATUSES = STATUSES
     BINARIES = "linux64"
+
+    def set_real(self, vrs, values):
+        self._set_values_of_one_call("set_real", vrs, values)
+
+    def set_integer(self, vrs, values):
+        self._set_values_of_one_call("set_integer", vrs, values)
+
+    def set_boolean(self, vrs, values):
+        self._set_values_of_one_call("set_boolean", vrs, values)
+
+    def set_string(self, vrs, values):
+        self._set_values_of_one_call("set_string", vrs, values)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

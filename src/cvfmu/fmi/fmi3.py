@@ -48,6 +48,19 @@ class Fmi3Binding(CoreCalls, Fmi3Slave):
         self.register_units([Unit(u, **BASE_UNITS.get(u, {})) for u in
                              sorted({u for u in self.core.units.values() if u} | {"s"})])
 
+    # the types this FMU has (int32, float64, boolean, string), each call checked whole
+    def set_int32(self, vrs, values):
+        self._set_values_of_one_call("set_int32", vrs, values)
+
+    def set_float64(self, vrs, values):
+        self._set_values_of_one_call("set_float64", vrs, values)
+
+    def set_boolean(self, vrs, values):
+        self._set_values_of_one_call("set_boolean", vrs, values)
+
+    def set_string(self, vrs, values):
+        self._set_values_of_one_call("set_string", vrs, values)
+
     def _register_scalar(self, v):
         causality, variability = ROLES[v.causality](v.kind)
         extra = {"unit": v.unit} if v.kind is float and v.unit else {}

@@ -128,8 +128,12 @@ fmi2Status fmi2Reset(fmi2Component component)
 }
 
 /* -- the variables: one head for the eight functions; `each` handles value[i] of the
- * variable v, 0 where it is refused */
-#define VALUES(Name, T, type, mask, direction, each)                                    \
+ * variable v (in the pass `apply`), 0 where it is refused. A getter makes one pass (apply
+ * 1); a setter two: every value checked (apply 0), then all kept, so that a call with one
+ * refused value changes nothing */
+#define GET_ONCE 1
+#define CHECK_FIRST 0
+#define VALUES(Name, T, type, mask, direction, first_pass, each)                        \
     fmi2Status fmi2##Name(fmi2Component component, const fmi2ValueReference vr[],         \
                           size_t n, direction T value[])                                  \
     {                                                                                     \
@@ -138,30 +142,32 @@ fmi2Status fmi2Reset(fmi2Component component)
             NEED(vr, "fmi2" #Name);                                                       \
             NEED(value, "fmi2" #Name);                                                    \
         }                                                                                 \
-        for (size_t i = 0; i < n; i++) {                                                  \
-            const cvfmu_variable *v = cvfmu_unit_variable(c, vr[i], type, "fmi2" #Name);  \
-            if (!v || !(each))                                                            \
-                return fmi2Error;                                                         \
-        }                                                                                 \
+        for (int apply = first_pass; apply <= 1; apply++)                                 \
+            for (size_t i = 0; i < n; i++) {                                              \
+                const cvfmu_variable *v = cvfmu_unit_variable(c, vr[i], type,             \
+                                                              "fmi2" #Name);              \
+                if (!v || !(each))                                                        \
+                    return fmi2Error;                                                     \
+            }                                                                             \
         return fmi2OK;                                                                    \
     }
 
-VALUES(GetReal, fmi2Real, CVFMU_TYPE_REAL, GETTING, ,
+VALUES(GetReal, fmi2Real, CVFMU_TYPE_REAL, GETTING, , GET_ONCE,
        (value[i] = cvfmu_unit_number(c, v), 1))
-VALUES(GetInteger, fmi2Integer, CVFMU_TYPE_INTEGER, GETTING, ,
+VALUES(GetInteger, fmi2Integer, CVFMU_TYPE_INTEGER, GETTING, , GET_ONCE,
        (value[i] = (fmi2Integer)cvfmu_unit_number(c, v), 1))
-VALUES(GetBoolean, fmi2Boolean, CVFMU_TYPE_BOOLEAN, GETTING, ,
+VALUES(GetBoolean, fmi2Boolean, CVFMU_TYPE_BOOLEAN, GETTING, , GET_ONCE,
        (value[i] = cvfmu_unit_number(c, v) != 0.0 ? fmi2True : fmi2False, 1))
-VALUES(GetString, fmi2String, CVFMU_TYPE_STRING, GETTING, ,
+VALUES(GetString, fmi2String, CVFMU_TYPE_STRING, GETTING, , GET_ONCE,
        (value[i] = cvfmu_unit_text(c, v), 1))
-VALUES(SetReal, fmi2Real, CVFMU_TYPE_REAL, SETTING, const,
-       cvfmu_unit_set_number(c, v, value[i]))
-VALUES(SetInteger, fmi2Integer, CVFMU_TYPE_INTEGER, SETTING, const,
-       cvfmu_unit_set_number(c, v, (double)value[i]))
-VALUES(SetBoolean, fmi2Boolean, CVFMU_TYPE_BOOLEAN, SETTING, const,
-       cvfmu_unit_set_number(c, v, value[i] ? 1.0 : 0.0))
-VALUES(SetString, fmi2String, CVFMU_TYPE_STRING, SETTING, const,
-       cvfmu_unit_set_text(c, v, value[i]))
+VALUES(SetReal, fmi2Real, CVFMU_TYPE_REAL, SETTING, const, CHECK_FIRST,
+       cvfmu_unit_set_number(c, v, value[i], apply))
+VALUES(SetInteger, fmi2Integer, CVFMU_TYPE_INTEGER, SETTING, const, CHECK_FIRST,
+       cvfmu_unit_set_number(c, v, (double)value[i], apply))
+VALUES(SetBoolean, fmi2Boolean, CVFMU_TYPE_BOOLEAN, SETTING, const, CHECK_FIRST,
+       cvfmu_unit_set_number(c, v, value[i] ? 1.0 : 0.0, apply))
+VALUES(SetString, fmi2String, CVFMU_TYPE_STRING, SETTING, const, CHECK_FIRST,
+       cvfmu_unit_set_text(c, v, value[i], apply))
 
 /* -- saved FMU states */
 fmi2Status fmi2GetFMUstate(fmi2Component component, fmi2FMUstate *state)

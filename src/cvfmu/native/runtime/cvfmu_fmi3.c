@@ -208,47 +208,54 @@ static int refuse_time(cvfmu_unit *c, const cvfmu_fmi3_variable *x, const char *
 
 /* One head for the eight functions of the types this FMU has: the state checked once, the
  * references once, then each element in turn (`each` handles values[k] of the scalar row
- * v, `at_time` values[k] of the independent variable x; 0 where it is refused). */
-#define VALUES(Name, T, type, mask, direction, each, at_time)                           \
+ * v, `at_time` values[k] of the independent variable x, in the pass `apply`; 0 where it is
+ * refused). A getter makes one pass (apply 1); a setter two: every element checked
+ * (apply 0), then all kept, so that a call with one refused value changes nothing. */
+#define GET_ONCE 1
+#define CHECK_FIRST 0
+#define VALUES(Name, T, type, mask, direction, first_pass, each, at_time)               \
     fmi3Status fmi3##Name(fmi3Instance instance, const fmi3ValueReference vr[],           \
                           size_t nvr, direction T values[], size_t nValues)               \
     {                                                                                     \
         BEGIN("fmi3" #Name, mask);                                                        \
         if (!elements(c, vr, nvr, values, nValues, type, "fmi3" #Name))                   \
             return fmi3Error;                                                             \
-        size_t k = 0;                                                                     \
-        for (size_t i = 0; i < nvr; i++) {                                                \
-            const cvfmu_fmi3_variable *x = &CVFMU_FMI3.variables[vr[i]];                  \
-            if (x->is_time && !(at_time))                                                 \
-                return fmi3Error;                                                         \
-            k += x->is_time;                                                              \
-            for (int j = 0; !x->is_time && j < x->count; j++, k++) {                      \
-                const cvfmu_variable *v = &CVFMU_FMU.variables[CVFMU_FMI3.rows[x->first + j]]; \
-                if (!(each))                                                              \
+        for (int apply = first_pass; apply <= 1; apply++) {                               \
+            size_t k = 0;                                                                 \
+            for (size_t i = 0; i < nvr; i++) {                                            \
+                const cvfmu_fmi3_variable *x = &CVFMU_FMI3.variables[vr[i]];              \
+                if (x->is_time && !(at_time))                                             \
                     return fmi3Error;                                                     \
+                k += x->is_time;                                                          \
+                for (int j = 0; !x->is_time && j < x->count; j++, k++) {                  \
+                    const cvfmu_variable *v =                                             \
+                        &CVFMU_FMU.variables[CVFMU_FMI3.rows[x->first + j]];              \
+                    if (!(each))                                                          \
+                        return fmi3Error;                                                 \
+                }                                                                         \
             }                                                                             \
         }                                                                                 \
         return fmi3OK;                                                                    \
     }
 
 /* the time is a Float64: no other type's call reaches `at_time` */
-VALUES(GetFloat64, fmi3Float64, CVFMU_TYPE_REAL, GETTING, ,
+VALUES(GetFloat64, fmi3Float64, CVFMU_TYPE_REAL, GETTING, , GET_ONCE,
        (values[k] = cvfmu_unit_number(c, v), 1),
        (values[k] = c->sim ? cvfmu_sim_time(c->sim) : 0.0, 1))
-VALUES(GetInt32, fmi3Int32, CVFMU_TYPE_INTEGER, GETTING, ,
+VALUES(GetInt32, fmi3Int32, CVFMU_TYPE_INTEGER, GETTING, , GET_ONCE,
        (values[k] = (fmi3Int32)cvfmu_unit_number(c, v), 1), 0)
-VALUES(GetBoolean, fmi3Boolean, CVFMU_TYPE_BOOLEAN, GETTING, ,
+VALUES(GetBoolean, fmi3Boolean, CVFMU_TYPE_BOOLEAN, GETTING, , GET_ONCE,
        (values[k] = cvfmu_unit_number(c, v) != 0.0 ? fmi3True : fmi3False, 1), 0)
-VALUES(GetString, fmi3String, CVFMU_TYPE_STRING, GETTING, ,
+VALUES(GetString, fmi3String, CVFMU_TYPE_STRING, GETTING, , GET_ONCE,
        (values[k] = cvfmu_unit_text(c, v), 1), 0)
-VALUES(SetFloat64, fmi3Float64, CVFMU_TYPE_REAL, SETTING, const,
-       cvfmu_unit_set_number(c, v, values[k]), refuse_time(c, x, "fmi3SetFloat64"))
-VALUES(SetInt32, fmi3Int32, CVFMU_TYPE_INTEGER, SETTING, const,
-       cvfmu_unit_set_number(c, v, (double)values[k]), 0)
-VALUES(SetBoolean, fmi3Boolean, CVFMU_TYPE_BOOLEAN, SETTING, const,
-       cvfmu_unit_set_number(c, v, values[k] ? 1.0 : 0.0), 0)
-VALUES(SetString, fmi3String, CVFMU_TYPE_STRING, SETTING, const,
-       cvfmu_unit_set_text(c, v, values[k]), 0)
+VALUES(SetFloat64, fmi3Float64, CVFMU_TYPE_REAL, SETTING, const, CHECK_FIRST,
+       cvfmu_unit_set_number(c, v, values[k], apply), refuse_time(c, x, "fmi3SetFloat64"))
+VALUES(SetInt32, fmi3Int32, CVFMU_TYPE_INTEGER, SETTING, const, CHECK_FIRST,
+       cvfmu_unit_set_number(c, v, (double)values[k], apply), 0)
+VALUES(SetBoolean, fmi3Boolean, CVFMU_TYPE_BOOLEAN, SETTING, const, CHECK_FIRST,
+       cvfmu_unit_set_number(c, v, values[k] ? 1.0 : 0.0, apply), 0)
+VALUES(SetString, fmi3String, CVFMU_TYPE_STRING, SETTING, const, CHECK_FIRST,
+       cvfmu_unit_set_text(c, v, values[k], apply), 0)
 
 /* -- saved FMU states: the unit's, blob layout included (cvfmu_fmi_states.c) */
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *state)

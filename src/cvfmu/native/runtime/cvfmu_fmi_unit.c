@@ -214,6 +214,11 @@ cvfmu_fmi_status cvfmu_unit_step(cvfmu_unit *c, double t0, double h, const char 
             "positive and finite, got %g", call, h);
         return CVFMU_FMI_ERROR;
     }
+    if (!isfinite(t0)) {   /* else the target time t0 + h is NaN: not a refused step */
+        cvfmu_unit_say(c, CVFMU_FMI_ERROR, "%s: the current communication point must be "
+            "finite, got %g", call, t0);
+        return CVFMU_FMI_ERROR;
+    }
     double t = cvfmu_sim_time(c->sim);   /* a running state has its run */
     if (fabs(t0 - t) > 1e-12 * fmax(1.0, fabs(t))) {
         cvfmu_unit_say(c, CVFMU_FMI_ERROR, "%s from t = %.9g s, but the FMU is at "

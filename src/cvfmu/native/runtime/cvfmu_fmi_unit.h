@@ -102,9 +102,11 @@ const cvfmu_variable *cvfmu_unit_variable(cvfmu_unit *c, size_t vr, int type,
 /* a number variable's value (a boolean 0 or 1); a string variable's text */
 double cvfmu_unit_number(cvfmu_unit *c, const cvfmu_variable *v);
 const char *cvfmu_unit_text(cvfmu_unit *c, const cvfmu_variable *v);
-/* `x` into `v`, if it may be set now and is what its declaration asks; else 0, logged */
-int cvfmu_unit_set_number(cvfmu_unit *c, const cvfmu_variable *v, double x);
-int cvfmu_unit_set_text(cvfmu_unit *c, const cvfmu_variable *v, const char *x);
+/* `x` into `v`, if it may be set now and is what its declaration asks; else 0, logged.
+ * With `apply` 0 the value is only checked: a setter checks its whole call first (a call
+ * is kept whole or not at all), then applies it with `apply` 1, which cannot fail then */
+int cvfmu_unit_set_number(cvfmu_unit *c, const cvfmu_variable *v, double x, int apply);
+int cvfmu_unit_set_text(cvfmu_unit *c, const cvfmu_variable *v, const char *x, int apply);
 
 /* -- saved states (cvfmu_fmi_states.c): `*state` made (or reused), restored, freed */
 cvfmu_fmi_status cvfmu_unit_get_state(cvfmu_unit *c, void **state);

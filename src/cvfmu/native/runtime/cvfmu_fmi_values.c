@@ -1,6 +1,7 @@
 /* The variables of a native FMU, whatever the FMI version: the table of cvfmu_fmu.h read
  * and written for the bindings' get and set, each value checked where it arrives (a refused
- * one is Error naming the variable, and changes nothing). Every row says where its value
+ * one is Error naming the variable, and changes nothing: a setter checks every value of its
+ * call before it keeps any, so a call is applied whole or not at all). Every row says where its value
  * lives (a slot of the settable values, a text, the run's q, u, V, outputs or counters),
  * so nothing here names a variable: a new option or output is a new row of the table. */
 #include <math.h>
@@ -101,10 +102,10 @@ const char *cvfmu_unit_text(cvfmu_unit *c, const cvfmu_variable *v)
     return v->choices && k >= 0 && k < v->n_choices ? v->choices[k] : "";
 }
 
-/* `x` into a number variable, if it may be set now and is what its declaration asks
- * (cvfmu.engine.requirements.accepts); else 0 with the refusal logged in the words every
- * cvfmu FMU uses */
-int cvfmu_unit_set_number(cvfmu_unit *c, const cvfmu_variable *v, double x)
+/* `x` into a number variable (only checked where `apply` is 0), if it may be set now and
+ * is what its declaration asks (cvfmu.engine.requirements.accepts); else 0 with the
+ * refusal logged in the words every cvfmu FMU uses */
+int cvfmu_unit_set_number(cvfmu_unit *c, const cvfmu_variable *v, double x, int apply)
 {
     if (!settable(c, v))
         return 0;
@@ -114,25 +115,28 @@ int cvfmu_unit_set_number(cvfmu_unit *c, const cvfmu_variable *v, double x)
                        v->role, v->name, v->requirement ? v->requirement : "finite", x);
         return 0;
     }
-    c->values[v->index] = x;
+    if (apply)
+        c->values[v->index] = x;
     return 1;
 }
 
 /* a choice is kept as its index; a text as it is (the Python FMU computes only the outputs
  * named in its list; the native one computes all of them, they cost nothing next to a
  * step, and keeps the list to give it back) */
-int cvfmu_unit_set_text(cvfmu_unit *c, const cvfmu_variable *v, const char *x)
+int cvfmu_unit_set_text(cvfmu_unit *c, const cvfmu_variable *v, const char *x, int apply)
 {
     if (!settable(c, v))
         return 0;
     x = x ? x : "";
     if (v->place == CVFMU_PLACE_TEXT) {
-        snprintf(c->texts[v->index], CVFMU_TEXT_LEN, "%s", x);
+        if (apply)
+            snprintf(c->texts[v->index], CVFMU_TEXT_LEN, "%s", x);
         return 1;
     }
     for (int k = 0; k < v->n_choices; k++)
         if (strcmp(x, v->choices[k]) == 0) {
-            c->values[v->index] = k;
+            if (apply)
+                c->values[v->index] = k;
             return 1;
         }
     cvfmu_unit_say(c, CVFMU_FMI_ERROR, "%s `%s` must be %s, got '%s'", v->role,
