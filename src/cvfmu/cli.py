@@ -403,8 +403,8 @@ def main(argv=None) -> int:
     args = make_parser().parse_args(argv)
     try:
         return args.func(args)
-    except (FileNotFoundError, ValueError, CvfmuError) as exc:
-        print(f"cvfmu {args.command}: {exc}", file=sys.stderr)
+    except (OSError, ValueError, CvfmuError) as exc:  # OSError: a file or folder the
+        print(f"cvfmu {args.command}: {exc}", file=sys.stderr)  # system refuses, named
         return 2
 
 

@@ -197,3 +197,15 @@ def test_the_schemas_study_keys_are_the_studys():
     from cvfmu.scenes import study
 
     assert set(schema.STUDY.names) == set(study.DEFAULTS)
+
+
+def test_a_results_folder_named_too_long_is_one_line_not_a_traceback(fmus, tmp_path):
+    """`--results` is no scene key, so validate cannot see it: the folder the file system
+    refuses ends the run with one line naming it, and exit code 2."""
+    path = tmp_path / "fine.toml"
+    path.write_text(SCENE.format(fmu=fmus["FourBar"], stop_time=1.0, step=0.1))
+    results = tmp_path / ("r" * 300)
+    code, _, err = cvfmu("run", path, "--results", results)
+    line = one_line(err)
+    assert code == 2
+    assert line.startswith("cvfmu run: ") and "File name too long" in line and "rrrr" in line
