@@ -145,7 +145,8 @@ def test_the_native_fmu_has_the_python_fmus_variables_and_no_python(native, fmus
     assert not [n for n in names if n.endswith(".py")]
     assert b"Py_Initialize" not in binary and b"libpython" not in binary
     assert set(ours.buildConfigurations[0].sourceFileSets[0].sourceFiles) == {
-        "cvfmu_fmi2.c", "cvfmu_fmi_states.c", "cvfmu_fmi_unit.c", "cvfmu_fmi_values.c",
+        "cvfmu_fmi2.c", "cvfmu_fmi_messages.c", "cvfmu_fmi_states.c", "cvfmu_fmi_unit.c",
+        "cvfmu_fmi_values.c",
         "cvfmu_linalg.c",
         "cvfmu_messages.c", "cvfmu_methods.c",
         "cvfmu_metric.c", "cvfmu_options.c", "cvfmu_paths.c", "cvfmu_rk.c", "cvfmu_saved_state.c",

@@ -1,7 +1,7 @@
-/* The life cycle of a native FMU instance, whatever the FMI version: the messages, the
- * state check, instantiation, initialization, stepping, terminate and reset (the values are
- * in cvfmu_fmi_values.c, the saved states in cvfmu_fmi_states.c, the API in
- * cvfmu_fmi_unit.h).
+/* The life cycle of a native FMU instance, whatever the FMI version: instantiation,
+ * initialization, stepping, terminate and reset (its messages and the state check are in
+ * cvfmu_fmi_messages.c, the values in cvfmu_fmi_values.c, the saved states in
+ * cvfmu_fmi_states.c, the API in cvfmu_fmi_unit.h).
  *
  * Generic over the variable table of cvfmu_fmu.h: the generated file of a model provides
  * CVFMU_FMU (its variables, defaults and model functions), these files what an FMU does,
@@ -19,69 +19,11 @@
  * had no effect, the run goes on. The error state is entered where the instance cannot go
  * on: an initialization that failed. */
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "cvfmu_fmi_unit.h"
-
-static const struct { cvfmu_fmi_state state; const char *name; } STATE_NAMES[] = {
-    {STATE_INSTANTIATED, "instantiated"}, {STATE_INITIALIZATION_MODE, "initialization mode"},
-    {STATE_STEP_COMPLETE, "step complete"}, {STATE_STEP_FAILED, "step failed"},
-    {STATE_TERMINATED, "terminated"}, {STATE_ERROR, "error"}, {STATE_FATAL, "fatal"},
-};
-#define N_STATES ((int)(sizeof STATE_NAMES / sizeof STATE_NAMES[0]))
-
-/* -- messages and the state check */
-static const char *category(cvfmu_fmi_status status)
-{
-    static const char *const CATEGORIES[] = {"logAll", "logStatusWarning", "logStatusDiscard",
-                                             "logStatusError", "logStatusFatal"};
-    return CATEGORIES[status <= CVFMU_FMI_FATAL ? status : CVFMU_FMI_FATAL];
-}
-
-void cvfmu_unit_say(cvfmu_unit *c, cvfmu_fmi_status status, const char *fmt, ...)
-{
-    char text[CVFMU_MESSAGE];
-    va_list args;
-    if (status == CVFMU_FMI_OK && !c->logging_on)
-        return;   /* errors and warnings always; information only when asked */
-    va_start(args, fmt);
-    vsnprintf(text, sizeof text, fmt, args);
-    va_end(args);
-    if (c->log)
-        c->log(c->environment, c->name, status, category(status), text);
-}
-
-static const char *state_name(cvfmu_fmi_state state)
-{
-    for (int k = 0; k < N_STATES; k++)
-        if (STATE_NAMES[k].state == state)
-            return STATE_NAMES[k].name;
-    return "?";
-}
-
-int cvfmu_unit_allowed(cvfmu_unit *c, int mask, const char *call)
-{
-    char where[256] = "";
-    if (c->state & mask)
-        return 1;
-    for (int k = 0; k < N_STATES; k++)
-        if (STATE_NAMES[k].state & mask) {
-            strncat(where, where[0] ? ", " : " (legal in ", sizeof where - strlen(where) - 1);
-            strncat(where, STATE_NAMES[k].name, sizeof where - strlen(where) - 1);
-        }
-    strncat(where, where[0] ? ")" : " (legal in no state of this FMU: no step is ever in "
-            "progress)", sizeof where - strlen(where) - 1);
-    if (c->state == STATE_ERROR && c->refusal[0])
-        cvfmu_unit_say(c, CVFMU_FMI_ERROR, "%s: illegal call in state %s%s; the "
-            "initialization failed: %s", call, state_name(c->state), where, c->refusal);
-    else
-        cvfmu_unit_say(c, CVFMU_FMI_ERROR, "%s: illegal call in state %s%s", call,
-            state_name(c->state), where);
-    return 0;
-}
 
 void cvfmu_unit_publish(cvfmu_unit *c)
 {

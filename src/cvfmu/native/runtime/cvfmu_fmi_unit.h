@@ -2,9 +2,9 @@
  * machine, the values by reference, the saved states and the messages. The FMI 2.0 and the
  * FMI 3.0 binding (cvfmu_fmi2.c, cvfmu_fmi3.c) translate their standard's calls and types
  * onto these functions and nothing else; each passes the name of the call it serves, which
- * the messages name. cvfmu_fmi_unit.c has the life cycle, the state check and the stepping,
- * cvfmu_fmi_values.c the values (the table of cvfmu_fmu.h), cvfmu_fmi_states.c the saved
- * states and their serialized form. */
+ * the messages name. cvfmu_fmi_unit.c has the life cycle and the stepping,
+ * cvfmu_fmi_messages.c the messages and the state check, cvfmu_fmi_values.c the values (the
+ * table of cvfmu_fmu.h), cvfmu_fmi_states.c the saved states and their serialized form. */
 #ifndef CVFMU_FMI_UNIT_H
 #define CVFMU_FMI_UNIT_H
 
@@ -77,6 +77,7 @@ typedef struct cvfmu_unit {
 cvfmu_unit *cvfmu_unit_new(const char *name, const char *token, cvfmu_fmi_logger log,
                            void *environment, int logging_on);
 void cvfmu_unit_free(cvfmu_unit *c);
+/* -- messages and the state check (cvfmu_fmi_messages.c) */
 /* the message to the host's logger (errors and warnings always, information when asked) */
 void cvfmu_unit_say(cvfmu_unit *c, cvfmu_fmi_status status, const char *fmt, ...);
 /* 1 if `call` may be made in the instance's state (`mask`), else 0 with the reason logged */
