@@ -103,7 +103,7 @@ def require_exporter_binaries(builder, exporter: str) -> None:
         raise CvfmuError(
             f"cannot build an FMU in this process: {exporter} was imported from {home}, a copy "
             f"without its binaries (a Python FMU that ran in this process carries it); build "
-            f"in a fresh process (cvfmu build, or python -c \"from cvfmu.fmi.build import ...\")")
+            f"in a fresh process (cvfmu build)")
 
 
 def build_unit(name: str, kind: str, target, experiment, dest: Path, fmi_version: int = 2,
