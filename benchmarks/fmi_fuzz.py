@@ -7,6 +7,17 @@ UBSan, and runs each random call sequence in its own subprocess with the sanitiz
 preloaded. Per sequence it records the exit code or signal, a sanitizer report, a timeout,
 and every call that returned OK where the FMI state machine says it must be refused (the
 table REFUSED below). Not part of `make test`: it takes minutes.
+
+Measured on the FourBar native FMU (2 workers, 20 s per sequence):
+  FMI 2.0, --sequences 600 --seed 1: no crash, signal or sanitizer report; 14 timeouts, every
+    one a doStep of 1e12 s (the step budget, max(max_steps, max_steps_per_second * h), grows
+    with the interval: such a step runs for minutes, unsanitized too); 1 wrong OK: a state
+    taken after terminate and set back makes the instance step again (fmi2Terminate,
+    fmi2GetFMUstate, fmi2SetFMUstate, then fmi2DoStep and fmi2Terminate answer OK), since
+    setting a state with a run puts the instance back to step complete, whatever it was.
+  FMI 3.0, --sequences 400 --seed 1: no crash, signal or sanitizer report; 15 timeouts, the
+    same doStep of 1e12 s; no wrong OK drawn (the terminate/get/set state case above answers
+    the same way by hand).
 """
 import argparse
 import ctypes as C
