@@ -15,6 +15,8 @@ Measured on the FourBar native FMU (2 workers, 20 s per sequence):
     taken after terminate and set back makes the instance step again (fmi2Terminate,
     fmi2GetFMUstate, fmi2SetFMUstate, then fmi2DoStep and fmi2Terminate answer OK), since
     setting a state with a run puts the instance back to step complete, whatever it was.
+  FMI 2.0, --sequences 400 --seed 2: no crash, signal or sanitizer report; 7 timeouts (all
+    the doStep of 1e12 s); no wrong OK.
   FMI 3.0, --sequences 400 --seed 1: no crash, signal or sanitizer report; 15 timeouts, the
     same doStep of 1e12 s; no wrong OK drawn (the terminate/get/set state case above answers
     the same way by hand).
