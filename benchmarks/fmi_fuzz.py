@@ -24,7 +24,6 @@ Measured on the FourBar native FMU (2 workers, 20 s per sequence):
 import argparse
 import ctypes as C
 import json
-import math
 import os
 import random
 import shutil
@@ -269,9 +268,8 @@ class Binding:
             value = C.c_int()
             return self.f("fmi2GetStatus", C.c_int, C.c_void_p, C.c_int, C.c_void_p)(
                 self.instance, 0, C.byref(value))  # fmi2DoStepStatus: no async step here
-        # FMI 3.0 has no status query for co-simulation; ask the number of event indicators'
-        # cousin that every CS FMU answers: fmi3GetNumberOfContinuousStates is ME only, so
-        # use fmi3SetDebugLogging as the cheapest call that must succeed in any phase.
+        # FMI 3.0 has no status query for co-simulation: fmi3SetDebugLogging stands in, a
+        # call every phase must take.
         return self.f("fmi3SetDebugLogging", C.c_int, C.c_void_p, C.c_bool, C.c_size_t,
                       C.c_void_p)(self.instance, False, 0, None)
 
