@@ -40,8 +40,10 @@ study: fmus
 # build it and the scene is left out (`=`, not `:=`: looked at once `fmus` has been made)
 BENCH_SCENES = $(filter-out $(if $(wildcard fmus/native/NFourBar.fmu),,scenarios/benchmarks/nfourbar.toml),$(wildcard scenarios/benchmarks/*.toml))
 
-# every benchmark, run as a module from the root (benchmarks/timing.py is their shared helper)
-BENCHMARKS = $(filter-out __init__ timing,$(basename $(notdir $(wildcard benchmarks/*.py))))
+# every benchmark, run as a module from the root (benchmarks/timing.py is their shared helper);
+# native_golden (dump and compare the native results) and fmi_fuzz (random FMI call sequences
+# under the sanitizers) are checks run by hand around a change of the C runtime, with arguments
+BENCHMARKS = $(filter-out __init__ timing native_golden fmi_fuzz,$(basename $(notdir $(wildcard benchmarks/*.py))))
 
 # the scenes, the long originals of tests make test holds on a shorter run (pytest --long -m
 # long), then the benchmark scripts
